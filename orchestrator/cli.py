@@ -1,0 +1,47 @@
+"""hetcov: coverage control of heterogeneous multi-agent teams as an FMI co-simulation.
+
+Each subcommand lives in orchestrator/commands/<name>.py and exposes `register(subparsers)`,
+which adds its parser and sets `func(args) -> int`."""
+
+import argparse
+import importlib
+import sys
+
+from .errors import HetcovError
+
+COMMANDS = ["run", "fmus", "reproduce", "plot", "animate", "report", "export", "compare",
+            "agent", "router", "bench"]
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(prog="hetcov", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(f"orchestrator.commands.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"orchestrator.commands.{name}":
+                continue
+            raise
+        module.register(sub)
+    return parser
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except HetcovError as exc:
+        print(f"hetcov: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("hetcov: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
