@@ -1,0 +1,278 @@
+"""`plot_run`: every thesis figure type that fits the run, as PNGs in RUN/plots/.
+
+Thesis figures: density 3D + 2D (Fig. 3.3), initial / final positions with paths and cells
+(Fig. 3.4), cost distribution initial / final (Fig. 3.5), cost vs iteration (Fig. 3.6), average
+parameter error (Fig. 4.6), estimated densities (Fig. 4.7); non-convex runs add the region with its
+holes and each agent's time outside (Chapter 5)."""
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from . import fields, style  # noqa: E402
+from .rundata import RunData, load_run  # noqa: E402
+
+
+def plot_run(run_dir, out_dir=None) -> list[Path]:
+    run = run_dir if isinstance(run_dir, RunData) else load_run(run_dir)
+    out = Path(out_dir) if out_dir is not None else run.path / "plots"
+    out.mkdir(parents=True, exist_ok=True)
+    figures = [("density", fig_density), ("positions", fig_positions), ("cost_map", fig_cost_map),
+               ("cost_vs_time", fig_cost_time), ("cost_vs_iteration", fig_cost_iteration)]
+    if run.is_adaptive:
+        figures += [("parameter_error", fig_parameter_error), ("estimated_densities", fig_estimates)]
+    if run.is_nonconvex:
+        figures += [("outside", fig_outside)]
+    written = []
+    for name, make in figures:
+        fig = make(run)
+        if fig is None:
+            continue
+        path = out / f"{name}.png"
+        fig.savefig(path, dpi=style.DPI)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def _title(run, text):
+    return f"{run.name}: {text}"
+
+
+def fig_density(run, res=160):
+    X, Y, Z = fields.density_field(run.density, run.region, res)
+    fig = plt.figure(figsize=(11, 4.6), layout="constrained")
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    s = max(1, res // 60)
+    Zs = Z[::s, ::s]
+    ax3.plot_surface(X[::s, ::s], Y[::s, ::s], Zs, cmap="viridis", linewidth=0, antialiased=False,
+                     vmin=np.nanmin(Z), vmax=np.nanmax(Z))
+    ax3.set_xlabel("x")
+    ax3.set_ylabel("y")
+    ax3.set_zlabel("phi")
+    ax3.set_title("density, 3D")
+    zmin, zmax = np.nanmin(Z), np.nanmax(Z)
+    if zmax - zmin < 1e-12 * max(abs(zmax), 1e-300):     # uniform: give the flat sheet some room
+        ax3.set_zlim(0, 2 * zmax if zmax > 0 else 1)
+    ax = fig.add_subplot(1, 2, 2)
+    im = _image(ax, X, Y, Z, "viridis")
+    style.draw_region(ax, run.region)
+    fig.colorbar(im, ax=ax, label="phi")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_title("density, 2D")
+    fig.suptitle(_title(run, "importance density"))
+    return fig
+
+
+def _image(ax, X, Y, Z, cmap, **kw):
+    dx, dy = X[0, 1] - X[0, 0], Y[1, 0] - Y[0, 0]
+    extent = (X[0, 0] - dx / 2, X[0, -1] + dx / 2, Y[0, 0] - dy / 2, Y[-1, 0] + dy / 2)
+    return ax.imshow(np.ma.masked_invalid(Z), origin="lower", extent=extent, cmap=cmap,
+                     interpolation="nearest", **kw)
+
+
+def _final_index(run):
+    """Last step with any finite position (lost agents' rows may be NaN)."""
+    ok = np.isfinite(run.positions).all(axis=2).any(axis=1)
+    return int(np.flatnonzero(ok)[-1]) if ok.any() else len(run.t) - 1
+
+
+def _last_positions(run):
+    """Each agent's last finite position (a lost agent stays where it was last seen)."""
+    P = run.positions
+    ok = np.isfinite(P).all(axis=2)
+    last = np.where(ok.any(axis=0), P.shape[0] - 1 - np.argmax(ok[::-1], axis=0), 0)
+    return P[last, np.arange(P.shape[1])], run.headings[last, np.arange(P.shape[1])]
+
+
+def _alive_mask(run):
+    lost = {int(a.get("id")) for a in run.summary.get("agents_lost", []) if "id" in a}
+    return np.array([int(i) not in lost for i in run.ids])
+
+
+def fig_positions(run):
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5.4), layout="constrained")
+    p0, h0 = run.positions[0], run.headings[0]
+    p1, h1 = _last_positions(run)
+    alive = _alive_mask(run)
+    for ax, pts, hd, label, live in ((axes[0], p0, h0, f"initial, t = {run.t[0]:g} s", np.ones(run.n, bool)),
+                                     (axes[1], p1, h1, f"final with paths, t = {run.t[-1]:g} s", alive)):
+        style.draw_region(ax, run.region)
+        cell_pts = np.where(live[:, None], pts, np.nan)
+        edges, _ = run.cells(cell_pts)
+        style.draw_cells(ax, edges)
+        if ax is axes[1]:
+            style.draw_paths(ax, run.positions, run.kinds)
+            if run.centroids is not None and len(run.centroids):
+                c = run.centroids[-1]
+                ax.scatter(c[:, 0], c[:, 1], marker="x", s=18, c="crimson", linewidths=0.8, zorder=5,
+                           label="centroid")
+            if not alive.all():
+                ax.scatter(pts[~alive, 0], pts[~alive, 1], marker="X", s=60, c="red", zorder=9,
+                           label="lost")
+        handles = style.draw_agents(ax, pts, run.kinds, hd)
+        ax.set_title(label)
+        ax.set_xlabel("x")
+        ax.set_ylabel("y")
+    axes[1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    del handles
+    fig.suptitle(_title(run, f"n = {run.n} agents"))
+    return fig
+
+
+def fig_cost_map(run, res=200):
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.8), layout="constrained")
+    p1, _ = _last_positions(run)
+    p1 = np.where(_alive_mask(run)[:, None], p1, np.nan)
+    for ax, pts, label in ((axes[0], run.positions[0], "initial"), (axes[1], p1, "final")):
+        X, Y, Z, H = fields.cost_field(pts, run.density, run.region, res)
+        im = _image(ax, X, Y, Z, "magma")
+        style.draw_region(ax, run.region)
+        edges, _ = run.cells(pts)
+        style.draw_cells(ax, edges, colors="w", linewidths=0.5)
+        ax.scatter(pts[:, 0], pts[:, 1], s=8, c="w", edgecolors="k", linewidths=0.4, zorder=6)
+        fig.colorbar(im, ax=ax, label="||q - p_i||^2 phi(q)")
+        ax.set_title(f"{label}: H = {H:.5g}")
+    fig.suptitle(_title(run, "distribution of the cost over the region"))
+    return fig
+
+
+def _cost_axes(ax, x, run, xlabel):
+    ax.plot(x, run.H, label="H (at agent positions)", color="tab:blue")
+    ax.plot(x, run.H_centroid, label="H_centroid (at centroids)", color="tab:red", ls="--")
+    vals = np.concatenate([run.H, run.H_centroid])
+    vals = vals[np.isfinite(vals) & (vals > 0)]
+    if len(vals) and vals.max() / vals.min() > 20:
+        ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("coverage cost")
+    ax.grid(alpha=0.3)
+    ax.legend()
+
+
+def fig_cost_time(run):
+    if len(run.outer_t) == 0:
+        return None
+    fig, ax = plt.subplots(figsize=(7, 4.4), layout="constrained")
+    _cost_axes(ax, run.outer_t, run, "time [s]")
+    ax.set_title(_title(run, f"cost {run.H[0]:.5g} -> {run.H[-1]:.5g}"))
+    return fig
+
+
+def fig_cost_iteration(run):
+    if len(run.outer_t) == 0:
+        return None
+    fig, ax = plt.subplots(figsize=(7, 4.4), layout="constrained")
+    _cost_axes(ax, np.arange(len(run.outer_t)), run, "outer iteration")
+    ax.set_title(_title(run, f"H_centroid {run.H_centroid[0]:.5g} -> {run.H_centroid[-1]:.5g}"))
+    return fig
+
+
+def fig_parameter_error(run):
+    err = run.extras.get("param_error")
+    if err is None or len(err) == 0:
+        return None
+    t = run.outer_t if len(run.outer_t) == len(err) else np.arange(len(err))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), layout="constrained")
+    _cost_axes(axes[0], t, run, "time [s]")
+    axes[0].set_title("coverage cost")
+    axes[1].plot(t, err, color="tab:purple")
+    axes[1].set_xlabel("time [s]")
+    axes[1].set_ylabel("(1/n) sum_i ||a_hat_i - a||")
+    axes[1].set_title(f"average parameter error {err[0]:.4g} -> {err[-1]:.4g}")
+    axes[1].grid(alpha=0.3)
+    fig.suptitle(_title(run, "adaptive coverage"))
+    return fig
+
+
+MAX_ESTIMATE_PANELS = 48
+
+
+def _final_a_hat(run):
+    fe = run.final_estimates or {}
+    if "a_hat" in fe:
+        return np.asarray(fe["a_hat"], float)
+    a = run.extras.get("a_hat")
+    return None if a is None else np.asarray(a, float)[-1]
+
+
+def fig_estimates(run, res=60):
+    a_hat = _final_a_hat(run)
+    features = run.basis_features()
+    if a_hat is None or features is None:
+        return None
+    X, Y, inside, _ = fields.raster(run.region, res)
+    q = np.column_stack([X[inside], Y[inside]])
+    F = features(q)
+    a_true = run.extras.get("a_true")
+    true_vals = F @ np.asarray(a_true, float) if a_true is not None else np.asarray(run.density(q), float)
+    shown = np.arange(run.n) if run.n <= MAX_ESTIMATE_PANELS else \
+        np.unique(np.linspace(0, run.n - 1, MAX_ESTIMATE_PANELS).round().astype(int))
+    est = F @ a_hat[shown].T                                   # (G, shown)
+    panels = len(shown) + 1
+    cols = int(np.ceil(np.sqrt(panels * 1.4)))
+    rows = int(np.ceil(panels / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(1.9 * cols + 1.2, 1.9 * rows + 0.6),
+                             layout="constrained", squeeze=False)
+    vmax = max(np.nanmax(true_vals), np.nanmax(est))
+    Z = np.full(X.shape, np.nan)
+    for k, ax in enumerate(axes.flat):
+        ax.set_xticks([])
+        ax.set_yticks([])
+        if k >= panels:
+            ax.set_axis_off()
+            continue
+        Z[inside] = true_vals if k == 0 else est[:, k - 1]
+        im = _image(ax, X, Y, Z, "viridis", vmin=0, vmax=vmax)
+        style.draw_region(ax, run.region, holes_hatched=False)
+        if k == 0:
+            ax.set_title("true", fontsize=9, fontweight="bold")
+        else:
+            i = shown[k - 1]
+            ax.set_title(f"agent {i + 1}", fontsize=8)
+    fig.colorbar(im, ax=axes, shrink=0.6, label="K(q)^T a")
+    note = "" if len(shown) == run.n else f" ({len(shown)} of {run.n} agents shown)"
+    fig.suptitle(_title(run, "estimated density of every agent") + note)
+    return fig
+
+
+def fig_outside(run):
+    d = run.extras.get("outside_distance")
+    if d is None or np.shape(d) != run.positions.shape[:2]:
+        d = fields.outside_distance(run.positions, run.region)
+    d = np.asarray(d, float)
+    tout = fields.time_outside(run.t, d)
+    excursion = np.nanmax(d, axis=0)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5), layout="constrained",
+                             gridspec_kw={"width_ratios": [1, 1.15]})
+    ax = axes[0]
+    style.draw_region(ax, run.region)
+    style.draw_paths(ax, run.positions, run.kinds, alpha=0.6)
+    out_pts = run.positions[d > 0]
+    if len(out_pts):
+        ax.scatter(out_pts[:, 0], out_pts[:, 1], s=3, c="red", zorder=5, label="outside the region")
+        ax.legend(loc="upper right", fontsize=8)
+    p1, h1 = _last_positions(run)
+    style.draw_agents(ax, p1, run.kinds, h1)
+    ax.set_title("region, obstacles and paths")
+    ax = axes[1]
+    x = np.arange(1, run.n + 1)
+    colors = [style.kind_style(k)["color"] for k in run.kinds]
+    ax.bar(x, tout, color=colors)
+    ax.set_xlabel("agent")
+    ax.set_ylabel("time outside the region [s]")
+    ax2 = ax.twinx()
+    ax2.plot(x, excursion, "k.", label="max excursion")
+    ax2.set_ylabel("max distance outside [m]")
+    ax2.set_ylim(0, 1.15 * np.nanmax(excursion) if np.nanmax(excursion) > 0 else 1)
+    ax2.legend(loc="upper right", fontsize=8)
+    ax.set_title(f"total time outside {tout.sum():.3g} s, max excursion {np.nanmax(excursion):.3g}")
+    if run.n <= 40:
+        ax.set_xticks(x)
+    fig.suptitle(_title(run, "agents outside the region"))
+    return fig
