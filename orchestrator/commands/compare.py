@@ -1,0 +1,18 @@
+"""hetcov compare RUN_DIR...: overlaid cost curves and a table of the runs' summaries."""
+
+
+def register(sub):
+    p = sub.add_parser("compare", help="overlay cost curves and tabulate summaries of several runs")
+    p.add_argument("run_dirs", metavar="RUN_DIR", nargs="+")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: compare/ beside the first run)")
+    p.set_defaults(func=main)
+
+
+def main(args):
+    from orchestrator.viz.compare import compare_runs
+
+    text, paths = compare_runs(args.run_dirs, args.out)
+    print(text)
+    for path in paths:
+        print(path)
+    return 0

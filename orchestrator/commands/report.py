@@ -1,0 +1,23 @@
+"""hetcov report RUN_DIR: one self-contained HTML page (scenario, summary, all figures)."""
+
+
+def register(sub):
+    p = sub.add_parser("report", help="write one self-contained HTML page of a run")
+    p.add_argument("run_dir", metavar="RUN_DIR")
+    p.add_argument("--out", metavar="FILE", help="output HTML (default RUN_DIR/report.html)")
+    p.add_argument("--animation", action="store_true", help="also embed an animated GIF (larger page)")
+    p.set_defaults(func=main)
+
+
+def main(args):
+    from orchestrator.viz.rundata import load_run
+    from orchestrator.viz.report import write_report
+
+    run = load_run(args.run_dir)
+    gif = None
+    if args.animation:
+        from orchestrator.viz.animate import animate_run
+
+        gif = animate_run(run, fps=8, frames=60, mp4=False)[0]
+    print(write_report(run, args.out, animation=gif))
+    return 0

@@ -1,0 +1,124 @@
+"""Several runs side by side: overlaid cost curves and one table of their summaries."""
+
+import csv
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from orchestrator.errors import HetcovError  # noqa: E402
+
+from . import style  # noqa: E402
+from .rundata import load_run  # noqa: E402
+
+SHORT = {"single_integrator": "SI", "double_integrator": "DI", "unicycle": "uni"}
+COLUMNS = ("run", "status", "agents", "kinds", "sim_time", "outer_steps", "cost_initial", "cost_final",
+           "reduction_%", "cost_centroid_initial", "cost_centroid_final", "converged", "wall_time_s",
+           "agents_lost", "parameter_error_final", "time_outside")
+
+
+def summary_row(run):
+    s = run.summary
+    H0 = s.get("cost_initial", float(run.H[0]) if len(run.H) else float("nan"))
+    H1 = s.get("cost_final", float(run.H[-1]) if len(run.H) else float("nan"))
+    Hc0 = s.get("cost_centroid_initial", float(run.H_centroid[0]) if len(run.H_centroid) else float("nan"))
+    Hc1 = s.get("cost_centroid_final", float(run.H_centroid[-1]) if len(run.H_centroid) else float("nan"))
+    kinds, counts = np.unique(np.asarray(run.kinds).astype(str), return_counts=True)
+    err = s.get("parameter_error_final")
+    if err is None and "param_error" in run.extras and len(run.extras["param_error"]):
+        err = float(run.extras["param_error"][-1])
+    tout = s.get("time_outside")
+    if isinstance(tout, list):
+        tout = float(np.sum(tout))
+    return {"run": run.name, "status": run.status, "agents": run.n,
+            "kinds": " + ".join(f"{c} {SHORT.get(k, k)}" for k, c in zip(kinds, counts)),
+            "sim_time": s.get("sim_time", float(run.t[-1])), "outer_steps": s.get("outer_steps", len(run.outer_t)),
+            "cost_initial": H0, "cost_final": H1,
+            "reduction_%": 100.0 * (1 - H1 / H0) if H0 else float("nan"),
+            "cost_centroid_initial": Hc0, "cost_centroid_final": Hc1,
+            "converged": s.get("converged", ""), "wall_time_s": s.get("wall_time_s", ""),
+            "agents_lost": len(s.get("agents_lost", []) or []),
+            "parameter_error_final": "" if err is None else err, "time_outside": "" if tout is None else tout}
+
+
+def _cell(v):
+    return f"{v:.6g}" if isinstance(v, float) else str(v)
+
+
+def format_table(rows):
+    cols = [c for c in COLUMNS if any(r[c] != "" for r in rows)]
+    cells = [[_cell(r[c]) for c in cols] for r in rows]
+    widths = [max(len(c), *(len(row[i]) for row in cells)) for i, c in enumerate(cols)]
+    lines = ["| " + " | ".join(c.ljust(w) for c, w in zip(cols, widths)) + " |",
+             "|" + "|".join("-" * (w + 2) for w in widths) + "|"]
+    lines += ["| " + " | ".join(v.ljust(w) for v, w in zip(row, widths)) + " |" for row in cells]
+    return "\n".join(lines)
+
+
+def compare_runs(run_dirs, out_dir=None):
+    """Returns (table text, written paths): compare_cost.png [, compare_param_error.png],
+    compare.csv and compare.md in `out_dir` (default: `compare/` beside the first run)."""
+    if not run_dirs:
+        raise HetcovError("compare: give at least one run directory")
+    runs = [load_run(d) for d in run_dirs]
+    out = Path(out_dir) if out_dir is not None else Path(run_dirs[0]).resolve().parent / "compare"
+    out.mkdir(parents=True, exist_ok=True)
+    labels = _unique_labels(runs)
+    rows = [summary_row(r) | {"run": lab} for r, lab in zip(runs, labels)]
+    written = []
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6), layout="constrained")
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    positive = True
+    for j, (run, lab) in enumerate(zip(runs, labels)):
+        c = colors[j % len(colors)]
+        axes[0].plot(run.outer_t, run.H, color=c, label=f"{lab}: H")
+        axes[0].plot(run.outer_t, run.H_centroid, color=c, ls="--", label=f"{lab}: H_centroid")
+        axes[1].plot(np.arange(len(run.outer_t)), run.H_centroid, color=c, label=lab)
+        positive &= bool(np.all(run.H > 0)) and bool(np.all(run.H_centroid > 0))
+    for ax, xl in zip(axes, ("time [s]", "outer iteration")):
+        ax.set_xlabel(xl)
+        ax.set_ylabel("coverage cost")
+        ax.grid(alpha=0.3)
+        if positive:
+            ax.set_yscale("log")
+        ax.legend(fontsize=7)
+    axes[0].set_title("H (solid) and H_centroid (dashed) against time")
+    axes[1].set_title("H_centroid against outer iteration")
+    p = out / "compare_cost.png"
+    fig.savefig(p, dpi=style.DPI)
+    plt.close(fig)
+    written.append(p)
+    adaptive = [(r, lab) for r, lab in zip(runs, labels) if "param_error" in r.extras]
+    if adaptive:
+        fig, ax = plt.subplots(figsize=(7, 4.4), layout="constrained")
+        for r, lab in adaptive:
+            e = r.extras["param_error"]
+            ax.plot(r.outer_t if len(r.outer_t) == len(e) else np.arange(len(e)), e, label=lab)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("average parameter error")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        p = out / "compare_param_error.png"
+        fig.savefig(p, dpi=style.DPI)
+        plt.close(fig)
+        written.append(p)
+    with open(out / "compare.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+    text = format_table(rows)
+    (out / "compare.md").write_text(text + "\n")
+    written += [out / "compare.csv", out / "compare.md"]
+    return text, written
+
+
+def _unique_labels(runs):
+    labels = [r.name for r in runs]
+    if len(set(labels)) < len(labels):
+        labels = [f"{r.name} ({r.path.name})" for r in runs]
+    if len(set(labels)) < len(labels):
+        labels = [str(r.path) for r in runs]
+    return labels
