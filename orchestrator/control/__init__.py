@@ -1,0 +1,1 @@
+"""Outer controllers: from poses to cells, masses, centroids, costs and setpoints. Pure numerics."""

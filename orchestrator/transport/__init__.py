@@ -1,0 +1,1 @@
+"""How setpoints reach the agent FMUs and poses come back: in-process or over zenoh."""

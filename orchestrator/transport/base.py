@@ -1,0 +1,44 @@
+"""The transport interface the master steps, and the agent description it carries."""
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass
+class AgentSpec:
+    id: int
+    kind: str
+    group: int
+    fmu: Path | None
+    parameters: dict
+    mapping: dict | None = None
+
+
+@dataclass
+class StepResult:
+    poses: np.ndarray          # (n, 5) x, y, heading, vx, vy
+    alive: np.ndarray          # (n,) bool
+    lost: list = field(default_factory=list)   # ids newly lost at this step
+
+
+class Transport:
+    """Lock-step exchange: setpoints out for step k, poses at t + h back."""
+
+    stats: dict
+
+    def start(self, agents, t0):
+        raise NotImplementedError
+
+    def step(self, k, t, h, setpoints, masses):
+        raise NotImplementedError
+
+    def close(self):
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

@@ -1,0 +1,51 @@
+"""All agent FMUs in the master's process: the default and fastest transport."""
+
+import numpy as np
+from fmpy.fmi1 import FMICallException
+
+from agents.fmu_agent import FmuAgent
+from orchestrator.errors import RunFault
+
+from .base import StepResult, Transport
+
+
+def open_agent(spec, t0):
+    """The FmuAgent for a spec: our own FMU of its kind, or the user's FMU through its mapping."""
+    if spec.fmu is None:
+        from orchestrator.fmu_build import fmu_path
+        return FmuAgent(fmu_path(spec.kind), f"agent{spec.id}", spec.parameters, t0)
+    return FmuAgent(spec.fmu, f"agent{spec.id}", spec.parameters, t0, mapping=spec.mapping)
+
+
+class InProcessTransport(Transport):
+    def __init__(self):
+        self.agents = []
+        self.stats = {"dropped_messages": 0}
+
+    def start(self, agents, t0):
+        self.specs = list(agents)
+        self.agents = [open_agent(spec, t0) for spec in self.specs]
+        poses = np.empty((len(self.agents), 5))
+        for i, agent in enumerate(self.agents):
+            poses[i] = agent.initialize()
+        self._poses = poses
+        self._alive = np.ones(len(self.agents), dtype=bool)
+        return poses.copy()
+
+    def step(self, k, t, h, setpoints, masses):
+        poses = self._poses
+        for i, agent in enumerate(self.agents):
+            try:
+                poses[i] = agent.step(t, h, setpoints[i, 0], setpoints[i, 1], masses[i])
+            except FMICallException as exc:
+                raise RunFault(f"agent {self.specs[i].id} ({self.specs[i].kind}) FMU failed at "
+                               f"t={t:.6g}: {exc}") from exc
+        return StepResult(poses.copy(), self._alive.copy(), [])
+
+    def close(self):
+        for agent in self.agents:
+            try:
+                agent.close()
+            except Exception:
+                pass
+        self.agents = []
