@@ -1,0 +1,56 @@
+"""`hetcov run SCENARIO`: run a scenario into a run directory."""
+
+import sys
+from pathlib import Path
+
+EXIT = {"completed": 0, "converged": 0, "interrupted": 130, "fault": 1}
+
+
+def register(sub):
+    p = sub.add_parser("run", help="run a scenario (YAML) and write its run directory")
+    p.add_argument("scenario", type=Path)
+    p.add_argument("--out", type=Path, help="run directory (default: output.dir of the scenario)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
+                   help="override a scenario field, e.g. --set timing.stop_time=20 (repeatable)")
+    p.add_argument("--transport", choices=["inprocess", "zenoh"], help="override transport.kind")
+    p.add_argument("--plot", action="store_true", help="write the figures when the run ends")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no result table")
+    p.set_defaults(func=main)
+
+
+def main(args):
+    from orchestrator.cosim.master import run
+    from orchestrator.scenario import load_scenario
+
+    overrides = list(args.overrides)
+    if args.transport:
+        overrides.append(f"transport.kind={args.transport}")
+    scenario = load_scenario(args.scenario, overrides)
+    out = args.out or scenario.output_dir
+    summary = run(scenario, out_dir=out, progress=not args.quiet and sys.stderr.isatty())
+    if not args.quiet:
+        print_summary(summary, out)
+    if args.plot and summary["status"] in ("completed", "converged", "interrupted"):
+        from orchestrator.viz.plots import plot_run
+        for path in plot_run(out):
+            if not args.quiet:
+                print(f"  figure  {path}")
+    if summary["status"] == "fault":
+        print(f"hetcov: run ended by a fault: {summary['reason']}", file=sys.stderr)
+    return EXIT.get(summary["status"], 1)
+
+
+def _fmt(value):
+    return "-" if value is None else f"{value:.6g}"
+
+
+def print_summary(summary, out):
+    print(f"{summary['name']}: {summary['status']} ({summary['reason']})")
+    print(f"  sim time {summary['sim_time']:.6g} s in {summary['steps']} steps, "
+          f"{summary['outer_steps']} outer steps, wall {summary['wall_time_s']:.3g} s")
+    print(f"  H           {_fmt(summary['cost_initial'])} -> {_fmt(summary['cost_final'])}")
+    print(f"  H_centroid  {_fmt(summary['cost_centroid_initial'])} -> "
+          f"{_fmt(summary['cost_centroid_final'])}")
+    if summary.get("agents_lost"):
+        print(f"  agents lost {', '.join(str(a['id']) for a in summary['agents_lost'])}")
+    print(f"  run directory {out}")

@@ -1,0 +1,22 @@
+"""Build the outer controller a scenario asks for."""
+
+from .euclidean import EuclideanController
+
+
+def make_controller(scenario):
+    control = scenario.control
+    adaptive = scenario.adaptive or {}
+    nonconvex = scenario.nonconvex or {}
+    if control.get("integration") == "thesis-grid":
+        from orchestrator.reproduce.thesis_grid import GridController
+        return GridController.from_scenario(scenario)
+    if adaptive.get("enabled", bool(adaptive)):
+        from .adaptive import AdaptiveController
+        return AdaptiveController.from_scenario(scenario)
+    if nonconvex.get("partition") == "geodesic":
+        from .geodesic import GeodesicController
+        return GeodesicController.from_scenario(scenario)
+    if nonconvex.get("heuristic"):
+        from .nonconvex import HeuristicController
+        return HeuristicController.from_scenario(scenario)
+    return EuclideanController(scenario.region, scenario.density)

@@ -1,0 +1,1 @@
+"""The co-simulation master: outer loop over the transport."""

@@ -1,0 +1,142 @@
+"""The co-simulation master (SPEC section 4).
+
+Every `comm_step` the transport advances all agent FMUs by one step with their inputs held; every
+`outer_period` the outer controller recomputes cells, masses, centroids, costs and setpoints.
+The run stops at `stop_time`, when converged, on Ctrl-C or on a fault; the run directory is complete
+up to that point in every case.
+"""
+
+import time
+
+import numpy as np
+
+from orchestrator.control.factory import make_controller
+from orchestrator.errors import RunFault
+from orchestrator.results.rundir import RunRecorder
+from orchestrator.transport.factory import make_transport
+
+
+def _steps(total, step):
+    count = int(round(total / step))
+    return count if abs(count * step - total) <= 1e-9 * max(1.0, abs(total)) else int(total // step)
+
+
+class _Clock:
+    """Wall time spent per part of the loop."""
+
+    def __init__(self):
+        self.parts = {"geometry_s": 0.0, "fmu_s": 0.0, "bookkeeping_s": 0.0}
+
+    def add(self, part, start):
+        now = time.perf_counter()
+        self.parts[part] += now - start
+        return now
+
+
+def converged(decision, poses, alive, tolerance, rest_tolerance):
+    live = alive & np.isfinite(decision.centroids[:, 0])
+    if not live.any():
+        return False
+    gap = np.linalg.norm(poses[live, :2] - decision.centroids[live], axis=1)
+    speed = np.linalg.norm(poses[live, 3:5], axis=1)
+    return bool(np.all(gap <= tolerance) and np.all(speed <= rest_tolerance))
+
+
+def run(scenario, out_dir=None, progress=False, transport=None):
+    """Run a scenario; returns the summary dict (also written to out_dir/summary.json)."""
+    wall0 = time.perf_counter()
+    timing, control = scenario.timing, scenario.control
+    h = float(timing["comm_step"])
+    n_steps = _steps(float(timing["stop_time"]), h)
+    outer_every = max(1, _steps(float(timing["outer_period"]), h))
+    n = len(scenario.agents)
+    ids = [a.id for a in scenario.agents]
+    kinds = [a.kind for a in scenario.agents]
+    recorder = RunRecorder(out_dir, scenario.resolved, ids, kinds)
+    controller = make_controller(scenario)
+    if transport is None:
+        transport = make_transport(scenario, out_dir)
+    clock = _Clock()
+    summary = {"name": scenario.name, "status": "running", "reason": "", "agents_lost": []}
+    status, reason = "completed", f"reached stop_time {timing['stop_time']}"
+    first = decision = None
+    poses = np.asarray(scenario.initial_poses, dtype=float).copy()
+    alive = np.ones(n, dtype=bool)
+    t, k = 0.0, 0
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=n_steps, unit="step", desc=scenario.name, leave=False,
+                   mininterval=0.25, dynamic_ncols=True)
+    recorder.event(0.0, "start", agents=n, steps=n_steps, comm_step=h, outer_every=outer_every)
+    try:
+        tick = time.perf_counter()
+        poses = transport.start(scenario.agents, 0.0)
+        tick = clock.add("fmu_s", tick)
+        masses_in = np.ones(n)
+        for k in range(n_steps + 1):
+            if k % outer_every == 0 or k == n_steps:
+                decision = controller.step(t, poses, alive)
+                tick = clock.add("geometry_s", tick)
+                first = first or decision
+                recorder.outer_sample(t, decision)
+                masses_in = decision.masses if control["mass_input"] == "cell" else np.ones(n)
+                if converged(decision, poses, alive, timing["tolerance"], timing["rest_tolerance"]):
+                    status, reason = "converged", f"every agent within {timing['tolerance']} of its centroid and at rest"
+                    recorder.agents_sample(t, poses, decision.setpoints, masses_in)
+                    break
+            recorder.agents_sample(t, poses, decision.setpoints, masses_in)
+            if k == n_steps:
+                break
+            tick = clock.add("bookkeeping_s", tick)
+            result = transport.step(k, t, h, decision.setpoints, masses_in)
+            tick = clock.add("fmu_s", tick)
+            t = (k + 1) * h
+            poses, alive = result.poses, result.alive
+            for lost in result.lost:
+                summary["agents_lost"].append({"id": int(lost), "time": t})
+                recorder.event(t, "agent_lost", id=int(lost))
+            controller.observe(t, h, poses, alive)
+            tick = clock.add("geometry_s", tick)
+            if bar is not None:
+                bar.update(1)
+    except KeyboardInterrupt:
+        status, reason = "interrupted", f"interrupted by the user (Ctrl-C) at t={t:.6g}"
+    except RunFault as exc:
+        status, reason = "fault", str(exc)
+    except Exception as exc:  # an FMU or transport error mid-run: record it, never lose the run
+        status, reason = "fault", f"{type(exc).__name__}: {exc}"
+    finally:
+        if bar is not None:
+            bar.close()
+        try:
+            transport.close()
+        except Exception:
+            pass
+    last = decision
+    if status in ("interrupted", "fault") and first is not None:
+        try:
+            last = controller.step(t, poses, alive)
+        except Exception:
+            last = decision
+    summary.update({
+        "status": status,
+        "reason": reason,
+        "converged": status == "converged",
+        "cost_initial": first.H if first else None,
+        "cost_final": last.H if last else None,
+        "cost_centroid_initial": first.H_centroid if first else None,
+        "cost_centroid_final": last.H_centroid if last else None,
+        "sim_time": t,
+        "steps": k,
+        "outer_steps": len(recorder.outer["H"].rows),
+        "wall_time_s": time.perf_counter() - wall0,
+        "timing_breakdown_s": clock.parts,
+        "agents": [{"id": int(i), "kind": kind, "final_position": poses[j, :2].tolist(),
+                    "alive": bool(alive[j])} for j, (i, kind) in enumerate(zip(ids, kinds))],
+        "dropped_messages": int(getattr(transport, "stats", {}).get("dropped_messages", 0)),
+    })
+    summary.update(controller.summary())
+    recorder.event(t, "fault" if status == "fault" else "stop", status=status, reason=reason)
+    recorder.finish(summary, controller.artifacts())
+    return summary

@@ -1,0 +1,1 @@
+"""Writing a run to disk: the run directory of docs/DESIGN.md."""

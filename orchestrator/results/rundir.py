@@ -1,0 +1,159 @@
+"""The run directory: written as the run goes, complete up to any interruption.
+
+Layout (docs/DESIGN.md, "Run directory"): scenario.yaml, summary.json, events.jsonl, agents.csv
+(every communication step, long format), outer.csv (every outer step), timeseries.npz (all arrays,
+written at the end and after faults), extra artifacts of the outer controller.
+"""
+
+import io
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+AGENT_COLUMNS = ("t", "id", "kind", "x", "y", "heading", "vx", "vy", "x_ref", "y_ref", "mass")
+FLUSH_SECONDS = 1.0
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (np.floating, float)):
+        value = float(value)
+        return value if math.isfinite(value) else None
+    if isinstance(value, (np.bool_,)):
+        return bool(value)
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+class _Series:
+    """Growable stack of equally shaped samples."""
+
+    def __init__(self):
+        self.rows = []
+
+    def append(self, value):
+        self.rows.append(np.array(value, copy=True))
+
+    def array(self):
+        return np.stack(self.rows) if self.rows else np.empty(0)
+
+
+class RunRecorder:
+    """Collects the samples of one run; writes them to `run_dir` if given (None: memory only)."""
+
+    def __init__(self, run_dir, resolved_scenario, ids, kinds):
+        self.dir = Path(run_dir) if run_dir is not None else None
+        self.ids = np.asarray(ids, dtype=int)
+        self.kinds = np.asarray(kinds, dtype=str)
+        self.series = {name: _Series() for name in
+                       ("t", "positions", "headings", "velocities", "setpoints", "masses")}
+        self.outer = {"outer_t": _Series(), "H": _Series(), "H_centroid": _Series(),
+                      "centroids": _Series()}
+        self.outer_scalar_names = None
+        self._agent_buffer = []
+        self._outer_buffer = []
+        self._last_flush = time.monotonic()
+        if self.dir is not None:
+            self.dir.mkdir(parents=True, exist_ok=True)
+            with open(self.dir / "scenario.yaml", "w") as f:
+                yaml.safe_dump(_jsonable(resolved_scenario), f, sort_keys=False)
+            self._events = open(self.dir / "events.jsonl", "w")
+            self._agents_csv = open(self.dir / "agents.csv", "w")
+            self._agents_csv.write(",".join(AGENT_COLUMNS) + "\n")
+            self._outer_csv = None
+        self._kind_col = np.char.add(np.char.add(self.ids.astype(str), ","), self.kinds)
+
+    def event(self, t, name, **fields):
+        if self.dir is not None:
+            self._events.write(json.dumps(_jsonable({"t": t, "event": name, **fields})) + "\n")
+            self._events.flush()
+
+    def agents_sample(self, t, poses, setpoints, masses):
+        s = self.series
+        s["t"].append(t)
+        s["positions"].append(poses[:, :2])
+        s["headings"].append(poses[:, 2])
+        s["velocities"].append(poses[:, 3:5])
+        s["setpoints"].append(setpoints)
+        s["masses"].append(masses)
+        if self.dir is not None:
+            self._agent_buffer.append((t, poses.copy(), np.array(setpoints), np.array(masses)))
+            self._maybe_flush()
+
+    def outer_sample(self, t, decision):
+        o = self.outer
+        o["outer_t"].append(t)
+        o["H"].append(decision.H)
+        o["H_centroid"].append(decision.H_centroid)
+        o["centroids"].append(decision.centroids)
+        scalars = {}
+        for key, value in decision.extras.items():
+            if np.ndim(value) == 0:
+                scalars[key] = float(value)
+            o.setdefault(key, _Series()).append(value)
+        if self.dir is not None:
+            if self.outer_scalar_names is None:
+                self.outer_scalar_names = list(scalars)
+                self._outer_csv = open(self.dir / "outer.csv", "w")
+                self._outer_csv.write(",".join(["t", "H", "H_centroid"] + self.outer_scalar_names)
+                                      + "\n")
+            row = [t, decision.H, decision.H_centroid] + [scalars.get(k, math.nan)
+                                                          for k in self.outer_scalar_names]
+            self._outer_buffer.append(",".join(repr(float(v)) for v in row))
+            self._maybe_flush()
+
+    def _maybe_flush(self, force=False):
+        now = time.monotonic()
+        if not force and now - self._last_flush < FLUSH_SECONDS:
+            return
+        self._last_flush = now
+        if self._agent_buffer:
+            buf = io.StringIO()
+            for t, poses, setpoints, masses in self._agent_buffer:
+                block = np.column_stack([poses, setpoints, masses])
+                text = np.char.mod("%.17g", block)
+                lines = np.char.add(np.char.add(f"{t!r},", self._kind_col), ",")
+                for col in range(text.shape[1]):
+                    sep = "," if col < text.shape[1] - 1 else ""
+                    lines = np.char.add(np.char.add(lines, text[:, col]), sep)
+                buf.write("\n".join(lines.tolist()) + "\n")
+            self._agents_csv.write(buf.getvalue())
+            self._agents_csv.flush()
+            self._agent_buffer.clear()
+        if self._outer_buffer and self._outer_csv is not None:
+            self._outer_csv.write("\n".join(self._outer_buffer) + "\n")
+            self._outer_csv.flush()
+            self._outer_buffer.clear()
+
+    def arrays(self):
+        arrays = {name: series.array() for name, series in self.series.items()}
+        arrays.update({name: series.array() for name, series in self.outer.items()})
+        arrays["ids"] = self.ids
+        arrays["kinds"] = self.kinds
+        return arrays
+
+    def finish(self, summary, artifacts=None):
+        if self.dir is None:
+            return
+        self._maybe_flush(force=True)
+        np.savez_compressed(self.dir / "timeseries.npz", **self.arrays())
+        for name, content in (artifacts or {}).items():
+            np.savez_compressed(self.dir / name, **content)
+        with open(self.dir / "summary.json", "w") as f:
+            json.dump(_jsonable(summary), f, indent=2)
+            f.write("\n")
+        for handle in (self._agents_csv, self._outer_csv, self._events):
+            if handle is not None:
+                handle.close()
