@@ -1,0 +1,57 @@
+"""Whole in-process co-simulation of a 15-agent thesis scenario (60 s simulated, comm_step 0.05,
+outer step every comm_step), wall time split into geometry, FMU stepping and bookkeeping; and the
+time per communication step at scale (200 and 1000 agents)."""
+
+import tempfile
+from pathlib import Path
+
+from bench.common import row
+
+CONFIG = Path(__file__).resolve().parent.parent / "configs" / "thesis" / "ch3_uniform_random.yaml"
+NO_STOP = ["timing.comm_step=0.05", "timing.outer_period=0.05", "timing.tolerance=0"]
+
+
+def thesis_cosim(stop_time=60.0):
+    from orchestrator.cosim.master import run
+    from orchestrator.scenario import load_scenario
+
+    scenario = load_scenario(CONFIG, NO_STOP + [f"timing.stop_time={stop_time}"])
+    with tempfile.TemporaryDirectory() as out:
+        summary = run(scenario, out_dir=Path(out) / "run")
+    parts = summary["timing_breakdown_s"]
+    rows = [row("cosim_thesis_15", 15, "in-process total", summary["wall_time_s"] * 1e3,
+                steps=summary["steps"], sim_time=summary["sim_time"])]
+    for part, seconds in parts.items():
+        rows.append(row("cosim_thesis_15", 15, part.removesuffix("_s"), seconds * 1e3))
+    return rows
+
+
+def scale(n, steps):
+    import yaml
+
+    from orchestrator.cosim.master import run
+    from orchestrator.scenario import load_scenario
+
+    third = n // 3
+    groups = [("single_integrator", n - 2 * third), ("double_integrator", third),
+              ("unicycle", third)]
+    spec = {"name": f"scale_{n}",
+            "agents": [{"kind": kind, "count": count, "placement": {"random": {"seed": g + 1}}}
+                       for g, (kind, count) in enumerate(groups)],
+            "timing": {"comm_step": 0.05, "outer_period": 0.05, "stop_time": steps * 0.05,
+                       "tolerance": 0.0}}
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / f"scale_{n}.yaml"
+        path.write_text(yaml.safe_dump(spec))
+        summary = run(load_scenario(path), out_dir=None)
+    per_step = summary["wall_time_s"] * 1e3 / max(1, summary["steps"])
+    parts = {k.removesuffix("_s") + "_ms": v * 1e3 / max(1, summary["steps"])
+             for k, v in summary["timing_breakdown_s"].items()}
+    return [row("cosim_scale", n, "in-process per comm step", per_step, **parts)]
+
+
+def run(quick=False):
+    rows = thesis_cosim(10.0 if quick else 60.0)
+    for n in ([200] if quick else [200, 1000]):
+        rows += scale(n, 5 if quick else 20)
+    return rows

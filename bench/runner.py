@@ -1,0 +1,40 @@
+"""Run every benchmark side by side in one process and print one table."""
+
+import importlib
+import platform
+
+SUITES = ["bench.outer_step", "bench.fmu_step", "bench.cosim", "bench.lockstep"]
+
+
+def machine():
+    import os
+
+    import numpy as np
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "numpy": np.__version__, "system": platform.platform()}
+
+
+def run_all(quick=False, only=None, progress=print):
+    rows = []
+    for name in SUITES:
+        if only and not any(o in name for o in only):
+            continue
+        module = importlib.import_module(name)
+        progress(f"[bench] {name} ...")
+        rows += module.run(quick=quick)
+    return rows
+
+
+def table(rows):
+    lines = [f"{'benchmark':<22} {'n':>5} {'method':<34} {'median_ms':>11} {'error':>10}"]
+    for r in rows:
+        err = "" if r.get("error") is None else f"{r['error']:.1e}"
+        lines.append(f"{r['benchmark']:<22} {r['n']:>5} {r['method']:<34} {r['median_ms']:>11.4g} "
+                     f"{err:>10}")
+    return "\n".join(lines)
