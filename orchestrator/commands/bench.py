@@ -18,7 +18,10 @@ def main(args):
 
     rows = run_all(quick=args.quick, only=args.only,
                    progress=lambda msg: print(msg, file=sys.stderr))
+    info = machine()
+    print(f"machine: {info['cpu']}, {info['cores']} cores, Python {info['python']}, "
+          f"numpy {info['numpy']}")
     print(table(rows))
     if args.json:
-        args.json.write_text(json.dumps({"machine": machine(), "rows": rows}, indent=2) + "\n")
+        args.json.write_text(json.dumps(rows, indent=2) + "\n")
     return 0
