@@ -11,7 +11,7 @@ def register(sub):
 
 
 def main(args):
-    from orchestrator.viz.plot import plot_run
+    from orchestrator.viz.plots import plot_run
 
     for path in plot_run(args.run_dir, args.out):
         print(path)

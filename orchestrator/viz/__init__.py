@@ -10,6 +10,6 @@ __all__ = ["RunData", "load_run", "plot_run"]
 
 def plot_run(run_dir, out_dir=None):
     """Write every figure that fits the run as PNG; returns the paths written."""
-    from .plot import plot_run as _plot_run
+    from .plots import plot_run as _plot_run
 
     return _plot_run(run_dir, out_dir)

@@ -6,6 +6,7 @@ or the run dir names an FMU that is not on this machine): plots must still work 
 import numpy as np
 import shapely
 from shapely.geometry import MultiPoint, Polygon
+from shapely.geometry.polygon import orient
 
 PRESETS = {
     "square": ([(0, 0), (10, 0), (10, 10), (0, 10)], []),
@@ -92,6 +93,7 @@ def voronoi_edges(points, polygon):
         for poly in getattr(cell, "geoms", [cell]):
             if poly.is_empty or poly.geom_type != "Polygon":
                 continue
+            poly = orient(poly, 1.0)            # exterior CCW, holes CW: the cell on the left
             for ring in [poly.exterior, *poly.interiors]:
                 c = np.asarray(ring.coords)
                 edges.append(np.hstack([c[:-1], c[1:]]))

@@ -5,7 +5,7 @@ import html
 import json
 from pathlib import Path
 
-from .plot import plot_run
+from .plots import plot_run
 from .rundata import RunData, load_run
 
 CAPTIONS = {

@@ -16,6 +16,16 @@ DPI = 110
 MAX_PATH_POINTS = 1500
 
 
+def arrow_length(ax, n):
+    """Heading-arrow length: shorter when the team is large."""
+    span = max(np.ptp(ax.get_xlim()), np.ptp(ax.get_ylim()))
+    return span * min(0.045, 0.3 / np.sqrt(max(n, 1)))
+
+
+def arrow_width(n):
+    return 0.004 if n <= 30 else 0.0025
+
+
 def kind_style(kind):
     return KIND_STYLE.get(str(kind), OTHER_STYLE)
 
@@ -76,10 +86,9 @@ def draw_agents(ax, points, kinds, headings=None, labels=True, size=None):
     if headings is not None:
         uni = (kinds == "unicycle") & np.isfinite(headings)
         if uni.any():
-            span = max(np.ptp(ax.get_xlim()), np.ptp(ax.get_ylim()))
-            L = 0.045 * span
+            L = arrow_length(ax, n)
             ax.quiver(points[uni, 0], points[uni, 1], L * np.cos(headings[uni]), L * np.sin(headings[uni]),
-                      angles="xy", scale_units="xy", scale=1, color="darkgreen", width=0.004, zorder=7)
+                      angles="xy", scale_units="xy", scale=1, color="darkgreen", width=arrow_width(n), zorder=7)
     if labels and n <= 30:
         for i, (x, y) in enumerate(points):
             if np.isfinite(x) and np.isfinite(y):
