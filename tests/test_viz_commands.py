@@ -17,7 +17,7 @@ from orchestrator.viz.plots import plot_run
 from test_viz_fixture import make_run_dir
 
 FIG_SIZES = {"density": (11, 4.6), "positions": (11, 5.4), "cost_map": (11, 4.8), "cost_vs_time": (7, 4.4),
-             "cost_vs_iteration": (7, 4.4), "parameter_error": (11, 4.2), "outside": (12, 5)}
+             "cost_vs_iteration": (7, 4.4), "parameter_error": (11, 4.2), "outside": (16, 5)}
 
 
 @pytest.fixture(scope="module")

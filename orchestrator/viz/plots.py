@@ -13,6 +13,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from matplotlib.collections import LineCollection  # noqa: E402
+
 from . import fields, style  # noqa: E402
 from .rundata import RunData, load_run  # noqa: E402
 
@@ -145,6 +147,9 @@ def fig_cost_map(run, res=200):
 def _cost_axes(ax, x, run, xlabel):
     ax.plot(x, run.H, label="H (at agent positions)", color="tab:blue")
     ax.plot(x, run.H_centroid, label="H_centroid (at centroids)", color="tab:red", ls="--")
+    geo = run.extras.get("cost_geodesic")
+    if geo is not None and np.shape(geo) == np.shape(run.H):
+        ax.plot(x, geo, label="H_geodesic (at agent positions)", color="tab:green", ls=":")
     vals = np.concatenate([run.H, run.H_centroid])
     vals = vals[np.isfinite(vals) & (vals > 0)]
     if len(vals) and vals.max() / vals.min() > 20:
@@ -209,11 +214,16 @@ def fig_estimates(run, res=60):
     X, Y, inside, _ = fields.raster(run.region, res)
     q = np.column_stack([X[inside], Y[inside]])
     F = features(q)
-    a_true = run.extras.get("a_true")
-    true_vals = F @ np.asarray(a_true, float) if a_true is not None else np.asarray(run.density(q), float)
+    fe = run.final_estimates or {}
+    a_true = run.extras.get("a_true", fe.get("a_true"))
+    constant = float(np.asarray(fe.get("constant", 0.0)).ravel()[0])
+    if a_true is not None:
+        true_vals = F @ np.asarray(a_true, float).reshape(-1, F.shape[1])[-1] + constant
+    else:
+        true_vals = np.asarray(run.density(q), float)
     shown = np.arange(run.n) if run.n <= MAX_ESTIMATE_PANELS else \
         np.unique(np.linspace(0, run.n - 1, MAX_ESTIMATE_PANELS).round().astype(int))
-    est = F @ a_hat[shown].T                                   # (G, shown)
+    est = F @ a_hat[shown].T + constant                        # (G, shown)
     panels = len(shown) + 1
     cols = int(np.ceil(np.sqrt(panels * 1.4)))
     rows = int(np.ceil(panels / cols))
@@ -241,22 +251,36 @@ def fig_estimates(run, res=60):
     return fig
 
 
+def outside_data(run):
+    """(t (K,), distance outside (K, n), time outside (n,), max excursion (n,)) from the best source:
+    the controller's excursion monitor (excursions.npz, summary per-agent lists), else the positions."""
+    ex = run.artifacts.get("excursions", {})
+    if "outside_distance" in ex and np.shape(ex["outside_distance"])[1:] == (run.n,) and len(ex["t"]) > 1:
+        t, d = np.asarray(ex["t"], float), np.asarray(ex["outside_distance"], float)
+    elif np.shape(run.extras.get("outside_distance")) == run.positions.shape[:2]:
+        t, d = run.t, np.asarray(run.extras["outside_distance"], float)
+    else:
+        t, d = run.t, fields.outside_distance(run.positions, run.region)
+    tout = run.summary.get("time_outside_per_agent")
+    tout = np.asarray(tout, float) if tout is not None and len(tout) == run.n else fields.time_outside(t, d)
+    exc = run.summary.get("max_excursion_per_agent")
+    exc = np.asarray(exc, float) if exc is not None and len(exc) == run.n else \
+        (np.nanmax(d, axis=0) if len(d) else np.zeros(run.n))
+    return t, d, tout, exc
+
+
 def fig_outside(run):
-    d = run.extras.get("outside_distance")
-    if d is None or np.shape(d) != run.positions.shape[:2]:
-        d = fields.outside_distance(run.positions, run.region)
-    d = np.asarray(d, float)
-    tout = fields.time_outside(run.t, d)
-    excursion = np.nanmax(d, axis=0)
-    fig, axes = plt.subplots(1, 2, figsize=(12, 5), layout="constrained",
-                             gridspec_kw={"width_ratios": [1, 1.15]})
+    t, d, tout, excursion = outside_data(run)
+    fig, axes = plt.subplots(1, 3, figsize=(16, 5), layout="constrained",
+                             gridspec_kw={"width_ratios": [1, 1, 1]})
     ax = axes[0]
     style.draw_region(ax, run.region)
     style.draw_paths(ax, run.positions, run.kinds, alpha=0.6)
-    out_pts = run.positions[d > 0]
-    if len(out_pts):
-        ax.scatter(out_pts[:, 0], out_pts[:, 1], s=3, c="red", zorder=5, label="outside the region")
-        ax.legend(loc="upper right", fontsize=8)
+    if d.shape == run.positions.shape[:2]:
+        out_pts = run.positions[d > 0]
+        if len(out_pts):
+            ax.scatter(out_pts[:, 0], out_pts[:, 1], s=3, c="red", zorder=5, label="outside the region")
+            ax.legend(loc="upper right", fontsize=8)
     p1, h1 = _last_positions(run)
     style.draw_agents(ax, p1, run.kinds, h1)
     ax.set_title("region, obstacles and paths")
@@ -268,11 +292,25 @@ def fig_outside(run):
     ax.set_ylabel("time outside the region [s]")
     ax2 = ax.twinx()
     ax2.plot(x, excursion, "k.", label="max excursion")
-    ax2.set_ylabel("max distance outside [m]")
-    ax2.set_ylim(0, 1.15 * np.nanmax(excursion) if np.nanmax(excursion) > 0 else 1)
+    ax2.set_ylabel("max distance outside")
+    top = np.nanmax(excursion) if len(excursion) else 0
+    ax2.set_ylim(0, 1.15 * top if top > 0 else 1)
     ax2.legend(loc="upper right", fontsize=8)
-    ax.set_title(f"total time outside {tout.sum():.3g} s, max excursion {np.nanmax(excursion):.3g}")
+    ax.set_title(f"total {np.sum(tout):.3g} s outside, max excursion {top:.3g}")
     if run.n <= 40:
         ax.set_xticks(x)
+    ax = axes[2]
+    left = np.flatnonzero((np.nan_to_num(d) > 0).any(axis=0)) if len(d) else []
+    if len(left):
+        ax.add_collection(LineCollection([np.column_stack([t, d[:, i]]) for i in left],
+                                         colors=[colors[i] for i in left], linewidths=1))
+        ax.set_xlim(t[0], t[-1])
+        ax.set_ylim(0, 1.1 * np.nanmax(d))
+    else:
+        ax.text(0.5, 0.5, "no agent left the region", ha="center", va="center", transform=ax.transAxes)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("distance outside the region")
+    ax.set_title(f"{len(left)} of {run.n} agents left the region")
+    ax.grid(alpha=0.3)
     fig.suptitle(_title(run, "agents outside the region"))
     return fig

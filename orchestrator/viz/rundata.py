@@ -40,6 +40,7 @@ class RunData:
     centroids: np.ndarray | None       # (Ko, n, 2) or None (csv fallback)
     extras: dict = field(default_factory=dict)   # param_error, a_hat, a_true, outside_distance, ...
     final_estimates: dict | None = None
+    artifacts: dict = field(default_factory=dict)  # other *.npz of the outer controller, e.g. excursions
     source: str = "npz"                # "npz" | "csv"
 
     @property
@@ -60,7 +61,7 @@ class RunData:
 
     @property
     def is_nonconvex(self):
-        return "outside_distance" in self.extras or bool(self.scenario.get("nonconvex")) \
+        return "outside_distance" in self.extras or "excursions" in self.artifacts or bool(self.scenario.get("nonconvex")) \
             or len(getattr(self.region, "interiors", [])) > 0 or not _is_convex(self.region)
 
     @cached_property
@@ -155,6 +156,8 @@ def load_run(run_dir) -> RunData:
     summary = _read_json(path / "summary.json")
     events = _read_events(path / "events.jsonl")
     final_estimates = _read_npz(path / "final_estimates.npz")
+    artifacts = {p.stem: a for p in sorted(path.glob("*.npz"))
+                 if p.name not in ("timeseries.npz", "final_estimates.npz") and (a := _read_npz(p)) is not None}
     arrays = _read_npz(path / "timeseries.npz")
     if arrays is not None and "positions" in arrays:
         data = _from_npz(arrays)
@@ -167,7 +170,7 @@ def load_run(run_dir) -> RunData:
     if len(data["t"]) == 0:
         raise HetcovError(f"{path}: run directory holds no time steps yet")
     return RunData(path=path, summary=summary, scenario=scenario, events=events,
-                   final_estimates=final_estimates, source=source, **data)
+                   final_estimates=final_estimates, artifacts=artifacts, source=source, **data)
 
 
 def _read_json(p):
