@@ -229,3 +229,9 @@ def test_animate_mp4_without_ffmpeg_is_a_user_error(runs, tmp_path, monkeypatch,
     monkeypatch.setenv("PATH", str(tmp_path))          # a PATH without ffmpeg
     assert cli(["animate", str(runs["plain"]), "--out", str(tmp_path / "x.mp4")]) == 2
     assert "ffmpeg" in capsys.readouterr().err
+
+
+def test_plot_vector_formats(runs, tmp_path):
+    assert cli(["plot", str(runs["plain"]), "--out", str(tmp_path / "pdf"), "--format", "pdf"]) == 0
+    pdfs = sorted((tmp_path / "pdf").glob("*.pdf"))
+    assert len(pdfs) == 5 and all(p.read_bytes()[:5] == b"%PDF-" for p in pdfs)

@@ -40,7 +40,7 @@ def _scenario(n, adaptive, nonconvex):
 
 def make_run_dir(path, n=8, steps=60, adaptive=False, nonconvex=False, write_npz=True, truncate_csv=False):
     from orchestrator.viz import fallback
-    from orchestrator.viz.fields import cost_field, raster, outside_distance
+    from orchestrator.viz.fields import raster, outside_distance
 
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)
@@ -48,7 +48,7 @@ def make_run_dir(path, n=8, steps=60, adaptive=False, nonconvex=False, write_npz
     (path / "scenario.yaml").write_text(yaml.safe_dump(sc, sort_keys=False))
     region = fallback.region_polygon(sc["region"])
     density = fallback.DictDensity(sc["density"], region)
-    X, Y, inside, area = raster(region, 80)
+    X, Y, inside, area = raster(region, 60)
     q = np.column_stack([X[inside], Y[inside]])
     w = density(q) * area
     h = sc["timing"]["comm_step"]
@@ -60,8 +60,8 @@ def make_run_dir(path, n=8, steps=60, adaptive=False, nonconvex=False, write_npz
         mass = np.bincount(owner, weights=w, minlength=n)
         first = np.stack([np.bincount(owner, weights=w * q[:, j], minlength=n) for j in (0, 1)], 1)
         cent = np.where(mass[:, None] > 0, first / np.maximum(mass, 1e-300)[:, None], p)
-        Hs.append(cost_field(p, density, region, 80)[3])
-        Hc.append(cost_field(cent, density, region, 80)[3])
+        Hs.append(0.5 * (w * ((q - p[owner]) ** 2).sum(1)).sum())
+        Hc.append(0.5 * (w * ((q - cent[owner]) ** 2).sum(1)).sum())
         v = -1.5 * (p - cent)
         heading = np.where(np.hypot(*v.T) > 1e-9, np.arctan2(v[:, 1], v[:, 0]), heading)
         P.append(p.copy()); HD.append(heading.copy()); V.append(v); S.append(cent); M.append(mass); C.append(cent)

@@ -7,12 +7,14 @@ def register(sub):
                                    "(and adaptive / non-convex figures) of a run directory as PNG.")
     p.add_argument("run_dir", metavar="RUN_DIR")
     p.add_argument("--out", metavar="DIR", help="output folder (default RUN_DIR/plots)")
+    p.add_argument("--format", choices=("png", "pdf", "svg"), default="png",
+                   help="png (default), or pdf / svg vector figures for papers")
     p.set_defaults(func=main)
 
 
 def main(args):
     from orchestrator.viz.plots import plot_run
 
-    for path in plot_run(args.run_dir, args.out):
+    for path in plot_run(args.run_dir, args.out, args.format):
         print(path)
     return 0

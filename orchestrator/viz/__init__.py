@@ -8,8 +8,8 @@ from .rundata import RunData, load_run
 __all__ = ["RunData", "load_run", "plot_run"]
 
 
-def plot_run(run_dir, out_dir=None):
-    """Write every figure that fits the run as PNG; returns the paths written."""
+def plot_run(run_dir, out_dir=None, fmt="png"):
+    """Write every figure that fits the run (PNG by default); returns the paths written."""
     from .plots import plot_run as _plot_run
 
-    return _plot_run(run_dir, out_dir)
+    return _plot_run(run_dir, out_dir, fmt)

@@ -67,7 +67,7 @@ class DictDensity:
         return self.scale * self._raw(q)
 
 
-def _integral(density, polygon, n=400):
+def _integral(density, polygon, n=300):
     x0, y0, x1, y1 = polygon.bounds
     xs = np.linspace(x0, x1, n + 1)
     ys = np.linspace(y0, y1, n + 1)

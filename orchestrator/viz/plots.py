@@ -19,7 +19,15 @@ from . import fields, style  # noqa: E402
 from .rundata import RunData, load_run  # noqa: E402
 
 
-def plot_run(run_dir, out_dir=None) -> list[Path]:
+FORMATS = ("png", "pdf", "svg")
+
+
+def plot_run(run_dir, out_dir=None, fmt="png") -> list[Path]:
+    """Write the figures to `out_dir` (default RUN/plots) as png (or pdf / svg for papers)."""
+    if fmt not in FORMATS:
+        from orchestrator.errors import HetcovError
+
+        raise HetcovError(f"plot: unknown format {fmt!r} (expected one of {', '.join(FORMATS)})")
     run = run_dir if isinstance(run_dir, RunData) else load_run(run_dir)
     out = Path(out_dir) if out_dir is not None else run.path / "plots"
     out.mkdir(parents=True, exist_ok=True)
@@ -34,7 +42,7 @@ def plot_run(run_dir, out_dir=None) -> list[Path]:
         fig = make(run)
         if fig is None:
             continue
-        path = out / f"{name}.png"
+        path = out / f"{name}.{fmt}"
         fig.savefig(path, dpi=style.DPI)
         plt.close(fig)
         written.append(path)
