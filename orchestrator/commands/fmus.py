@@ -1,0 +1,30 @@
+"""`hetcov fmus ...`: the agent FMUs (build; more actions can be added as sub-subcommands)."""
+
+from pathlib import Path
+
+
+def _build(args):
+    from ..fmu_build import build_fmus
+
+    for kind, path in build_fmus(args.out).items():
+        print(f"{kind:18s} {path}")
+    return 0
+
+
+def register(subparsers):
+    parser = subparsers.add_parser("fmus", help="build the agent FMUs from their C sources",
+                                   description="Build and inspect the hetcov agent FMUs.")
+    actions = parser.add_subparsers(dest="fmus_action", metavar="ACTION")
+    build = actions.add_parser("build", help="compile single_integrator.fmu, double_integrator.fmu, unicycle.fmu",
+                               description="Compile the three agent FMUs with the system C compiler "
+                                           "(FMI headers from the installed fmpy).")
+    build.add_argument("--out", type=Path, default=Path("build/fmus"), metavar="DIR",
+                       help="output directory (default: build/fmus)")
+    build.set_defaults(func=_build)
+
+    def _help(args):
+        parser.print_help()
+        return 2
+
+    parser.set_defaults(func=_help)
+    return parser

@@ -1,0 +1,151 @@
+"""Build the hetcov agent FMUs from the C sources in fmus/ with the system C compiler.
+
+Each FMU is one zip: modelDescription.xml (printed by fmus/common/describe.c from the model's own
+variable table, so the table in model.c is the single source of truth), binaries/<platform>/<kind>.so
+and sources/ (wrapper + model, listed in the model description so fmpy can rebuild the binary).
+FMI headers come from the installed fmpy. `fmu_path(kind)` builds on first use and caches the result
+under $HETCOV_CACHE (default ~/.cache/hetcov), keyed by a hash of everything that goes into it."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shlex
+import shutil
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+
+from .errors import HetcovError
+
+KINDS = ("single_integrator", "double_integrator", "unicycle")
+
+FMUS_DIR = Path(__file__).resolve().parent.parent / "fmus"
+COMMON = ("common/fmi2_wrapper.c", "common/fmi2_wrapper.h")
+DESCRIBE = "common/describe.c"
+CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra"]
+FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+
+
+def fmi_include_dir() -> Path:
+    import fmpy
+
+    path = Path(fmpy.__file__).parent / "c-code"
+    if not (path / "fmi2Functions.h").is_file():
+        raise HetcovError(f"FMI 2.0 headers not found in the installed fmpy ({path})")
+    return path
+
+
+def find_compiler() -> list[str]:
+    """The C compiler command: $CC if set, else the first of cc, gcc, clang on PATH."""
+    if os.environ.get("CC"):
+        cmd = shlex.split(os.environ["CC"])
+        if cmd and shutil.which(cmd[0]):
+            return cmd
+        raise HetcovError(f"the C compiler CC={os.environ['CC']!r} was not found")
+    for name in ("cc", "gcc", "clang"):
+        if shutil.which(name):
+            return [name]
+    raise HetcovError("no C compiler found (looked for $CC, cc, gcc, clang); install one, e.g. "
+                      "`apt-get install gcc`, to build the agent FMUs")
+
+
+def _check_kind(kind: str) -> None:
+    if kind not in KINDS:
+        raise HetcovError(f"unknown FMU kind {kind!r}; expected one of {', '.join(KINDS)}")
+
+
+def _inputs(kind: str) -> list[tuple[str, Path]]:
+    """Every file whose content determines the FMU, by a stable name."""
+    files = [(rel, FMUS_DIR / rel) for rel in (*COMMON, DESCRIBE, f"{kind}/model.c")]
+    include = fmi_include_dir()
+    files += [(f"fmpy/{name}", include / name) for name in FMI_HEADERS]
+    files.append(("orchestrator/fmu_build.py", Path(__file__).resolve()))
+    return files
+
+
+def source_digest(kind: str) -> str:
+    _check_kind(kind)
+    h = hashlib.sha256()
+    for name, path in _inputs(kind):
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            raise HetcovError(f"FMU source missing: {path} ({exc.strerror})") from None
+        h.update(name.encode() + b"\0" + len(data).to_bytes(8, "little") + data)
+    h.update(" ".join(CFLAGS).encode())
+    return h.hexdigest()
+
+
+def _run(cmd: list[str], cwd: Path, what: str) -> str:
+    try:
+        proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
+    except OSError as exc:
+        raise HetcovError(f"{what}: cannot run {cmd[0]}: {exc.strerror}") from None
+    if proc.returncode != 0:
+        detail = (proc.stderr or proc.stdout).strip().splitlines()
+        raise HetcovError(f"{what} failed: {' | '.join(detail[:5])}")
+    return proc.stdout
+
+
+def _platform() -> tuple[str, str]:
+    import fmpy
+
+    return fmpy.platform, fmpy.sharedLibraryExtension
+
+
+def build_fmu(kind: str, out_file: str | os.PathLike) -> Path:
+    """Compile one FMU and write it atomically to out_file (temp file + rename)."""
+    _check_kind(kind)
+    out_file = Path(out_file)
+    out_file.parent.mkdir(parents=True, exist_ok=True)
+    cc = find_compiler()
+    digest = source_digest(kind)
+    guid = "{" + str(uuid.UUID(digest[:32])) + "}"
+    platform, ext = _platform()
+    common = FMUS_DIR / "common"
+    model = FMUS_DIR / kind / "model.c"
+    includes = ["-I", str(fmi_include_dir()), "-I", str(common)]
+    with tempfile.TemporaryDirectory(prefix=f"hetcov-{kind}-") as tmp:
+        tmp = Path(tmp)
+        lib = tmp / f"{kind}{ext}"
+        _run(cc + CFLAGS + ["-shared", "-fPIC", f'-DMODEL_GUID="{guid}"', *includes, "-o", str(lib),
+                            str(common / "fmi2_wrapper.c"), str(model), "-lm"], tmp, f"compiling {kind}")
+        describe = tmp / "describe"
+        _run(cc + CFLAGS + [*includes, "-o", str(describe), str(common / "describe.c"), str(model), "-lm"],
+             tmp, f"compiling the {kind} model description generator")
+        xml = _run([str(describe), guid], tmp, f"writing the {kind} model description")
+        fd, partial = tempfile.mkstemp(prefix=f".{kind}-", suffix=".fmu.part", dir=out_file.parent)
+        os.close(fd)
+        try:
+            with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
+                z.writestr("modelDescription.xml", xml)
+                z.write(lib, f"binaries/{platform}/{kind}{ext}")
+                z.write(common / "fmi2_wrapper.c", "sources/fmi2_wrapper.c")
+                z.write(common / "fmi2_wrapper.h", "sources/fmi2_wrapper.h")
+                z.write(model, "sources/model.c")
+            os.replace(partial, out_file)
+        except BaseException:
+            Path(partial).unlink(missing_ok=True)
+            raise
+    return out_file
+
+
+def build_fmus(out_dir: str | os.PathLike) -> dict[str, Path]:
+    """Build all three FMUs into out_dir as <kind>.fmu."""
+    out_dir = Path(out_dir)
+    return {kind: build_fmu(kind, out_dir / f"{kind}.fmu") for kind in KINDS}
+
+
+def cache_dir() -> Path:
+    return Path(os.environ.get("HETCOV_CACHE") or "~/.cache/hetcov").expanduser() / "fmus"
+
+
+def fmu_path(kind: str) -> Path:
+    """The cached FMU of this kind, built first if the sources changed since the last build."""
+    path = cache_dir() / f"{kind}-{source_digest(kind)[:16]}.fmu"
+    if not path.is_file():
+        build_fmu(kind, path)
+    return path
