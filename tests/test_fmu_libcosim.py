@@ -1,0 +1,77 @@
+"""The same FMUs stepped by libcosimpy (libcosim: an independent FMI master) give fmpy's trajectory."""
+
+import numpy as np
+import pytest
+
+libcosim = pytest.importorskip("libcosimpy")
+from libcosimpy.CosimExecution import CosimExecution  # noqa: E402
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level  # noqa: E402
+from libcosimpy.CosimManipulator import CosimManipulator  # noqa: E402
+from libcosimpy.CosimObserver import CosimObserver  # noqa: E402
+from libcosimpy.CosimSlave import CosimLocalSlave  # noqa: E402
+
+from fmu_support import OUTPUTS, Slave, fmu  # noqa: E402
+
+H = 0.05
+STEPS = 120
+CASES = {
+    "single_integrator": {"x0": 1.0, "y0": 8.0, "heading0": 0.5},
+    "double_integrator": {"x0": 9.0, "y0": 2.0, "vx0": -1.0, "vy0": 0.5, "k1": 2.5},
+    "unicycle": {"x0": 8.0, "y0": 1.0, "heading0": 2.5, "controller": 0},
+    "unicycle_projection": {"x0": 2.0, "y0": 2.0, "heading0": -1.0, "controller": 1},
+}
+
+
+def setpoints(k):
+    """A moving setpoint: a new (x_ref, y_ref, mass) every 20 steps."""
+    j = k // 20
+    return 5.0 + 3.0 * np.cos(j), 5.0 + 3.0 * np.sin(j), 0.5 + 0.1 * j
+
+
+def run_libcosim(kind, parameters):
+    log_output_level(CosimLogLevel.ERROR)
+    execution = CosimExecution.from_step_size(step_size=int(round(H * 1e9)))
+    index = execution.add_local_slave(CosimLocalSlave(fmu_path=str(fmu(kind)), instance_name=kind))
+    variables = {v.name.decode(): v for v in execution.slave_variables(index)}
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    manipulator = CosimManipulator.create_override()
+    execution.add_manipulator(manipulator)
+    for name, value in parameters.items():
+        if variables[name].type == 1:  # Integer
+            assert execution.integer_initial_value(index, variables[name].reference, int(value))
+        else:
+            assert execution.real_initial_value(index, variables[name].reference, float(value))
+    inputs = [variables[n].reference for n in ("x_ref", "y_ref", "mass")]
+    outputs = [variables[n].reference for n in OUTPUTS]
+    for ref, value in zip(inputs, setpoints(0)):
+        assert execution.real_initial_value(index, ref, value)
+    rows = []
+    for k in range(STEPS):
+        if k > 0:
+            assert manipulator.slave_real_values(index, inputs, list(setpoints(k)))
+        assert execution.step(1)
+        rows.append(observer.last_real_values(index, outputs))
+    return np.array(rows)
+
+
+def run_fmpy(kind, parameters):
+    x_ref, y_ref, mass = setpoints(0)
+    s = Slave(kind, parameters, {"x_ref": x_ref, "y_ref": y_ref, "mass": mass})
+    rows = []
+    for k in range(STEPS):
+        x_ref, y_ref, mass = setpoints(k)
+        rows.append(s.step(H, x_ref=x_ref, y_ref=y_ref, mass=mass))
+    s.close()
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_libcosim_trajectory_equals_fmpy(case):
+    kind = case.removesuffix("_projection")
+    a = run_libcosim(kind, CASES[case])
+    b = run_fmpy(kind, CASES[case])
+    assert a.shape == b.shape == (STEPS, 5)
+    assert np.all(np.isfinite(a))
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+    assert np.ptp(a[:, 0]) > 1.0  # the agent really moved, following the setpoints
