@@ -148,6 +148,8 @@ def fig_cost_map(run, res=200):
         ax.scatter(pts[:, 0], pts[:, 1], s=8, c="w", edgecolors="k", linewidths=0.4, zorder=6)
         fig.colorbar(im, ax=ax, label="||q - p_i||^2 phi(q)")
         ax.set_title(f"{label}: H = {H:.5g}")
+        ax.set_xlabel("x")
+        ax.set_ylabel("y")
     fig.suptitle(_title(run, "distribution of the cost over the region"))
     return fig
 
