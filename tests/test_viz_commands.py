@@ -235,3 +235,24 @@ def test_plot_vector_formats(runs, tmp_path):
     assert cli(["plot", str(runs["plain"]), "--out", str(tmp_path / "pdf"), "--format", "pdf"]) == 0
     pdfs = sorted((tmp_path / "pdf").glob("*.pdf"))
     assert len(pdfs) == 5 and all(p.read_bytes()[:5] == b"%PDF-" for p in pdfs)
+
+
+def test_region_with_holes_exports_and_plots(runs, tmp_path):
+    import yaml
+
+    run_dir = shutil.copytree(runs["plain"], tmp_path / "holes")
+    sc = yaml.safe_load((run_dir / "scenario.yaml").read_text())
+    hole_a = [[4, 4], [4, 5], [5, 5], [5, 4]]
+    hole_b = [[7, 7], [7, 8], [8, 8], [8, 7]]
+    sc["region"] = {"exterior": [[0, 0], [10, 0], [10, 10], [0, 10]], "holes": [hole_a, hole_b]}
+    (run_dir / "scenario.yaml").write_text(yaml.safe_dump(sc))
+    run = load_run(run_dir)
+    assert run.region.area == pytest.approx(98.0) and run.is_nonconvex
+    out = tmp_path / "h.mat"
+    assert cli(["export", str(run_dir), "--format", "mat", "--out", str(out)]) == 0
+    m = scipy.io.loadmat(out)
+    holes = [np.asarray(h, float) for h in m["region_holes"].ravel()]
+    assert len(holes) == 2 and all(h.shape == (4, 2) for h in holes)
+    assert {tuple(np.round(h.mean(axis=0), 6)) for h in holes} == {(4.5, 4.5), (7.5, 7.5)}
+    np.testing.assert_allclose(np.abs(m["region_exterior"]).max(), 10.0)
+    assert "outside" in {p.stem for p in plot_run(run)}
