@@ -56,6 +56,7 @@ def render_frames(run, idx, dpi=80):
     H_at = np.interp(run.t[idx], run.outer_t, run.H) if len(run.outer_t) else np.full(len(idx), np.nan)
     fig, ax = plt.subplots(figsize=(6, 6), layout="constrained", dpi=dpi)
     style.draw_region(ax, run.region)
+    style.fit_view(ax, run.region, P[idx])
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     size = 40 if n <= 30 else 14 if n <= 100 else 7

@@ -113,6 +113,11 @@ def fig_positions(run):
     for ax, pts, hd, label, live in ((axes[0], p0, h0, f"initial, t = {run.t[0]:g} s", np.ones(run.n, bool)),
                                      (axes[1], p1, h1, f"final with paths, t = {run.t[-1]:g} s", alive)):
         style.draw_region(ax, run.region)
+        hidden = style.fit_view(ax, run.region, run.positions if ax is axes[1] else pts)
+        hidden = np.flatnonzero(hidden.reshape(-1, run.n).any(axis=0))
+        if len(hidden):
+            label += f"\n(out of view: agent {', '.join(str(i + 1) for i in hidden[:8])}" \
+                     + (" ..." if len(hidden) > 8 else "") + ")"
         cell_pts = np.where(live[:, None], pts, np.nan)
         edges, _ = run.cells(cell_pts)
         style.draw_cells(ax, edges)
@@ -285,6 +290,7 @@ def fig_outside(run):
                              gridspec_kw={"width_ratios": [1, 1, 1]})
     ax = axes[0]
     style.draw_region(ax, run.region)
+    style.fit_view(ax, run.region, run.positions)
     style.draw_paths(ax, run.positions, run.kinds, alpha=0.6)
     if d.shape == run.positions.shape[:2]:
         out_pts = run.positions[d > 0]

@@ -53,6 +53,27 @@ def draw_region(ax, polygon, holes_hatched=True):
     ax.set_aspect("equal")
 
 
+def fit_view(ax, polygon, points, reach=0.5):
+    """Widen the view from the region to agents outside it, up to `reach` x the region's size
+    beyond its bounds. Returns a mask (points.shape[:-1]) of the finite points left out of view."""
+    x0, y0, x1, y1 = polygon.bounds
+    span = max(x1 - x0, y1 - y0)
+    points = np.asarray(points, float)
+    pts = points.reshape(-1, 2)
+    finite = np.isfinite(pts).all(axis=1)
+    lo = np.array([x0, y0]) - reach * span
+    hi = np.array([x1, y1]) + reach * span
+    inview = ((pts >= lo) & (pts <= hi)).all(axis=1)
+    seen = pts[finite & inview]
+    if len(seen):
+        bx0, by0 = np.minimum([x0, y0], seen.min(axis=0))
+        bx1, by1 = np.maximum([x1, y1], seen.max(axis=0))
+        pad = 0.03 * max(bx1 - bx0, by1 - by0)
+        ax.set_xlim(bx0 - pad, bx1 + pad)
+        ax.set_ylim(by0 - pad, by1 + pad)
+    return (finite & ~inview).reshape(points.shape[:-1])
+
+
 def draw_cells(ax, edges, **kw):
     if len(edges):
         kw.setdefault("colors", "0.45")
