@@ -1,0 +1,10 @@
+"""Importance densities over the region: exact cell moments for every kind."""
+
+from .base import Density, QuadratureDensity, Sum, region_cells
+from .basis import Basis
+from .factory import DensitySpecError, make_density
+from .gaussian import GaussianMixture
+from .uniform import Uniform
+
+__all__ = ["Density", "Uniform", "GaussianMixture", "Basis", "Sum", "QuadratureDensity",
+           "make_density", "DensitySpecError", "region_cells"]

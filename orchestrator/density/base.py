@@ -1,0 +1,91 @@
+"""Density interface and the generic combinators (sums, scaling, arbitrary callables)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..geometry.cells import Cells
+from ..geometry.moments import Moments
+from ..geometry import quadrature
+
+
+def region_cells(region) -> Cells:
+    """The whole region as one cell (for totals and normalisation)."""
+    seg = region.segments
+    zero = np.zeros(len(seg), dtype=int)
+    return Cells(1, seg.copy(), zero, np.zeros((0, 2), dtype=int),
+                 np.asarray(region.polygon.representative_point().coords), seg, zero,
+                 np.full(len(seg), -1), region, (np.zeros((0, 2)), np.zeros(0, dtype=int)))
+
+
+class Density:
+    """Importance per unit area. Subclasses give __call__ and moments()."""
+
+    def __call__(self, q):
+        raise NotImplementedError
+
+    def moments(self, cells) -> Moments:
+        raise NotImplementedError
+
+    def total(self, region) -> float:
+        return float(self.moments(region_cells(region)).mass[0])
+
+    def scaled(self, c) -> "Density":
+        return Sum([self], [c])
+
+    def normalised(self, region) -> "Density":
+        """Scaled so that its integral over the region is 1 (SPEC section 2)."""
+        tot = self.total(region)
+        if not tot > 0:
+            raise ValueError(f"density has no mass over the region (integral {tot:g})")
+        return self.scaled(1.0 / tot)
+
+    def __add__(self, other):
+        return Sum([self, other], [1.0, 1.0])
+
+    def __mul__(self, c):
+        return self.scaled(float(c))
+
+    __rmul__ = __mul__
+
+
+class Sum(Density):
+    """sum_i c_i * parts_i; moments add linearly (e.g. phi + d exp(-c t) D(q))."""
+
+    def __init__(self, parts, coefs=None):
+        self.parts = list(parts)
+        self.coefs = [1.0] * len(self.parts) if coefs is None else [float(c) for c in coefs]
+
+    def __call__(self, q):
+        q = np.asarray(q, dtype=float).reshape(-1, 2)
+        out = np.zeros(len(q))
+        for c, p in zip(self.coefs, self.parts):
+            if c:
+                out += c * p(q)
+        return out
+
+    def moments(self, cells):
+        out = Moments.zeros(cells.n)
+        for c, p in zip(self.coefs, self.parts):
+            if c:
+                out = out + p.moments(cells).scaled(c)
+        return out
+
+    def scaled(self, c):
+        return Sum(self.parts, [c * k for k in self.coefs])
+
+    def __repr__(self):
+        return " + ".join(f"{c:g}*{p!r}" for c, p in zip(self.coefs, self.parts))
+
+
+class QuadratureDensity(Density):
+    """An arbitrary callable func(q (k, 2)) -> (k,), integrated by high-order triangle quadrature."""
+
+    def __init__(self, func, order=8, refine=0):
+        self.func, self.order, self.refine = func, order, refine
+
+    def __call__(self, q):
+        return np.asarray(self.func(np.asarray(q, dtype=float).reshape(-1, 2)), dtype=float)
+
+    def moments(self, cells):
+        return quadrature.integrate(self.func, cells, self.order, self.refine)

@@ -1,0 +1,58 @@
+"""Chapter 4 basis density phi(q) = K(q)^T a + constant.
+
+K_j(q) = exp(-|q - c_j|^2 / (2 sigma^2)) / (2 pi sigma^2), i.e. the pdf of N(c_j, sigma^2 I), so the
+moments are the Gaussian closed forms. The constant is a fixed, known offset (not a basis function
+and not estimated); it contributes through the uniform (Green) moments.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..geometry.moments import Moments, gaussian_component_moments, polygon_moments
+from .base import Density
+
+
+class Basis(Density):
+    def __init__(self, centers, sigma, a, constant=0.0):
+        self.centers = np.asarray(centers, dtype=float).reshape(-1, 2)
+        self.sigma = float(sigma)
+        if not self.sigma > 0:
+            raise ValueError("sigma must be positive")
+        self.a = np.broadcast_to(np.asarray(a, dtype=float), (len(self.centers),)).copy()
+        self.constant = float(constant)
+        self._covs = (self.sigma ** 2) * np.broadcast_to(np.eye(2), (len(self.centers), 2, 2))
+
+    @property
+    def m(self):
+        return len(self.centers)
+
+    def features(self, q):
+        q = np.asarray(q, dtype=float).reshape(-1, 2)
+        d2 = ((q[:, None, :] - self.centers[None]) ** 2).sum(-1)
+        return np.exp(-d2 / (2 * self.sigma ** 2)) / (2 * np.pi * self.sigma ** 2)
+
+    def __call__(self, q):
+        return self.features(q) @ self.a + self.constant
+
+    def component_moments(self, cells):
+        """(mass (n, m), first (n, m, 2)): int_{V_i} K_j and int_{V_i} K_j q."""
+        M, L, _ = gaussian_component_moments(cells, self.centers, self._covs, second=False)
+        return M, L
+
+    def moments(self, cells):
+        M, L, S = gaussian_component_moments(cells, self.centers, self._covs, second=True)
+        a = self.a
+        out = Moments(M @ a, np.einsum("nki,k->ni", L, a), np.einsum("nkij,k->nij", S, a))
+        if self.constant:
+            out = out + polygon_moments(cells).scaled(self.constant)
+        return out
+
+    def with_params(self, a, constant=None):
+        return Basis(self.centers, self.sigma, a, self.constant if constant is None else constant)
+
+    def scaled(self, c):
+        return Basis(self.centers, self.sigma, self.a * c, self.constant * c)
+
+    def __repr__(self):
+        return f"Basis(m={self.m}, sigma={self.sigma:g}, constant={self.constant:g})"

@@ -1,0 +1,57 @@
+"""Gaussian mixture sum_k w_k N(mu_k, Sigma_k), exact over polygons (Owen's T and erf edge terms)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..geometry.moments import Moments, gaussian_component_moments
+from .base import Density
+
+
+def gaussian_pdf(q, means, covs):
+    """(k, K) values of every component's pdf at the points q (k, 2)."""
+    q = np.asarray(q, dtype=float).reshape(-1, 2)
+    L = np.linalg.cholesky(covs)
+    Linv = np.linalg.inv(L)
+    z = np.einsum("kij,qkj->qki", Linv, q[:, None, :] - means[None])
+    det = L[:, 0, 0] * L[:, 1, 1]
+    return np.exp(-0.5 * np.einsum("qki,qki->qk", z, z)) / (2.0 * np.pi * det)[None]
+
+
+class GaussianMixture(Density):
+    """weights (K,), means (K, 2), covs (K, 2, 2); `sigma` (scalar or (K,)) gives sigma^2 I."""
+
+    def __init__(self, weights, means, covs=None, sigma=None):
+        self.means = np.asarray(means, dtype=float).reshape(-1, 2)
+        K = len(self.means)
+        self.weights = np.broadcast_to(np.asarray(weights, dtype=float), (K,)).copy()
+        if covs is None:
+            if sigma is None:
+                raise ValueError("GaussianMixture needs covs or sigma")
+            s = np.broadcast_to(np.asarray(sigma, dtype=float), (K,))
+            if np.any(~(s > 0)):
+                raise ValueError("sigma must be positive")
+            covs = (s ** 2)[:, None, None] * np.eye(2)[None]
+        self.covs = np.asarray(covs, dtype=float).reshape(K, 2, 2)
+        if not np.allclose(self.covs, np.swapaxes(self.covs, 1, 2), rtol=1e-12, atol=0):
+            raise ValueError("covariance must be symmetric")
+        ev = np.linalg.eigvalsh(self.covs) if K else np.ones((0, 2))
+        if np.any(~(ev > 0)):
+            raise ValueError("covariance must be positive definite")
+
+    def __call__(self, q):
+        return gaussian_pdf(q, self.means, self.covs) @ self.weights
+
+    def component_moments(self, cells, second=False):
+        return gaussian_component_moments(cells, self.means, self.covs, second=second)
+
+    def moments(self, cells):
+        M, L, S = gaussian_component_moments(cells, self.means, self.covs, second=True)
+        w = self.weights
+        return Moments(M @ w, np.einsum("nki,k->ni", L, w), np.einsum("nkij,k->nij", S, w))
+
+    def scaled(self, c):
+        return GaussianMixture(self.weights * c, self.means, self.covs)
+
+    def __repr__(self):
+        return f"GaussianMixture(K={len(self.weights)})"

@@ -1,0 +1,136 @@
+"""The region Q: a shapely polygon (possibly non-convex, with holes) and exact distances to it."""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+
+_NOTCH = [(0, 0), (10, 0), (10, 10), (6.67, 10), (6.67, 5), (3.33, 5), (3.33, 10), (0, 10)]
+PRESETS = ("square", "notch", "L-obstacle")
+
+
+def _preset_polygon(name):
+    square = Polygon([(0, 0), (10, 0), (10, 10), (0, 10)])
+    if name == "square":
+        return square
+    if name == "notch":
+        return Polygon(_NOTCH)
+    if name == "L-obstacle":
+        # the thesis' code uses 3.33, not 10/3
+        cut = shapely.union(shapely.box(0, 3.33, 3.33, 5), shapely.box(0, 5, 2.5, 10))
+        return shapely.difference(square, cut)
+    raise ValueError(f"unknown region preset {name!r}; expected one of {', '.join(PRESETS)}")
+
+
+def _ring(coords, what):
+    try:
+        arr = np.asarray(coords, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what}: expected a list of [x, y] vertices") from None
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ValueError(f"{what}: expected a list of [x, y] vertices")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{what}: vertices must be finite numbers")
+    if len(arr) > 1 and np.array_equal(arr[0], arr[-1]):
+        arr = arr[:-1]
+    if len(np.unique(arr, axis=0)) < 3:
+        raise ValueError(f"{what}: needs at least 3 distinct vertices, got {len(np.unique(arr, axis=0))}")
+    return arr
+
+
+def _segments(polygon):
+    """(B, 4) boundary segments of an oriented polygon; the region's interior is on their left."""
+    rings = [polygon.exterior, *polygon.interiors]
+    segs = []
+    for ring in rings:
+        c = np.asarray(ring.coords)
+        segs.append(np.hstack([c[:-1], c[1:]]))
+    segs = np.vstack(segs)
+    keep = np.hypot(segs[:, 2] - segs[:, 0], segs[:, 3] - segs[:, 1]) > 0
+    return np.ascontiguousarray(segs[keep])
+
+
+def point_segment_distance(points, segs, chunk=4096):
+    """min over segments of the Euclidean distance, (k,) for points (k, 2) and segs (B, 4)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    a = segs[:, :2]
+    d = segs[:, 2:] - a
+    dd = np.einsum("ij,ij->i", d, d)
+    out = np.empty(len(points))
+    step = max(1, chunk * 16 // max(len(segs), 1))
+    for s in range(0, len(points), step):
+        p = points[s:s + step, None, :] - a[None]
+        t = np.clip(np.einsum("kij,ij->ki", p, d) / dd, 0.0, 1.0)
+        r = p - t[..., None] * d
+        out[s:s + step] = np.sqrt(np.min(np.einsum("kij,kij->ki", r, r), axis=1))
+    return out
+
+
+class Region:
+    """A polygonal region Q (shapely Polygon, valid, exterior CCW, holes CW)."""
+
+    def __init__(self, polygon, name=None):
+        polygon = shapely.orient_polygons(polygon, exterior_cw=False)
+        self.polygon = polygon
+        self.name = name
+        shapely.prepare(self.polygon)
+        self.segments = _segments(polygon)       # (B, 4), interior on the left
+        self.bounds = tuple(float(v) for v in polygon.bounds)
+        xmin, ymin, xmax, ymax = self.bounds
+        self.diameter = float(np.hypot(xmax - xmin, ymax - ymin))
+        self.area = float(polygon.area)
+        self.boundary = polygon.boundary
+        self.is_convex = len(polygon.interiors) == 0 and \
+            polygon.convex_hull.area - polygon.area <= 1e-12 * polygon.area
+        if self.is_convex:
+            a = self.segments[:, :2]
+            d = self.segments[:, 2:] - a
+            nrm = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.hypot(d[:, 0], d[:, 1])[:, None]
+            self._halfplanes = (nrm, np.einsum("ij,ij->i", nrm, a))   # inside: n.x >= c
+
+    # ---- construction ---------------------------------------------------------------------
+    @classmethod
+    def from_preset(cls, name):
+        return cls(_preset_polygon(name), name=name)
+
+    @classmethod
+    def from_vertices(cls, exterior, holes=()):
+        shell = _ring(exterior, "exterior")
+        rings = [_ring(h, f"holes[{i}]") for i, h in enumerate(holes or ())]
+        poly = Polygon(shell, rings)
+        if not poly.is_valid:
+            reason = shapely.is_valid_reason(poly)
+            raise ValueError(f"invalid polygon: {reason.replace('[', ' at (').replace(']', ')')}")
+        if poly.area <= 1e-12 * max(1.0, poly.length) ** 2:
+            raise ValueError("invalid polygon: zero area")
+        return cls(poly)
+
+    def __repr__(self):
+        return f"Region({self.name or 'polygon'}, bounds={self.bounds})"
+
+    # ---- queries --------------------------------------------------------------------------
+    def contains(self, points):
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        if self.is_convex:
+            nrm, c = self._halfplanes
+            tol = 1e-12 * self.diameter
+            return np.all(p @ nrm.T >= c - tol, axis=1)
+        return shapely.intersects_xy(self.polygon, p[:, 0], p[:, 1])
+
+    def contains_strict(self, points):
+        """Interior only (boundary excluded)."""
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        return shapely.contains_xy(self.polygon, p[:, 0], p[:, 1])
+
+    def distance_outside(self, points):
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        out = np.zeros(len(p))
+        outside = ~self.contains(p)
+        if outside.any():
+            out[outside] = point_segment_distance(p[outside], self.segments)
+        return out
+
+    def boundary_distance(self, points):
+        """D(q): exact Euclidean distance to the boundary of Q (exterior and holes)."""
+        return point_segment_distance(points, self.segments)

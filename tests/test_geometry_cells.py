@@ -1,0 +1,95 @@
+import numpy as np
+import pytest
+
+from orchestrator.geometry.cells import voronoi_cells
+from orchestrator.geometry.region import Region
+
+HOLED = Region.from_vertices([[0, 0], [10, 0], [10, 10], [0, 10]], [[[4, 4], [6, 4], [6, 6], [4, 6]]])
+REGIONS = [Region.from_preset("square"), Region.from_preset("notch"), Region.from_preset("L-obstacle"), HOLED]
+
+
+def areas(c):
+    e = c.edges
+    return 0.5 * np.bincount(c.owner, e[:, 0] * e[:, 3] - e[:, 2] * e[:, 1], minlength=c.n)
+
+
+@pytest.mark.parametrize("region", REGIONS, ids=lambda r: r.name or "holed")
+@pytest.mark.parametrize("n", [1, 2, 3, 15, 200])
+def test_cells_partition_region(region, n):
+    rng = np.random.default_rng(n)
+    p = rng.uniform(-1, 11, (n, 2))
+    c = voronoi_cells(p, region)
+    a = areas(c)
+    assert a.sum() == pytest.approx(region.area, rel=1e-13)
+    assert np.all(a >= -1e-12)
+    geo = np.array([g.area for g in c.geometries()])
+    np.testing.assert_allclose(a, geo, atol=1e-11)
+
+
+def test_edges_closed_loops():
+    rng = np.random.default_rng(5)
+    p = rng.uniform(0, 10, (30, 2))
+    c = voronoi_cells(p, Region.from_preset("L-obstacle"))
+    for i in range(c.n):
+        e = c.edges[c.owner == i]
+        if len(e) == 0:
+            continue
+        # every start point has a matching end point (loops close)
+        d = np.linalg.norm(e[:, None, :2] - e[None, :, 2:], axis=2).min(axis=1)
+        assert d.max() < 1e-9
+
+
+def test_known_configuration_neighbours():
+    # 2 x 2 grid in the square: 4 quadrant cells, diagonal pairs touch only in a point
+    p = np.array([[2.5, 2.5], [7.5, 2.5], [2.5, 7.5], [7.5, 7.5]])
+    c = voronoi_cells(p, Region.from_preset("square"))
+    assert c.neighbours.tolist() == [[0, 1], [0, 2], [1, 3], [2, 3]]
+    np.testing.assert_allclose(areas(c), 25.0, rtol=1e-14)
+    # orientation: interior on the left of every edge -> generator on the left
+    own = p[c.owner]
+    cross = (c.edges[:, 2] - c.edges[:, 0]) * (own[:, 1] - c.edges[:, 1]) \
+        - (c.edges[:, 3] - c.edges[:, 1]) * (own[:, 0] - c.edges[:, 0])
+    assert np.all(cross > 0)
+
+
+def test_collinear_and_small_n():
+    sq = Region.from_preset("square")
+    p = np.array([[1.0, 5.0], [3.0, 5.0], [6.0, 5.0], [9.0, 5.0]])
+    c = voronoi_cells(p, sq)
+    np.testing.assert_allclose(areas(c), [20, 25, 30, 25], rtol=1e-13)
+    assert c.neighbours.tolist() == [[0, 1], [1, 2], [2, 3]]
+    c1 = voronoi_cells(np.array([[3.0, 3.0]]), sq)
+    np.testing.assert_allclose(areas(c1), [100.0])
+    c2 = voronoi_cells(np.array([[0.0, 0.0], [10.0, 10.0]]), sq)
+    np.testing.assert_allclose(areas(c2), [50.0, 50.0])
+    c0 = voronoi_cells(np.zeros((0, 2)), sq)
+    assert c0.n == 0 and len(c0.edges) == 0
+
+
+def test_duplicates_lowest_index_owns():
+    sq = Region.from_preset("square")
+    p = np.array([[2.0, 2.0], [8.0, 8.0], [2.0, 2.0]])
+    c = voronoi_cells(p, sq)
+    np.testing.assert_allclose(areas(c), [50, 50, 0], atol=1e-12)
+    assert c.neighbours.tolist() == [[0, 1]]
+
+
+def test_points_outside_region():
+    lob = Region.from_preset("L-obstacle")
+    p = np.array([[1.0, 7.0], [6.0, 6.0], [5.0, 2.0], [-20.0, 5.0]])  # 0 in the obstacle, 3 far out
+    c = voronoi_cells(p, lob)
+    a = areas(c)
+    assert a.sum() == pytest.approx(lob.area)
+    assert a[3] == 0 and a[0] > 0
+
+
+def test_boundary_points():
+    # points on the boundary and on corners (the "unit square" start of the thesis)
+    p = np.array([[0.1 * (i % 4), 0.1 * np.floor(i / np.sqrt(15))] for i in range(1, 16)])
+    c = voronoi_cells(p, Region.from_preset("square"))
+    assert areas(c).sum() == pytest.approx(100.0, rel=1e-13)
+
+
+def test_invalid_points():
+    with pytest.raises(ValueError):
+        voronoi_cells(np.array([[np.nan, 1.0]]), Region.from_preset("square"))

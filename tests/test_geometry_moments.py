@@ -1,0 +1,119 @@
+import numpy as np
+import pytest
+from scipy.special import erf, ndtr
+
+from orchestrator.density import GaussianMixture, QuadratureDensity, Uniform, region_cells
+from orchestrator.geometry import quadrature
+from orchestrator.geometry.cells import voronoi_cells
+from orchestrator.geometry.moments import _tdiff, gaussian_component_moments, polygon_moments
+from orchestrator.geometry.region import Region
+
+
+def rect(x0, y0, x1, y1):
+    return Region.from_vertices([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+
+
+def gauss_rect(mu, s, x0, x1, y0, y1):
+    """mass, first moment of N(mu, s^2 I) over a rectangle: erf products."""
+    def one(m, a, b):
+        za, zb = (a - m) / s, (b - m) / s
+        P = ndtr(-za) - ndtr(-zb) if za > 0 else ndtr(zb) - ndtr(za)
+        E = m * P + s * (np.exp(-za ** 2 / 2) - np.exp(-zb ** 2 / 2)) / np.sqrt(2 * np.pi)
+        return P, E
+    px, ex = one(mu[0], x0, x1)
+    py, ey = one(mu[1], y0, y1)
+    return px * py, np.array([ex * py, px * ey])
+
+
+def test_uniform_rectangle_closed_form():
+    r = rect(1, 2, 4, 7)
+    m = polygon_moments(region_cells(r))
+    assert m.mass[0] == pytest.approx(15.0, rel=1e-15)
+    np.testing.assert_allclose(m.centroid[0], [2.5, 4.5], rtol=1e-15)
+    # second moments about origin: int x^2 = (4^3-1)/3 * 5
+    np.testing.assert_allclose(m.second[0], [[(64 - 1) / 3 * 5, 15 * 2.5 * 4.5],
+                                             [15 * 2.5 * 4.5, (343 - 8) / 3 * 3]], rtol=1e-14)
+
+
+def test_uniform_triangle_closed_form():
+    r = Region.from_vertices([[1, 1], [5, 2], [2, 6]])
+    m = polygon_moments(region_cells(r))
+    assert m.mass[0] == pytest.approx(0.5 * abs(4 * 5 - 1 * 1), rel=1e-15)
+    np.testing.assert_allclose(m.centroid[0], [8 / 3, 3.0], rtol=1e-15)
+
+
+@pytest.mark.parametrize("mu, s", [((3, 4), 1.0), ((-2, 5), 0.7), ((5, 5), 3.0), ((12, -3), 1.0)])
+def test_gaussian_rectangle_erf_products(mu, s):
+    r = rect(0, 0, 10, 10)
+    M, L, S = gaussian_component_moments(region_cells(r), np.array([mu]), s * s * np.eye(2)[None])
+    m_ref, l_ref = gauss_rect(mu, s, 0, 10, 0, 10)
+    assert M[0, 0] == pytest.approx(m_ref, rel=1e-12)
+    np.testing.assert_allclose(L[0, 0] / M[0, 0], l_ref / m_ref, rtol=0, atol=1e-11)
+
+
+def test_gaussian_far_tail_rectangle_relative_accuracy():
+    # cells 7 sigma from the mean (mass ~1e-12): the centroid must still be accurate
+    for x0, y0, x1, y1 in [(7, 0, 8, 1), (7, -1, 9, 2), (4.5, 4.5, 5.5, 6), (0, 7, 1, 7.5)]:
+        r = rect(x0, y0, x1, y1)
+        M, L, _ = gaussian_component_moments(region_cells(r), np.zeros((1, 2)), np.eye(2)[None])
+        m_ref, l_ref = gauss_rect((0, 0), 1.0, x0, x1, y0, y1)
+        assert M[0, 0] == pytest.approx(m_ref, rel=1e-9, abs=0)
+        np.testing.assert_allclose(L[0, 0] / M[0, 0], l_ref / m_ref, rtol=0, atol=1e-9)
+
+
+def test_tdiff_matches_direct_owens_t():
+    from scipy.special import owens_t
+    rng = np.random.default_rng(1)
+    h = rng.uniform(1e-3, 4, 2000)
+    sa = rng.uniform(-6, 6, 2000)
+    sb = sa + rng.uniform(0, 4, 2000)
+    np.testing.assert_allclose(_tdiff(h, sa, sb), owens_t(h, sb / h) - owens_t(h, sa / h), atol=1e-16)
+
+
+@pytest.mark.parametrize("name", ["square", "notch", "L-obstacle"])
+def test_gaussian_full_cov_cells_against_quadrature(name):
+    region = Region.from_preset(name)
+    rng = np.random.default_rng(2)
+    p = rng.uniform(0, 10, (12, 2))
+    cells = voronoi_cells(p, region)
+    G = GaussianMixture([1.0, 2.0], [[3, 4], [7, 6]], covs=[[[1, 0.3], [0.3, 0.5]], [[2, -0.4], [-0.4, 1]]])
+    m = G.moments(cells)
+    q = quadrature.integrate(G, cells, order=24, refine=2)
+    np.testing.assert_allclose(m.mass, q.mass, atol=1e-13)
+    np.testing.assert_allclose(m.first, q.first, atol=1e-12)
+    np.testing.assert_allclose(m.second, q.second, atol=1e-11)
+    ok = q.mass > 1e-9
+    err = np.abs(m.centroid[ok] - q.centroid[ok]).max()
+    assert err < 1e-9 * region.diameter
+
+
+def test_gaussian_edge_through_mean_and_mean_on_vertex():
+    r = rect(0, 0, 10, 10)
+    for mu in ([0.0, 0.0], [0.0, 5.0], [5.0, 5.0]):
+        M, L, _ = gaussian_component_moments(region_cells(r), np.array([mu]), np.eye(2)[None])
+        m_ref, l_ref = gauss_rect(mu, 1.0, 0, 10, 0, 10)
+        assert M[0, 0] == pytest.approx(m_ref, rel=1e-13)
+        np.testing.assert_allclose(L[0, 0], l_ref, atol=1e-13)
+
+
+def test_monte_carlo_loose_bound():
+    region = Region.from_preset("L-obstacle")
+    rng = np.random.default_rng(3)
+    cells = voronoi_cells(rng.uniform(0, 10, (5, 2)), region)
+    G = GaussianMixture([1.0], [[6, 6]], covs=[[[4, 1], [1, 3]]])
+    m = G.moments(cells)
+    x = rng.multivariate_normal([6, 6], [[4, 1], [1, 3]], 400000)
+    inside = region.contains(x)
+    geoms = cells.geometries()
+    import shapely
+    pts = shapely.points(x[inside])
+    for i, g in enumerate(geoms):
+        frac = shapely.contains(g, pts).sum() / len(x)
+        assert abs(frac - m.mass[i]) < 4e-3
+
+
+def test_quadrature_density_matches_exact_polynomial():
+    rng = np.random.default_rng(4)
+    cells = voronoi_cells(rng.uniform(0, 10, (10, 2)), Region.from_preset("notch"))
+    poly = QuadratureDensity(lambda q: 1.0 + 0.0 * q[:, 0], order=4)
+    np.testing.assert_allclose(poly.moments(cells).second, Uniform().moments(cells).second, atol=1e-11)
