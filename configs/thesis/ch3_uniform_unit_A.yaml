@@ -1,0 +1,35 @@
+# Thesis section 3.4.2.1, Experiment 2 setting A: uniform density, unit-square start,
+# unicycles on the 5 start points nearest the region boundary (points [1, 2, 3, 4, 8]; boundary
+# distance 0, ties broken by index); the other points in index order go to singles, then doubles.
+# Thesis (grid Lloyd, H_centroid): 7.7648 -> 0.57366.
+# Unit-square start (SPEC section 7): point i = (0.1 (i mod 4), 0.1 floor(i / sqrt 15)), i = 1..15.
+name: ch3_uniform_unit_A
+region: {preset: square}       # Q = [0, 10]^2
+density:
+  kind: uniform               # eq. (3.15): phi = 1 / area(Q)
+  normalise: true
+agents:                       # agents 1-5 single, 6-10 double, 11-15 unicycle (section 3.4); gains Table 3.1
+  - kind: single_integrator
+    positions: [[0.1, 0.1], [0.2, 0.1], [0.3, 0.1], [0.1, 0.2], [0.2, 0.2]]
+    gains: {k: 6}
+  - kind: double_integrator
+    positions: [[0.3, 0.2], [0, 0.3], [0.1, 0.3], [0.2, 0.3], [0.3, 0.3]]
+    gains: {k1: 3, k2: 2}
+  - kind: unicycle
+    positions: [[0.1, 0], [0.2, 0], [0.3, 0], [0, 0.1], [0, 0.2]]
+    headings: [0, 0, 0, 0, 0]
+    controller: polar         # eq. (3.7); the thesis found it better than projection (section 3.5)
+    gains: {k3: 1, gamma: 3, h: 1, omega_max: 3.141592653589793}
+timing:
+  comm_step: 0.05
+  outer_period: 0.05          # short outer period: the continuous-time law of the stability proof
+  solver_step: 0.01
+  stop_time: 120
+  tolerance: 1.0e-3           # converged: every agent within this of its centroid ...
+  rest_tolerance: 1.0e-3      # ... and slower than this
+control:
+  # The thesis' Simulink double integrator used M = 1 (SPEC section 3); `--set control.mass_input=cell`
+  # gives the mass-weighted law of the stability proof (much slower in low-density cells).
+  mass_input: one
+  integration: exact
+  move: dynamics
