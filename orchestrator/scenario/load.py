@@ -4,6 +4,7 @@ Every bad input raises ScenarioError(file, field, message) before anything runs;
 as one line and exits 2. Field paths use the `--set` syntax: `agents.0.count`, `timing.comm_step`.
 """
 
+import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -151,6 +152,13 @@ def _check_timing(t, err, warnings):
                         f"the FMUs end each communication step with a shorter solver step")
 
 
+def _reason(geom):
+    """shapely's 'Self-intersection[5 5]' -> 'self-intersection at (5, 5)'."""
+    text = shapely.is_valid_reason(geom)
+    text = re.sub(r"\[(\S+) (\S+)\]", r" at (\1, \2)", text)
+    return text[:1].lower() + text[1:]
+
+
 def region_polygon(spec, err):
     """The shapely polygon of the region section (validated), and the arguments for Region."""
     preset, exterior = spec["preset"], spec["exterior"]
@@ -177,16 +185,16 @@ def region_polygon(spec, err):
         holes.append(hole)
     shell = shapely.Polygon(exterior)
     if not shell.is_valid:
-        err("region.exterior", f"polygon is not simple: {shapely.is_valid_reason(shell)}")
+        err("region.exterior", f"polygon is not simple: {_reason(shell)}")
     if shell.area <= 0:
         err("region.exterior", "polygon has zero area")
     for i, hole in enumerate(holes):
         ring = shapely.Polygon(hole)
         if not ring.is_valid or ring.area <= 0:
-            err(f"region.holes.{i}", f"hole is not a simple polygon: {shapely.is_valid_reason(ring)}")
+            err(f"region.holes.{i}", f"hole is not a simple polygon: {_reason(ring)}")
     poly = shapely.Polygon(exterior, holes)
     if not poly.is_valid:
-        err("region.holes", f"holes do not fit inside the exterior: {shapely.is_valid_reason(poly)}")
+        err("region.holes", f"holes do not fit inside the exterior: {_reason(poly)}")
     return poly
 
 

@@ -1,0 +1,1 @@
+"""Reproduction of the thesis' reported numbers (SPEC section 7)."""
