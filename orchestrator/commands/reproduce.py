@@ -72,6 +72,9 @@ def main(args):
             row["exact_initial"], row["exact_final"], summary = exact_costs(path)
             row["exact_status"] = summary.get("status")
             row["exact_wall_time_s"] = summary.get("wall_time_s")
+            if summary.get("status") not in ("converged", "completed"):
+                print(f"hetcov: {row['scenario']}: {summary.get('status')}: {summary.get('reason')}",
+                      file=sys.stderr)
     print(format_table(rows))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)

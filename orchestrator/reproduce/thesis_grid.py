@@ -30,6 +30,7 @@ uniform random initial cost is the tie handling above (the thesis' value lies be
 readings).
 """
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -106,16 +107,22 @@ def partition(points, nodes, masses):
     """Nearest-agent labelling of the nodes and each cell's mass, centroid and the two costs."""
     points = np.asarray(points, float)
     n = len(points)
-    d2 = (nodes[:, None, 0] - points[None, :, 0]) ** 2 + (nodes[:, None, 1] - points[None, :, 1]) ** 2
+    d2 = np.subtract.outer(nodes[:, 0], points[:, 0])
+    d2 *= d2
+    dy = np.subtract.outer(nodes[:, 1], points[:, 1])
+    dy *= dy
+    d2 += dy
     labels = d2.argmin(axis=1)
     mass = np.bincount(labels, masses, n)
     first = np.column_stack([np.bincount(labels, masses * nodes[:, 0], n),
                              np.bincount(labels, masses * nodes[:, 1], n)])
     with np.errstate(invalid="ignore", divide="ignore"):
         centroid = np.where(mass[:, None] > 0, first / mass[:, None], np.nan)
-    H = 0.5 * float(np.dot(d2[np.arange(len(nodes)), labels], masses))
-    c = np.where(np.isfinite(centroid), centroid, points)[labels]
-    H_centroid = 0.5 * float(np.dot(((nodes - c) ** 2).sum(axis=1), masses))
+    H = 0.5 * float(np.dot(np.take_along_axis(d2, labels[:, None], 1)[:, 0], masses))
+    # sum m |q - C|^2 = sum m |q - p|^2 - M |p - C|^2 per cell (parallel axis about the centroid)
+    c = np.where(np.isfinite(centroid), centroid, points)
+    shift = np.einsum("ij,ij->i", points - c, points - c)
+    H_centroid = H - 0.5 * float(np.dot(mass, shift))
     return GridPartition(labels, mass, centroid, H, H_centroid)
 
 
@@ -150,12 +157,17 @@ def lloyd(points, nodes, masses, max_iterations=1000):
     return LloydResult(np.array(costs), np.array(positions), len(costs), False)
 
 
-def run_case(case):
-    """One thesis case by the script's conventions -> LloydResult."""
-    case = case if isinstance(case, ThesisCase) else next(c for c in CASES if c.name == case)
+@functools.lru_cache(maxsize=None)
+def _run_case(name):
+    case = next(c for c in CASES if c.name == name)
     nodes = grid_nodes()
     start = random_start() if case.start == "random" else unit_square_start()
     return lloyd(start, nodes, thesis_masses(case.density, nodes))
+
+
+def run_case(case):
+    """One thesis case by the script's conventions -> LloydResult."""
+    return _run_case(case.name if isinstance(case, ThesisCase) else case)   # cached: pure and fixed
 
 
 class GridController(OuterController):

@@ -1,0 +1,105 @@
+"""SPEC section 7: the grid Lloyd reproduces the thesis' numbers; the thesis-grid controller and the
+reproduce command agree with it."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orchestrator.reproduce import thesis_grid as tg
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("case", tg.CASES, ids=[c.name for c in tg.CASES])
+def test_thesis_numbers(case):
+    r = tg.run_case(case)
+    assert r.converged
+    assert abs(r.initial - case.initial) <= 0.01 * case.initial
+    assert abs(r.final - case.final) <= 0.005 * case.final
+    assert np.all(np.diff(r.costs) <= 1e-12)          # Lloyd never raises the centroid cost
+
+
+def test_conventions():
+    nodes = tg.grid_nodes()
+    assert nodes.shape == (10201, 2) and nodes.min() == 0 and np.isclose(nodes.max(), 10)
+    u = tg.unit_square_start()
+    assert u[0].tolist() == [0.1, 0.0] and np.allclose(u[3], [0.0, 0.1]) and np.allclose(u[14], [0.3, 0.3])
+    big = tg.BASIS_CENTERS[tg.BASIS_A == 1000]
+    assert np.allclose(big, [[10 / 6, 10 / 6], [50 / 6, 50 / 6]]) and (tg.BASIS_A == 0.1).sum() == 7
+    for kind in ("uniform", "bimodal"):
+        assert tg.thesis_masses(kind, nodes).sum() == pytest.approx(1.0, abs=1e-12)
+
+
+def test_partition_against_naive_loop():
+    rng = np.random.default_rng(3)
+    nodes = tg.grid_nodes((0, 0, 2, 1), 0.1)
+    masses = rng.uniform(0.5, 1.5, len(nodes))
+    masses /= masses.sum()
+    points = rng.uniform((0, 0), (2, 1), (4, 2))
+    part = tg.partition(points, nodes, masses)
+    mass, first, H = np.zeros(4), np.zeros((4, 2)), 0.0
+    owner = []
+    for q, m in zip(nodes, masses):
+        i = min(range(4), key=lambda j: (q - points[j]) @ (q - points[j]))
+        owner.append(i)
+        mass[i] += m
+        first[i] += m * q
+        H += 0.5 * m * (q - points[i]) @ (q - points[i])
+    cent = first / mass[:, None]
+    Hc = sum(0.5 * m * (q - cent[i]) @ (q - cent[i]) for q, m, i in zip(nodes, masses, owner))
+    assert part.labels.tolist() == owner
+    assert np.allclose(part.mass, mass) and np.allclose(part.centroid, cent)
+    assert part.H == pytest.approx(H, rel=1e-12) and part.H_centroid == pytest.approx(Hc, rel=1e-12)
+    assert part.H_centroid <= part.H
+
+
+def test_two_agents_closed_form():
+    # uniform grid on [0,10]^2, agents symmetric about x = 5; ties at x = 5 go to agent 0
+    nodes = tg.grid_nodes()
+    masses = np.full(len(nodes), 1 / len(nodes))
+    part = tg.partition([[2.5, 5.0], [7.5, 5.0]], nodes, masses)
+    assert part.mass[0] == pytest.approx(51 / 101) and part.mass[1] == pytest.approx(50 / 101)
+    assert part.centroid[0] == pytest.approx([2.5, 5.0]) and part.centroid[1] == pytest.approx([7.55, 5.0])
+
+
+@pytest.mark.slow
+def test_grid_controller_through_master_matches_thesis_grid():
+    master = pytest.importorskip("orchestrator.cosim.master")
+    pytest.importorskip("orchestrator.geometry.region")
+    pytest.importorskip("orchestrator.density")
+    from orchestrator.scenario import load_scenario
+    for case in (tg.CASES[0], tg.CASES[3]):
+        s = load_scenario(ROOT / "configs" / "thesis" / f"{case.scenario}.yaml",
+                          ["control.integration=thesis-grid", "control.move=jump", "timing.stop_time=20"])
+        summary = master.run(s, out_dir=None, progress=False)
+        ref = tg.run_case(case)
+        assert summary["status"] == "converged"
+        assert summary["cost_centroid_initial"] == pytest.approx(ref.initial, rel=1e-9)
+        assert summary["cost_centroid_final"] == pytest.approx(ref.final, rel=1e-9)
+
+
+def test_reproduce_cli_json(tmp_path, capsys):
+    from orchestrator.cli import main
+    out = tmp_path / "r.json"
+    assert main(["reproduce", "--no-exact", "--json", str(out)]) == 0
+    stdout = capsys.readouterr().out
+    rows = json.loads(out.read_text())
+    assert [r["case"] for r in rows] == [c.name for c in tg.CASES]
+    keys = {"case", "thesis_initial", "thesis_final", "grid_initial", "grid_final", "exact_initial", "exact_final"}
+    for r, c in zip(rows, tg.CASES):
+        assert keys <= set(r)
+        assert r["thesis_final"] == c.final and abs(r["grid_final"] - c.final) <= 0.005 * c.final
+        assert r["exact_final"] is None
+        assert c.name in stdout
+
+
+@pytest.mark.slow
+def test_exact_cosimulation_beats_thesis():
+    pytest.importorskip("orchestrator.fmu_build")
+    from orchestrator.commands.reproduce import exact_costs
+    for case in (tg.CASES[0], tg.CASES[2]):
+        initial, final, summary = exact_costs(ROOT / "configs" / "thesis" / f"{case.scenario}.yaml")
+        assert summary["status"] == "converged", summary["reason"]
+        assert final < case.final
