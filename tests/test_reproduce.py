@@ -103,3 +103,23 @@ def test_exact_cosimulation_beats_thesis():
         initial, final, summary = exact_costs(ROOT / "configs" / "thesis" / f"{case.scenario}.yaml")
         assert summary["status"] == "converged", summary["reason"]
         assert final < case.final
+
+
+def test_grid_controller_region_nodes_and_lost_agents():
+    region_mod = pytest.importorskip("orchestrator.geometry.region")
+    density_mod = pytest.importorskip("orchestrator.density")
+    region = region_mod.Region.from_preset("notch")
+    density = density_mod.make_density({"kind": "uniform", "normalise": True}, region)
+    ctl = tg.GridController(region, density, spacing=0.1)
+    assert np.asarray(region.contains(ctl.nodes)).all()
+    # the notch removes (3.33, 6.67) x (5, 10]: 33 columns x 50 rows of the 101 x 101 nodes
+    assert len(ctl.nodes) == 10201 - 33 * 50 and ctl.masses.sum() == pytest.approx(1.0)
+    poses = np.zeros((4, 5))
+    poses[:, :2] = [[1, 1], [9, 9], [5, 2], [1, 9]]
+    alive = np.array([True, True, False, True])
+    d = ctl.step(0.0, poses, alive)
+    ref = tg.partition(poses[alive, :2], ctl.nodes, ctl.masses)
+    assert np.allclose(d.centroids[alive], ref.centroid) and np.isnan(d.centroids[2]).all()
+    assert d.masses[2] == 0 and d.masses.sum() == pytest.approx(1.0)
+    assert np.allclose(d.setpoints[2], [5, 2]) and d.H == pytest.approx(ref.H)
+    assert d.H_centroid < d.H and d.cells is None

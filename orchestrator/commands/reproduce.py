@@ -46,18 +46,19 @@ def _pct(v, ref):
 
 
 def format_table(rows):
-    lines = [f"{'case':<16}{'thesis':>20}  {'grid reproduction (SPEC 7)':>36}  {'exact co-simulation':>30}",
-             f"{'':<16}{'initial':>10}{'final':>10}  {'initial':>9}{'d':>8}{'final':>10}{'d':>9}"
-             f"  {'initial':>10}{'final':>10}{'d':>10}"]
+    head = (f"{'':<16}{'thesis':^20}  {'grid reproduction (SPEC 7)':^36}  {'exact co-simulation':^30}\n"
+            f"{'case':<16}{'initial':>10}{'final':>10}  {'initial':>10}{'d':>8}{'final':>10}{'d':>8}"
+            f"  {'initial':>10}{'final':>10}{'d':>10}")
+    lines = [head]
     for r in rows:
+        exact_d = _pct(r["exact_final"], r["thesis_final"]) if r["exact_final"] is not None else ""
         lines.append(f"{r['case']:<16}{_f(r['thesis_initial'], 10)}{_f(r['thesis_final'], 10)}  "
-                     f"{_f(r['grid_initial'])}{_pct(r['grid_initial'], r['thesis_initial'])}"
-                     f"{_f(r['grid_final'], 10)}{_pct(r['grid_final'], r['thesis_final'])} "
-                     f"  {_f(r['exact_initial'], 10)}{_f(r['exact_final'], 10)}"
-                     f"{_pct(r['exact_final'], r['thesis_final']) if r['exact_final'] is not None else '':>10}")
-    lines.append("costs are H_centroid (SPEC section 2); d = difference to the thesis; exact = our continuous "
-                 "cells with the agents' FMU dynamics")
-    return "\n".join(lines)
+                     f"{_f(r['grid_initial'], 10)}{_pct(r['grid_initial'], r['thesis_initial'])}"
+                     f"{_f(r['grid_final'], 10)}{_pct(r['grid_final'], r['thesis_final'])}"
+                     f"  {_f(r['exact_initial'], 10)}{_f(r['exact_final'], 10)}{exact_d:>10}")
+    lines.append("costs are H_centroid (SPEC section 2); d = relative difference to the thesis; exact = "
+                 "continuous cells, agents as FMUs")
+    return "\n".join(line.rstrip() for line in lines)
 
 
 def main(args):
