@@ -272,3 +272,18 @@ def test_feature_sections_defaults(tmp_path):
     assert exc.field == "nonconvex.heuristic.clock"
     exc = error(tmp_path, with_(transport={"timeout": 0}))
     assert exc.field == "transport.timeout"
+
+
+def test_coincident_starts(tmp_path):
+    data = with_()
+    data["agents"][1]["positions"] = [[2, 2]]
+    exc = error(tmp_path, data)
+    assert exc.field == "agents.1.positions.0" and "agents.0.positions.1" in exc.message
+
+
+def test_exponent_without_dot_is_a_number(tmp_path):
+    text = yaml.safe_dump(BASE) + "timing: {tolerance: 1e-3, rest_tolerance: 2E-4}\n"
+    s = load_scenario(write(tmp_path, text))
+    assert s.timing["tolerance"] == 1e-3 and s.timing["rest_tolerance"] == 2e-4
+    s = load_scenario(write(tmp_path, BASE), ["timing.tolerance=5e-3"])
+    assert s.timing["tolerance"] == 5e-3

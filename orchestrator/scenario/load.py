@@ -57,6 +57,15 @@ def _mapping(loader, node, deep=False):
 
 
 _StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping)
+# YAML 1.1 reads `1e-3` (no dot) as a string; researchers write it that way, so read it as a float.
+_StrictLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"))
+
+
+def parse_yaml(text):
+    return yaml.load(text, Loader=_StrictLoader)
 
 
 def _yaml_error(file, exc):
@@ -77,7 +86,7 @@ def read_yaml(path):
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(path, None, f"cannot read: {exc}") from None
     try:
-        data = yaml.load(text, Loader=_StrictLoader)
+        data = parse_yaml(text)
     except yaml.YAMLError as exc:
         raise _yaml_error(path, exc) from None
     if data is None:
@@ -97,7 +106,7 @@ def apply_override(data, text, file):
     if not key or any(not p for p in parts):
         raise ScenarioError(file, f"--set {text}", OVERRIDE_HELP)
     try:
-        value = yaml.safe_load(raw) if raw.strip() else None
+        value = parse_yaml(raw) if raw.strip() else None
     except yaml.YAMLError as exc:
         raise ScenarioError(file, f"--set {key}", f"value is not valid YAML: {raw!r}") from None
     node = data
@@ -317,6 +326,13 @@ def _place(groups, polygon, err):
 
 
 def _check_inside(groups, polygon, err):
+    seen = {}
+    for i, g in enumerate(groups):
+        for j, p in enumerate(g["positions"]):
+            key = (float(p[0]), float(p[1]))
+            if key in seen:
+                err(f"agents.{i}.positions.{j}", f"{list(key)} coincides with {seen[key]}; agents need distinct starts")
+            seen[key] = f"agents.{i}.positions.{j}"
     for i, g in enumerate(groups):
         pts = np.asarray(g["positions"], float)
         dist = shapely.distance(polygon, shapely.points(pts))
