@@ -153,3 +153,10 @@ def test_cli_bad_scenario_one_line_exit_2(tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr
     assert str(bad) in lines[0] and "agents.0.positions" in lines[0] and "Traceback" not in proc.stderr
+
+
+def test_reference_page_is_current():
+    from orchestrator.scenario.schema import reference_page
+    assert (ROOT / "docs" / "scenario.md").read_text() == reference_page(), \
+        "regenerate: python -c 'from orchestrator.scenario.schema import reference_page as r; " \
+        "open(\"docs/scenario.md\", \"w\").write(r())'"

@@ -34,6 +34,7 @@ class Field:
     nullable: bool = False       # an explicit null is allowed
     table: dict | None = None    # nested table for dicts (or for each item of a list of dicts)
     union: tuple = ()            # alternative types, e.g. ("bool", "dict") for `heuristic: true`
+    doc: str = ""
 
 
 def F(type_, default=None, **kw):
@@ -42,119 +43,168 @@ def F(type_, default=None, **kw):
 
 # ---- top level -----------------------------------------------------------------------------------
 REGION = {
-    "preset": F("str", choices=PRESETS),
-    "exterior": F("points"),
-    "holes": F("list", default=[]),
+    "preset": F("str", choices=PRESETS, doc="a named region (SPEC section 6); default square [0,10]^2"),
+    "exterior": F("points", doc="polygon vertices [[x, y], ...] (instead of preset)"),
+    "holes": F("list", default=[], doc="obstacles: a list of vertex lists inside the exterior"),
 }
 
 COMPONENT = {
-    "weight": F("number", 1.0, nonneg=True),
-    "mean": F("point", REQUIRED),
-    "sigma": F("number", positive=True),
-    "cov": F("list"),
+    "weight": F("number", 1.0, nonneg=True, doc="mixture weight"),
+    "mean": F("point", REQUIRED, doc="[x, y]"),
+    "sigma": F("number", positive=True, doc="isotropic standard deviation (or give cov)"),
+    "cov": F("list", doc="full covariance [[a, b], [b, c]], symmetric positive definite"),
 }
 
 DENSITY = {
-    "kind": F("str", "uniform", choices=("uniform", "gaussian_mixture", "basis")),
-    "normalise": F("bool", True),
-    "components": F("list", table=COMPONENT),        # gaussian_mixture
-    "centers": F("points"),                          # basis
-    "sigma": F("number", positive=True),             # basis
-    "weights": F("list"),                            # basis: the true a
-    "constant": F("number", 0.0, nonneg=True),       # basis
+    "kind": F("str", "uniform", choices=("uniform", "gaussian_mixture", "basis"), doc="importance density"),
+    "normalise": F("bool", True, doc="scale so that the integral over the region is 1"),
+    "components": F("list", table=COMPONENT, doc="gaussian_mixture: the components"),
+    "centers": F("points", doc="basis: Gaussian basis centres [[x, y], ...]"),
+    "sigma": F("number", positive=True, doc="basis: common standard deviation"),
+    "weights": F("list", doc="basis: the weights a (one per centre, >= 0)"),
+    "constant": F("number", 0.0, nonneg=True, doc="basis: constant added to K(q)^T a"),
 }
 
 RANDOM_PLACEMENT = {
-    "seed": F("int", 0),
-    "min_spacing": F("number", 0.3, nonneg=True),    # between any two agents
-    "margin": F("number", 0.0, nonneg=True),         # from the region boundary
+    "seed": F("int", 0, doc="random seed (same seed, same starts)"),
+    "min_spacing": F("number", 0.3, nonneg=True, doc="minimum distance between any two agents"),
+    "margin": F("number", 0.0, nonneg=True, doc="minimum distance from the region boundary"),
 }
-PLACEMENT = {"random": F("dict", {}, table=RANDOM_PLACEMENT)}
+PLACEMENT = {"random": F("dict", {}, table=RANDOM_PLACEMENT, doc="uniform rejection sampling in the region")}
 
 AGENT = {
-    "kind": F("str", REQUIRED, choices=KINDS),
-    "count": F("int", positive=True),
-    "positions": F("points"),
-    "placement": F("dict", table=PLACEMENT),
-    "headings": F("list"),
-    "velocities": F("points"),
-    "gains": F("dict", {}),
-    "controller": F("str", choices=tuple(CONTROLLERS)),
-    "fmu": F("str"),
-    "mapping": F("dict"),
+    "kind": F("str", REQUIRED, choices=KINDS, doc="agent kinematics"),
+    "count": F("int", positive=True, doc="number of agents (default: number of positions)"),
+    "positions": F("points", doc="initial positions [[x, y], ...] inside the region"),
+    "placement": F("dict", table=PLACEMENT, doc="instead of positions, e.g. {random: {seed: 1}}; default {random: {}}"),
+    "headings": F("list", doc="initial headings in rad, one per agent (default 0)"),
+    "velocities": F("points", doc="double_integrator: initial velocities [[vx, vy], ...]"),
+    "gains": F("dict", {}, doc="FMU gains of the kind (k; k1, k2; k3, gamma, h, omega_max, v_max), "
+                              "default Table 3.1"),
+    "controller": F("str", choices=tuple(CONTROLLERS), doc="unicycle inner controller (default polar)"),
+    "fmu": F("str", doc="your own FMU (path relative to the scenario file)"),
+    "mapping": F("dict", doc="with fmu: its variable names for the contract variables"),
 }
 
 TIMING = {
-    "comm_step": F("number", 0.05, positive=True),
-    "outer_period": F("number", 0.05, positive=True),
-    "stop_time": F("number", 60.0, positive=True),
-    "solver_step": F("number", 0.01, positive=True),
-    "tolerance": F("number", 1e-3, positive=True),
-    "rest_tolerance": F("number", 1e-3, positive=True),
+    "comm_step": F("number", 0.05, positive=True, doc="communication step of the master (s)"),
+    "outer_period": F("number", 0.05, positive=True, doc="outer-controller period, a multiple of comm_step"),
+    "stop_time": F("number", 60.0, positive=True, doc="end of the run (s)"),
+    "solver_step": F("number", 0.01, positive=True, doc="FMU internal fixed step; should divide comm_step"),
+    "tolerance": F("number", 1e-3, positive=True, doc="converged: every agent this close to its centroid"),
+    "rest_tolerance": F("number", 1e-3, positive=True, doc="... and slower than this"),
 }
 
 CONTROL = {
-    "mass_input": F("str", "cell", choices=("cell", "one")),
-    "integration": F("str", "exact", choices=("exact", "thesis-grid")),
-    "move": F("str", "dynamics", choices=("dynamics", "jump")),
-    "grid_spacing": F("number", 0.1, positive=True),   # thesis-grid node spacing
+    "mass_input": F("str", "cell", choices=("cell", "one"), doc="double integrator mass input: cell mass or 1"),
+    "integration": F("str", "exact", choices=("exact", "thesis-grid"), doc="cell integrals: exact or the "
+                     "thesis' node grid"),
+    "move": F("str", "dynamics", choices=("dynamics", "jump"), doc="agents follow their FMU dynamics or "
+              "jump to the setpoint (discrete Lloyd)"),
+    "grid_spacing": F("number", 0.1, positive=True, doc="thesis-grid node spacing"),
 }
 
 # ---- feature sections (semantics owned by their modules) ----------------------------------------
 WEIGHTING = {
-    "kind": F("str", "constant", choices=("constant", "exponential")),
-    "until": F("number", nullable=True, nonneg=True),   # constant: w = 1 up to this time (null: always)
-    "rate": F("number", 1.0, positive=True),            # exponential: w = exp(-rate t)
+    "kind": F("str", "constant", choices=("constant", "exponential"), doc="data weighting w(t)"),
+    "until": F("number", nullable=True, nonneg=True, doc="constant: w = 1 up to this time (null: always)"),
+    "rate": F("number", 1.0, positive=True, doc="exponential: w = exp(-rate t)"),
 }
 NOISE = {
-    "std": F("number", 0.0, nonneg=True),
-    "seed": F("int", 0),
+    "std": F("number", 0.0, nonneg=True, doc="standard deviation of the density sensor noise"),
+    "seed": F("int", 0, doc="noise seed"),
 }
 ADAPTIVE = {
-    "enabled": F("bool", True),
-    "gamma_a": F("number", 20.0, positive=True),
-    "Gamma": F("number", 1e-2, positive=True),
-    "a_min": F("number", 0.1, nonneg=True),
-    "a_hat0": F("any"),                                 # initial estimate: a number or a list (default a_min)
-    "weighting": F("dict", {}, table=WEIGHTING),
-    "zeta": F("number", 0.0, nonneg=True),              # consensus gain over Voronoi neighbours
-    "noise": F("dict", {}, table=NOISE),
+    "enabled": F("bool", True, doc="estimate the basis weights online (Chapter 4)"),
+    "gamma_a": F("number", 20.0, positive=True, doc="adaptation gain"),
+    "Gamma": F("number", 1e-2, positive=True, doc="adaptation gain matrix Gamma = this * I"),
+    "a_min": F("number", 0.1, nonneg=True, doc="lower bound of every estimated weight"),
+    "a_hat0": F("any", doc="initial estimate: a number or a list (default a_min)"),
+    "weighting": F("dict", {}, table=WEIGHTING, doc="integrable data weighting"),
+    "zeta": F("number", 0.0, nonneg=True, doc="consensus gain over Voronoi neighbours (0: off)"),
+    "noise": F("dict", {}, table=NOISE, doc="sensor noise"),
 }
 
 HEURISTIC = {
-    "d": F("number", 2.0, nonneg=True),
-    "c": F("number", 0.5, nonneg=True),
-    "clock": F("str", "seconds", choices=("seconds", "iterations")),
+    "d": F("number", 2.0, nonneg=True, doc="weight of the boundary-distance term (Table 5.1)"),
+    "c": F("number", 0.5, nonneg=True, doc="its decay rate"),
+    "clock": F("str", "seconds", choices=("seconds", "iterations"), doc="t in exp(-c t): seconds or "
+               "outer iterations"),
 }
 NONCONVEX = {
-    "heuristic": F("dict", nullable=True, table=HEURISTIC, union=("bool",)),
-    "partition": F("str", "euclidean", choices=("euclidean", "geodesic")),
-    "resolution": F("number", 0.1, positive=True),
+    "heuristic": F("dict", nullable=True, table=HEURISTIC, union=("bool",),
+                   doc="phi + d exp(-c t) D(q) for the centroids; true for Table 5.1"),
+    "partition": F("str", "euclidean", choices=("euclidean", "geodesic"), doc="cell metric"),
+    "resolution": F("number", 0.1, positive=True, doc="geodesic distance grid spacing"),
 }
 
 TRANSPORT = {
-    "kind": F("str", "inprocess", choices=("inprocess", "zenoh")),
-    "connect": F("any", nullable=True),                 # endpoint string or list of them
-    "listen": F("any", nullable=True),
-    "config": F("str", nullable=True),                  # zenoh JSON5 config file (auth, TLS)
-    "on_agent_loss": F("str", "continue", choices=("continue", "stop")),
-    "timeout": F("number", 10.0, positive=True),        # seconds to wait for an agent's reply
+    "kind": F("str", "inprocess", choices=("inprocess", "zenoh"), doc="how setpoints and poses travel"),
+    "connect": F("any", nullable=True, doc="zenoh endpoint(s) to connect to, e.g. tcp/10.0.0.1:7447"),
+    "listen": F("any", nullable=True, doc="zenoh endpoint(s) to listen on"),
+    "config": F("str", nullable=True, doc="zenoh JSON5 config file (user/password, TLS)"),
+    "on_agent_loss": F("str", "continue", choices=("continue", "stop"), doc="what a lost agent does to the run"),
+    "timeout": F("number", 10.0, positive=True, doc="seconds to wait for an agent's reply"),
 }
 
-OUTPUT = {"dir": F("str")}
+OUTPUT = {"dir": F("str", doc="run directory (default runs/<name>)")}
 
 TOP = {
-    "name": F("str"),
-    "region": F("dict", {}, table=REGION),
-    "density": F("dict", {}, table=DENSITY),
-    "agents": F("list", REQUIRED, table=AGENT),
-    "timing": F("dict", {}, table=TIMING),
-    "control": F("dict", {}, table=CONTROL),
-    "adaptive": F("dict", None, nullable=True, table=ADAPTIVE),
-    "nonconvex": F("dict", None, nullable=True, table=NONCONVEX),
-    "transport": F("dict", {}, table=TRANSPORT),
-    "output": F("dict", {}, table=OUTPUT),
+    "name": F("str", doc="run name (default: the file name without .yaml)"),
+    "region": F("dict", {}, table=REGION, doc="the region Q"),
+    "density": F("dict", {}, table=DENSITY, doc="the importance density phi"),
+    "agents": F("list", REQUIRED, table=AGENT, doc="agent groups, in id order"),
+    "timing": F("dict", {}, table=TIMING, doc="time steps and stopping"),
+    "control": F("dict", {}, table=CONTROL, doc="outer-loop options"),
+    "adaptive": F("dict", None, nullable=True, table=ADAPTIVE, doc="Chapter 4 adaptive coverage (null: off)"),
+    "nonconvex": F("dict", None, nullable=True, table=NONCONVEX, doc="Chapter 5 options (null: off)"),
+    "transport": F("dict", {}, table=TRANSPORT, doc="in-process or distributed over zenoh"),
+    "output": F("dict", {}, table=OUTPUT, doc="where the run is written"),
 }
+
+
+def _show(value):
+    if value is REQUIRED:
+        return "required"
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return str(value).lower()
+    return "{}" if value == {} else "[]" if value == [] else str(value)
+
+
+PAGE_HEAD = """# Scenario file reference
+
+Every key of a scenario YAML file, its type, default and meaning. Generated from the field tables in
+`orchestrator/scenario/schema.py` by `reference_page()`; `tests/test_scenario_load.py` checks that this
+page is current. `N` is a list index; `--set` uses the same paths, e.g. `--set agents.0.count=3`.
+
+Rules the table cannot show: `timing.outer_period` is a whole multiple of `timing.comm_step`;
+`timing.solver_step` should divide `timing.comm_step` (a warning otherwise); a group gives `positions`
+(count = their number) or `placement`, and every start lies inside the region (the boundary counts)
+with no two starts equal; `gains` accepts only the gains of the group's kind unless `fmu` is given;
+`adaptive` needs `density.kind: basis`; `nonconvex.heuristic: true` means `{d: 2, c: 0.5, clock:
+seconds}`; an explicit `null` for an optional key means "not given". Numbers may be written `1e-3`.
+
+"""
+
+
+def reference_page():
+    return PAGE_HEAD + "\n".join(reference()) + "\n"
+
+
+def reference(table=None, path=""):
+    """Markdown rows `| key | type | default | meaning |` for every field, nested tables included."""
+    rows = [] if path else ["| key | type | default | allowed values: meaning |", "|---|---|---|---|"]
+    for key, f in (table or TOP).items():
+        where = join(path, key)
+        allowed = " \\| ".join(map(str, f.choices))
+        text = f"{allowed}: {f.doc}" if allowed else f.doc
+        rows.append(f"| `{where}` | {' or '.join((f.type,) + f.union)} | {_show(f.default)} | {text} |")
+        if f.table is not None:
+            rows.extend(reference(f.table, f"{where}.N" if f.type == "list" else where))
+    return rows
+
 
 # ---- the checker ---------------------------------------------------------------------------------
 _TYPE_NAMES = {"number": "a number", "int": "an integer", "bool": "true or false", "str": "a string",
@@ -259,3 +309,4 @@ def check(data, table, path, err):
         else:
             out[key] = field.default
     return out
+
