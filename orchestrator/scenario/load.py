@@ -358,10 +358,15 @@ def _build_region(spec, err):
 
 def _build_density(spec, region, err):
     from orchestrator.density import make_density
+    from orchestrator.density.factory import _KEYS, DensitySpecError
+    used = _KEYS.get(spec.get("kind", "uniform"), ())
+    spec = {k: v for k, v in spec.items() if v is not None and k in used}
     try:
         return make_density(spec, region)
     except ScenarioError:
         raise
+    except DensitySpecError as exc:
+        err(exc.field, exc.message)
     except Exception as exc:
         err("density", str(exc))
 
