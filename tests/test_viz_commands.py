@@ -36,9 +36,10 @@ def _png_size(path):
 
 @pytest.mark.parametrize("kind,expected", [
     ("plain", {"density", "positions", "cost_map", "cost_vs_time", "cost_vs_iteration"}),
-    ("adaptive", {"density", "positions", "cost_map", "cost_vs_time", "cost_vs_iteration",
-                  "parameter_error", "estimated_densities"}),
-    ("nonconvex", {"density", "positions", "cost_map", "cost_vs_time", "cost_vs_iteration", "outside"}),
+    pytest.param("adaptive", {"density", "positions", "cost_map", "cost_vs_time", "cost_vs_iteration",
+                  "parameter_error", "estimated_densities"}, marks=pytest.mark.slow),
+    pytest.param("nonconvex", {"density", "positions", "cost_map", "cost_vs_time", "cost_vs_iteration", "outside"},
+                 marks=pytest.mark.slow),
 ])
 def test_plot_writes_every_figure_at_its_size(runs, kind, expected, capsys):
     assert cli(["plot", str(runs[kind])]) == 0
@@ -55,6 +56,7 @@ def test_plot_writes_every_figure_at_its_size(runs, kind, expected, capsys):
             assert w > 300 and h > 300
 
 
+@pytest.mark.slow
 def test_plot_out_dir_and_api(runs, tmp_path):
     written = plot_run(runs["plain"], tmp_path / "figs")
     assert [p.parent for p in written] == [tmp_path / "figs"] * len(written) and len(written) == 5
@@ -231,12 +233,14 @@ def test_animate_mp4_without_ffmpeg_is_a_user_error(runs, tmp_path, monkeypatch,
     assert "ffmpeg" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_plot_vector_formats(runs, tmp_path):
     assert cli(["plot", str(runs["plain"]), "--out", str(tmp_path / "pdf"), "--format", "pdf"]) == 0
     pdfs = sorted((tmp_path / "pdf").glob("*.pdf"))
     assert len(pdfs) == 5 and all(p.read_bytes()[:5] == b"%PDF-" for p in pdfs)
 
 
+@pytest.mark.slow
 def test_region_with_holes_exports_and_plots(runs, tmp_path):
     import yaml
 
