@@ -246,6 +246,7 @@ def fig_estimates(run, res=60):
                              layout="constrained", squeeze=False)
     vmax = max(np.nanmax(true_vals), np.nanmax(est))
     Z = np.full(X.shape, np.nan)
+    final, _ = _last_positions(run)
     for k, ax in enumerate(axes.flat):
         ax.set_xticks([])
         ax.set_yticks([])
@@ -260,6 +261,8 @@ def fig_estimates(run, res=60):
         else:
             i = shown[k - 1]
             ax.set_title(f"agent {i + 1}", fontsize=8)
+            st = style.kind_style(run.kinds[i])
+            ax.scatter(*final[i], s=14, marker=st["marker"], c="w", edgecolors="k", linewidths=0.5, zorder=6)
     fig.colorbar(im, ax=axes, shrink=0.6, label="K(q)^T a")
     note = "" if len(shown) == run.n else f" ({len(shown)} of {run.n} agents shown)"
     fig.suptitle(_title(run, "estimated density of every agent") + note)
