@@ -260,3 +260,26 @@ def test_region_with_holes_exports_and_plots(runs, tmp_path):
     assert {tuple(np.round(h.mean(axis=0), 6)) for h in holes} == {(4.5, 4.5), (7.5, 7.5)}
     np.testing.assert_allclose(np.abs(m["region_exterior"]).max(), 10.0)
     assert "outside" in {p.stem for p in plot_run(run)}
+
+
+def test_outside_data_prefers_the_controllers_monitor(runs, tmp_path):
+    """excursions.npz (the non-convex controller's monitor) and its per-agent summary lists win over
+    distances recomputed from the sampled positions."""
+    import json
+
+    from orchestrator.viz.plots import outside_data
+
+    run_dir = shutil.copytree(runs["nonconvex"], tmp_path / "mon")
+    z = np.load(run_dir / "timeseries.npz")
+    t = np.linspace(0, 3, 7)
+    d = np.zeros((7, z["positions"].shape[1]))
+    d[1:4, 2] = 0.25
+    np.savez(run_dir / "excursions.npz", t=t, outside_distance=d)
+    t_out, _, tout, exc = outside_data(load_run(run_dir))
+    np.testing.assert_array_equal(t_out, t)
+    np.testing.assert_allclose(tout, np.where(np.arange(d.shape[1]) == 2, 1.5, 0.0))
+    np.testing.assert_allclose(exc, d.max(axis=0))
+    summary = json.loads((run_dir / "summary.json").read_text())
+    summary["time_outside_per_agent"] = list(range(d.shape[1]))
+    (run_dir / "summary.json").write_text(json.dumps(summary))
+    np.testing.assert_allclose(outside_data(load_run(run_dir))[2], np.arange(d.shape[1]))
