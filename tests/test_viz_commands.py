@@ -283,3 +283,15 @@ def test_outside_data_prefers_the_controllers_monitor(runs, tmp_path):
     summary["time_outside_per_agent"] = list(range(d.shape[1]))
     (run_dir / "summary.json").write_text(json.dumps(summary))
     np.testing.assert_allclose(outside_data(load_run(run_dir))[2], np.arange(d.shape[1]))
+
+
+def test_run_cut_before_the_first_outer_row(runs, tmp_path, capsys):
+    run_dir = shutil.copytree(runs["plain"], tmp_path / "early")
+    for name in ("timeseries.npz", "summary.json", "outer.csv"):
+        (run_dir / name).unlink()
+    run = load_run(run_dir)
+    assert run.source == "csv" and len(run.H) == 0 and run.positions.shape == (41, 7, 2)
+    assert {p.stem for p in plot_run(run, tmp_path / "p")} == {"density", "positions", "cost_map"}
+    (run_dir / "agents.csv").write_text("t,id,kind,x,y,heading,vx,vy,x_ref,y_ref,mass\n")
+    assert cli(["plot", str(run_dir)]) == 2
+    assert "no time steps" in capsys.readouterr().err

@@ -273,7 +273,7 @@ def _from_csv(agents_csv, outer_csv):
          "ids": ids, "kinds": kinds.astype(str), "centroids": None}
     oh, orows = _read_table(outer_csv)
     try:
-        otab = np.array([[float(v) for v in r] for r in orows], float).reshape(-1, len(oh))
+        otab = np.array([[float(v) for v in r] for r in orows], float).reshape(len(orows), len(oh))
     except ValueError:
         raise HetcovError(f"{outer_csv}: non-numeric values") from None
     ocols = {c: otab[:, i] for i, c in enumerate(oh)}
