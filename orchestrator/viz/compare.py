@@ -20,14 +20,22 @@ COLUMNS = ("run", "status", "agents", "kinds", "sim_time", "outer_steps", "cost_
            "agents_lost", "parameter_error_final", "time_outside")
 
 
+def _value(summary, key, series, index):
+    """The summary's number, else the series' sample (interrupted runs have no summary)."""
+    v = summary.get(key)
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return float(v)
+    return float(series[index]) if len(series) else float("nan")
+
+
 def summary_row(run):
     s = run.summary
-    H0 = s.get("cost_initial", float(run.H[0]) if len(run.H) else float("nan"))
-    H1 = s.get("cost_final", float(run.H[-1]) if len(run.H) else float("nan"))
-    Hc0 = s.get("cost_centroid_initial", float(run.H_centroid[0]) if len(run.H_centroid) else float("nan"))
-    Hc1 = s.get("cost_centroid_final", float(run.H_centroid[-1]) if len(run.H_centroid) else float("nan"))
+    H0 = _value(s, "cost_initial", run.H, 0)
+    H1 = _value(s, "cost_final", run.H, -1)
+    Hc0 = _value(s, "cost_centroid_initial", run.H_centroid, 0)
+    Hc1 = _value(s, "cost_centroid_final", run.H_centroid, -1)
     kinds, counts = np.unique(np.asarray(run.kinds).astype(str), return_counts=True)
-    err = s.get("parameter_error_final")
+    err = s.get("parameter_error_final") if isinstance(s.get("parameter_error_final"), (int, float)) else None
     if err is None and "param_error" in run.extras and len(run.extras["param_error"]):
         err = float(run.extras["param_error"][-1])
     tout = s.get("time_outside")
@@ -37,7 +45,7 @@ def summary_row(run):
             "kinds": " + ".join(f"{c} {SHORT.get(k, k)}" for k, c in zip(kinds, counts)),
             "sim_time": s.get("sim_time", float(run.t[-1])), "outer_steps": s.get("outer_steps", len(run.outer_t)),
             "cost_initial": H0, "cost_final": H1,
-            "reduction_%": 100.0 * (1 - H1 / H0) if H0 else float("nan"),
+            "reduction_%": 100.0 * (1 - H1 / H0) if H0 and np.isfinite(H0) else float("nan"),
             "cost_centroid_initial": Hc0, "cost_centroid_final": Hc1,
             "converged": s.get("converged", ""), "wall_time_s": s.get("wall_time_s", ""),
             "agents_lost": len(s.get("agents_lost", []) or []),
