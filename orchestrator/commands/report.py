@@ -14,10 +14,15 @@ def main(args):
     from orchestrator.viz.report import write_report
 
     run = load_run(args.run_dir)
-    gif = None
-    if args.animation:
-        from orchestrator.viz.animate import animate_run
+    if not args.animation:
+        print(write_report(run, args.out))
+        return 0
+    import tempfile
+    from pathlib import Path
 
-        gif = animate_run(run, fps=8, frames=60, mp4=False)[0]
-    print(write_report(run, args.out, animation=gif))
+    from orchestrator.viz.animate import animate_run
+
+    with tempfile.TemporaryDirectory() as tmp:
+        gif = animate_run(run, Path(tmp) / "animation.gif", fps=8, frames=60, mp4=False)[0]
+        print(write_report(run, args.out, animation=gif))
     return 0
