@@ -295,3 +295,14 @@ def test_run_cut_before_the_first_outer_row(runs, tmp_path, capsys):
     (run_dir / "agents.csv").write_text("t,id,kind,x,y,heading,vx,vy,x_ref,y_ref,mass\n")
     assert cli(["plot", str(run_dir)]) == 2
     assert "no time steps" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_report_with_animation(runs, tmp_path):
+    out = tmp_path / "r.html"
+    assert cli(["report", str(runs["plain"]), "--out", str(out), "--animation"]) == 0
+    page = out.read_text()
+    gif = re.findall(r"data:image/gif;base64,([A-Za-z0-9+/=]+)", page)
+    assert len(gif) == 1
+    with Image.open(io.BytesIO(base64.b64decode(gif[0]))) as im:
+        assert im.n_frames == 41

@@ -41,7 +41,7 @@ def mat_variables(run: RunData) -> dict:
     polys = style.polygons_of(run.region)
     v["region_exterior"] = np.asarray(polys[0].exterior.coords)[:-1] if polys else np.zeros((0, 2))
     holes = [np.asarray(r.coords)[:-1] for p in polys for r in p.interiors]
-    v["region_holes"] = np.array(holes + [None], dtype=object)[:-1] if holes else np.zeros((0, 0))
+    v["region_holes"] = np.array(holes + [None], dtype=object)[:-1]          # a cell array (maybe empty)
     v["summary"] = _flat_struct(run.summary)
     agents = run.summary.get("agents") or []
     if agents:
