@@ -1,104 +1,343 @@
-"""One agent FMU instance behind the SPEC section 3 contract, stepped through fmpy."""
+"""One agent FMU instance behind the SPEC section 3 contract, stepped through fmpy.
+
+Our own FMUs use the contract names (mapping None); an external FMU is bound to the contract by a
+mapping (agents/mapping.py). FMI 2.0 and 3.0, Co-Simulation or Model Exchange. A Model Exchange FMU is
+integrated here with classic fixed-step RK4 over the ME interface, `solver_step` dividing each
+communication step (the same method our own FMUs use inside doStep), with time events hit exactly,
+and step and state events (event-indicator sign changes) handled at the end of the RK4 step in which
+they occur (located to within one solver_step).
+"""
 
 import ctypes
+import math
 import shutil
 import tempfile
 import threading
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
+from fmpy import extract
 
-from orchestrator.errors import HetcovError
-
-INPUTS = ("x_ref", "y_ref", "mass")
-OUTPUTS = ("x", "y", "heading", "vx", "vy")
+from agents.mapping import INPUTS, OUTPUTS, MappingError, read_description, resolve
 
 _unzipped: dict = {}
+_private: list = []
 _unzip_lock = threading.Lock()
 
 
-def _unzip(fmu_path):
-    """Extract each FMU once per process; instances share the directory (and the loaded library)."""
+def _unzip(fmu_path, private=False):
+    """Extract each FMU once per process; instances share the directory (and the loaded library),
+    unless the FMU can be instantiated only once per process: then each instance gets its own copy,
+    so that its shared library is loaded separately."""
     key = str(Path(fmu_path).resolve())
     with _unzip_lock:
+        if private:
+            directory = extract(key, unzipdir=tempfile.mkdtemp(prefix="hetcov-fmu-"))
+            _private.append(directory)
+            return directory
         if key not in _unzipped:
-            _unzipped[key] = (extract(key, unzipdir=tempfile.mkdtemp(prefix="hetcov-fmu-")),
-                              read_model_description(key))
+            _unzipped[key] = extract(key, unzipdir=tempfile.mkdtemp(prefix="hetcov-fmu-"))
         return _unzipped[key]
 
 
 def cleanup_unzipped():
     with _unzip_lock:
-        for directory, _ in _unzipped.values():
+        for directory in list(_unzipped.values()) + _private:
             shutil.rmtree(directory, ignore_errors=True)
         _unzipped.clear()
+        _private.clear()
+
+
+_descriptions: dict = {}
+
+
+def _description(path):
+    stat = path.stat()
+    key = (str(path.resolve()), stat.st_mtime_ns, stat.st_size)
+    if key not in _descriptions:
+        _descriptions[key] = read_description(path)
+    return _descriptions[key]
+
+
+def _vrs(variables):
+    return (ctypes.c_uint32 * max(1, len(variables)))(*[v.valueReference for v in variables])
+
+
+class _Fmi2:
+    """FMI 2.0 calls on one instance (fmpy FMU2Slave / FMU2Model)."""
+
+    def __init__(self, md, unzipdir, identifier, name, me):
+        from fmpy.fmi2 import FMU2Model, FMU2Slave
+        cls = FMU2Model if me else FMU2Slave
+        self.fmu = cls(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=identifier,
+                       instanceName=name)
+
+    def instantiate(self, t0):
+        self.fmu.instantiate()
+        self.fmu.setupExperiment(startTime=t0)
+
+    def enter_init(self, t0):
+        self.fmu.enterInitializationMode()
+
+    def set_start(self, var, value):
+        fmu, vr = self.fmu, [var.valueReference]
+        if var.type == "Real":
+            fmu.setReal(vr, [value])
+        elif var.type in ("Integer", "Enumeration"):
+            fmu.setInteger(vr, [value])
+        elif var.type == "Boolean":
+            fmu.setBoolean(vr, [value])
+        else:
+            fmu.setString(vr, [value])
+
+    def get_reals(self, vrs, n, out):
+        self.fmu.fmi2GetReal(self.fmu.component, vrs, n, out)
+
+    def set_reals(self, vrs, n, values):
+        self.fmu.fmi2SetReal(self.fmu.component, vrs, n, values)
+
+    def do_step(self, t, h):
+        self.fmu.fmi2DoStep(self.fmu.component, t, h, 1)
+
+    # model exchange
+    def update_discrete(self):
+        needed, terminate, _, changed, defined, next_time = self.fmu.newDiscreteStates()
+        return needed, terminate, changed, defined, next_time
+
+    def derivatives(self, dx, nx):
+        self.fmu.getDerivatives(dx, nx)
+
+    def close(self):
+        try:
+            self.fmu.terminate()
+        finally:
+            self.fmu.freeInstance()
+
+
+class _Fmi3(_Fmi2):
+    """FMI 3.0 calls on one instance (fmpy FMU3Slave / FMU3Model)."""
+
+    SETTERS = {"Float64": "setFloat64", "Float32": "setFloat32", "Int8": "setInt8",
+               "UInt8": "setUInt8", "Int16": "setInt16", "UInt16": "setUInt16", "Int32": "setInt32",
+               "UInt32": "setUInt32", "Int64": "setInt64", "UInt64": "setUInt64",
+               "Enumeration": "setInt64", "Boolean": "setBoolean", "String": "setString"}
+
+    def __init__(self, md, unzipdir, identifier, name, me):
+        from fmpy.fmi3 import FMU3Model, FMU3Slave
+        cls = FMU3Model if me else FMU3Slave
+        self.fmu = cls(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=identifier,
+                       instanceName=name)
+
+    def instantiate(self, t0):
+        self.fmu.instantiate()
+
+    def enter_init(self, t0):
+        self.fmu.enterInitializationMode(startTime=t0)
+
+    def set_start(self, var, value):
+        getattr(self.fmu, self.SETTERS[var.type])([var.valueReference], [value])
+
+    def get_reals(self, vrs, n, out):
+        self.fmu.fmi3GetFloat64(self.fmu.component, vrs, n, out, n)
+
+    def set_reals(self, vrs, n, values):
+        self.fmu.fmi3SetFloat64(self.fmu.component, vrs, n, values, n)
+
+    def do_step(self, t, h):
+        _, terminate, _, _ = self.fmu.doStep(t, h)
+        if terminate:
+            raise MappingError("", f"FMU asked to terminate the simulation at t={t + h:.6g}")
+
+    def update_discrete(self):
+        needed, terminate, _, changed, defined, next_time = self.fmu.updateDiscreteStates()
+        return needed, terminate, changed, defined, next_time
+
+    def derivatives(self, dx, nx):
+        self.fmu.getContinuousStateDerivatives(dx, nx)
 
 
 class FmuAgent:
-    """An FMI 2.0 co-simulation FMU exposing the contract variables under their own names."""
+    """An FMU exposing the contract outputs [x, y, heading, vx, vy] for inputs (x_ref, y_ref, mass).
+
+    `derived` lists the contract outputs hetcov computes because the FMU lacks them (heading: held at
+    heading0; vx, vy: backward differences of the position over each step); `ignored` lists contract
+    parameters the FMU has no place for; `binding` is the resolved mapping."""
 
     def __init__(self, fmu_path, name, parameters, start_time=0.0, mapping=None):
-        if mapping:
-            raise HetcovError(f"agent {name}: variable mappings need the external-FMU adapter")
         self.name = name
         self.path = Path(fmu_path)
         self.time = float(start_time)
-        unzipdir, md = _unzip(self.path)
+        md = _description(self.path)
         self.model_description = md
-        self._variables = {v.name: v for v in md.modelVariables}
-        missing = [n for n in INPUTS + OUTPUTS if n not in self._variables]
-        if missing:
-            raise HetcovError(f"{self.path.name}: lacks contract variables {', '.join(missing)}")
-        self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
-                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-        self._in_vr = (fmi2ValueReference * 3)(*[self._variables[n].valueReference for n in INPUTS])
-        self._out_vr = (fmi2ValueReference * 5)(*[self._variables[n].valueReference for n in OUTPUTS])
-        self._in_val = (fmi2Real * 3)()
-        self._out_val = (fmi2Real * 5)()
-        self._out = np.frombuffer(self._out_val, dtype=np.float64)
-        self._parameters = dict(parameters)
+        self.binding = b = resolve(mapping, md, parameters)
+        self.derived = list(b.derived)
+        self.ignored = list(b.ignored)
+        self.interface = b.interface
+        self.fmi_version = b.fmi_version
+        unzipdir = _unzip(self.path, private=b.only_once_per_process)
+        api = _Fmi3 if b.fmi_version == "3.0" else _Fmi2
+        try:
+            self._api = api(md, unzipdir, b.model_identifier, name, b.interface == "me")
+        except Exception as exc:
+            raise MappingError("fmu", f"cannot load the FMU's binary: {str(exc).splitlines()[0]}") from None
+        variables = {v.name: v for v in md.modelVariables}
+        self._n_in = len(b.inputs)
+        self._in_index = [INPUTS.index(link.contract) for link in b.inputs]
+        self._in_vr = _vrs([variables[link.name] for link in b.inputs])
+        self._in_scale = np.array([link.scale for link in b.inputs])
+        self._in_offset = np.array([link.offset for link in b.inputs])
+        self._in_val = (ctypes.c_double * max(1, self._n_in))()
+        self._in_np = np.frombuffer(self._in_val, dtype=np.float64)[:self._n_in]
+        self._in_discrete = any(variables[link.name].variability == "discrete" for link in b.inputs)
+        self._n_out = len(b.outputs)
+        self._out_index = np.array([i for i, _ in b.outputs], dtype=int)
+        self._out_vr = _vrs([variables[link.name] for _, link in b.outputs])
+        self._out_scale = np.array([link.scale for _, link in b.outputs])
+        self._out_offset = np.array([link.offset for _, link in b.outputs])
+        self._out_val = (ctypes.c_double * max(1, self._n_out))()
+        self._out_np = np.frombuffer(self._out_val, dtype=np.float64)[:self._n_out]
+        self._identity = (self._n_out == 5 and not np.any(self._out_scale != 1.0)
+                          and not np.any(self._out_offset != 0.0))
+        self._starts = b.starts
+        self._heading0 = float((parameters or {}).get("heading0", 0.0))
+        self._pose = np.zeros(5)
         self._instantiated = False
+        if b.interface == "me":
+            self._nx = md.numberOfContinuousStates
+            self._nz = md.numberOfEventIndicators
+
+    # --- life cycle ---------------------------------------------------------------------------------
 
     def initialize(self):
-        fmu = self._fmu
-        fmu.instantiate()
+        api = self._api
+        api.instantiate(self.time)
         self._instantiated = True
-        fmu.setupExperiment(startTime=self.time)
-        fmu.enterInitializationMode()
-        for name, value in self._parameters.items():
-            var = self._variables.get(name)
-            if var is None:
-                raise HetcovError(f"{self.path.name}: has no parameter '{name}'")
-            if var.type == "Real":
-                fmu.setReal([var.valueReference], [float(value)])
-            elif var.type in ("Integer", "Enumeration"):
-                fmu.setInteger([var.valueReference], [int(value)])
-            elif var.type == "Boolean":
-                fmu.setBoolean([var.valueReference], [bool(value)])
-            else:
-                fmu.setString([var.valueReference], [str(value)])
-        fmu.exitInitializationMode()
-        return self.outputs()
-
-    def outputs(self):
-        self._fmu.fmi2GetReal(self._fmu.component, self._out_vr, 5, self._out_val)
-        return self._out.copy()
+        for var, value in self._starts:
+            api.set_start(var, value)
+        api.enter_init(self.time)
+        api.fmu.exitInitializationMode()
+        if self.interface == "me":
+            self._me_start()
+        self._pose[:] = 0.0
+        self._pose[2] = self._heading0
+        return self._read(None)
 
     def step(self, t, h, x_ref, y_ref, mass):
-        fmu = self._fmu
-        vals = self._in_val
-        vals[0], vals[1], vals[2] = x_ref, y_ref, mass
-        fmu.fmi2SetReal(fmu.component, self._in_vr, 3, vals)
-        fmu.fmi2DoStep(fmu.component, t, h, 1)
+        if self._n_in:
+            contract = (x_ref, y_ref, mass)
+            for j, index in enumerate(self._in_index):
+                self._in_np[j] = contract[index]
+            self._in_np[:] = (self._in_np - self._in_offset) / self._in_scale
+            self._api.set_reals(self._in_vr, self._n_in, self._in_val)
+        if self.interface == "me":
+            self._me_advance(t, h)
+        else:
+            self._api.do_step(t, h)
         self.time = t + h
-        return self.outputs()
+        return self._read(h)
+
+    def outputs(self):
+        return self._pose.copy()
+
+    def _read(self, h):
+        self._api.get_reals(self._out_vr, self._n_out, self._out_val)
+        if self._identity:
+            self._pose[:] = self._out_np
+            return self._pose.copy()
+        previous = self._pose[:2].copy()
+        self._pose[self._out_index] = self._out_scale * self._out_np + self._out_offset
+        if "vx" in self.derived:
+            self._pose[3] = 0.0 if h is None else (self._pose[0] - previous[0]) / h
+        if "vy" in self.derived:
+            self._pose[4] = 0.0 if h is None else (self._pose[1] - previous[1]) / h
+        return self._pose.copy()
 
     def close(self):
         if self._instantiated:
             self._instantiated = False
-            try:
-                self._fmu.terminate()
-            finally:
-                self._fmu.freeInstance()
+            self._api.close()
+
+    # --- model exchange: fixed-step RK4 over the ME interface ----------------------------------------
+
+    def _me_start(self):
+        nx, nz = self._nx, self._nz
+        self._x = (ctypes.c_double * max(1, nx))()
+        self._dx = (ctypes.c_double * max(1, nx))()
+        self._z = (ctypes.c_double * max(1, nz))()
+        self._xn = np.frombuffer(self._x, dtype=np.float64)[:nx]
+        self._dxn = np.frombuffer(self._dx, dtype=np.float64)[:nx]
+        self._zn = np.frombuffer(self._z, dtype=np.float64)[:nz]
+        self._next_event = math.inf
+        self._event_iteration()
+        self._api.fmu.enterContinuousTimeMode()
+        self._api.fmu.getContinuousStates(self._x, nx)
+        if nz:
+            self._api.fmu.getEventIndicators(self._z, nz)
+        self._z_prev = self._zn.copy()
+
+    def _event_iteration(self):
+        while True:
+            needed, terminate, _, defined, next_time = self._api.update_discrete()
+            if terminate:
+                raise MappingError("", f"FMU asked to terminate the simulation at t={self.time:.6g}")
+            if not needed:
+                break
+        self._next_event = next_time if defined else math.inf
+
+    def _event(self, t):
+        fmu, nx = self._api.fmu, self._nx
+        fmu.enterEventMode()
+        self._event_iteration()
+        fmu.enterContinuousTimeMode()
+        fmu.getContinuousStates(self._x, nx)
+        if self._nz:
+            fmu.getEventIndicators(self._z, self._nz)
+            self._z_prev[:] = self._zn
+
+    def _deriv(self, t, x):
+        fmu, nx = self._api.fmu, self._nx
+        fmu.setTime(t)
+        self._xn[:] = x
+        fmu.setContinuousStates(self._x, nx)
+        self._api.derivatives(self._dx, nx)
+        return self._dxn.copy()
+
+    def _me_advance(self, t, h):
+        fmu, nx = self._api.fmu, self._nx
+        if self._in_discrete:
+            self._event(t)
+        end = t + h
+        n_sub = max(1, math.ceil(h / self.binding.solver_step - 1e-9))
+        dt_nominal = h / n_sub
+        tc = t
+        while tc < end - 1e-12 * max(1.0, abs(end)):
+            target = min(end, tc + dt_nominal)
+            if end - target < 1e-9 * dt_nominal:
+                target = end
+            time_event = self._next_event <= target
+            if time_event:
+                target = max(self._next_event, tc)
+            dt = target - tc
+            if nx and dt > 0:
+                x = self._xn.copy()
+                k1 = self._deriv(tc, x)
+                k2 = self._deriv(tc + dt / 2, x + dt / 2 * k1)
+                k3 = self._deriv(tc + dt / 2, x + dt / 2 * k2)
+                k4 = self._deriv(target, x + dt * k3)
+                x_new = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+                self._xn[:] = x_new
+                fmu.setContinuousStates(self._x, nx)
+            fmu.setTime(target)
+            step_event, terminate = fmu.completedIntegratorStep()
+            if terminate:
+                raise MappingError("", f"FMU asked to terminate the simulation at t={target:.6g}")
+            state_event = False
+            if self._nz:
+                fmu.getEventIndicators(self._z, self._nz)
+                state_event = bool(np.any((self._z_prev > 0) != (self._zn > 0)))
+                self._z_prev[:] = self._zn
+            if time_event or step_event or state_event:
+                self._event(target)
+            tc = target
+        if nx:
+            fmu.setTime(end)
