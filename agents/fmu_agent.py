@@ -340,4 +340,4 @@ class FmuAgent:
                 self._event(target)
             tc = target
         if nx:
-            fmu.setTime(end)
+            self._deriv(end, self._xn.copy())    # outputs computed from the derivatives are current
