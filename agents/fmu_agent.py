@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import extract
+from fmpy.fmi1 import FMICallException
 
 from agents.mapping import INPUTS, OUTPUTS, MappingError, read_description, resolve
 
@@ -107,9 +108,14 @@ class _Fmi2:
     def derivatives(self, dx, nx):
         self.fmu.getDerivatives(dx, nx)
 
-    def close(self):
+    def close(self, status=0):
+        """FMI 2.0/3.0: after Error only freeInstance is allowed, after Fatal no call at all (the
+        instance is left to the process exit; PythonFMU crashes the process otherwise)."""
+        if status >= 4:
+            return
         try:
-            self.fmu.terminate()
+            if status < 3:
+                self.fmu.terminate()
         finally:
             self.fmu.freeInstance()
 
@@ -202,6 +208,7 @@ class FmuAgent:
         self._heading0 = float((parameters or {}).get("heading0", 0.0))
         self._pose = np.zeros(5)
         self._instantiated = False
+        self._status = 0                           # worst FMI status seen (3 error, 4 fatal)
         if b.interface == "me":
             self._nx = md.numberOfContinuousStates
             self._nz = md.numberOfEventIndicators
@@ -209,6 +216,20 @@ class FmuAgent:
     # --- life cycle ---------------------------------------------------------------------------------
 
     def initialize(self):
+        try:
+            return self._initialize()
+        except FMICallException as exc:
+            self._status = max(self._status, getattr(exc, "status", 3))
+            raise
+
+    def step(self, t, h, x_ref, y_ref, mass):
+        try:
+            return self._step(t, h, x_ref, y_ref, mass)
+        except FMICallException as exc:
+            self._status = max(self._status, getattr(exc, "status", 3))
+            raise
+
+    def _initialize(self):
         api = self._api
         api.instantiate(self.time)
         self._instantiated = True
@@ -222,7 +243,7 @@ class FmuAgent:
         self._pose[2] = self._heading0
         return self._read(None)
 
-    def step(self, t, h, x_ref, y_ref, mass):
+    def _step(self, t, h, x_ref, y_ref, mass):
         if self._n_in:
             contract = (x_ref, y_ref, mass)
             for j, index in enumerate(self._in_index):
@@ -255,7 +276,7 @@ class FmuAgent:
     def close(self):
         if self._instantiated:
             self._instantiated = False
-            self._api.close()
+            self._api.close(self._status)
 
     # --- model exchange: fixed-step RK4 over the ME interface ----------------------------------------
 

@@ -382,9 +382,8 @@ def read_description(fmu_path, field="fmu"):
         raise MappingError(field, f"{path.name} is not a readable FMU ({str(exc).splitlines()[0]})") from None
 
 
-def _where(spec, source, field):
-    where = f"agents[{spec.group}]" + (f".mapping.{field}" if field and field != "fmu" else ".fmu")
-    return where
+def _where(spec, field):
+    return f"agents[{spec.group}]" + (f".mapping.{field}" if field and field != "fmu" else ".fmu")
 
 
 def check_agent(spec, source=None, instantiate=True):
@@ -411,11 +410,11 @@ def check_agent(spec, source=None, instantiate=True):
             finally:
                 agent.close()
     except MappingError as exc:
-        where = _where(spec, source, exc.field)
+        where = _where(spec, exc.field)
         message = f"{exc.message} ({path.name})" if exc.field != "fmu" else exc.message
         if source is not None:
             raise ScenarioError(source, where, message) from None
-        raise HetcovError(f"agent group {spec.group} ({where}): {message}") from None
+        raise HetcovError(f"agent group {spec.group}: {where}: {message}") from None
 
 
 def check_agents(specs, source=None):
