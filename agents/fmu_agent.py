@@ -188,12 +188,10 @@ class FmuAgent:
             raise MappingError("fmu", f"cannot load the FMU's binary: {str(exc).splitlines()[0]}") from None
         variables = {v.name: v for v in md.modelVariables}
         self._n_in = len(b.inputs)
-        self._in_index = [INPUTS.index(link.contract) for link in b.inputs]
+        self._in_plan = [(INPUTS.index(link.contract), link.scale, link.offset) for link in b.inputs]
+        self._in_plain = self._in_plan == [(0, 1.0, 0.0), (1, 1.0, 0.0), (2, 1.0, 0.0)]
         self._in_vr = _vrs([variables[link.name] for link in b.inputs])
-        self._in_scale = np.array([link.scale for link in b.inputs])
-        self._in_offset = np.array([link.offset for link in b.inputs])
-        self._in_val = (ctypes.c_double * max(1, self._n_in))()
-        self._in_np = np.frombuffer(self._in_val, dtype=np.float64)[:self._n_in]
+        self._in_val = (ctypes.c_double * max(3, self._n_in))()
         self._in_discrete = any(variables[link.name].variability == "discrete" for link in b.inputs)
         self._n_out = len(b.outputs)
         self._out_index = np.array([i for i, _ in b.outputs], dtype=int)
@@ -244,12 +242,15 @@ class FmuAgent:
         return self._read(None)
 
     def _step(self, t, h, x_ref, y_ref, mass):
-        if self._n_in:
+        vals = self._in_val
+        if self._in_plain:
+            vals[0], vals[1], vals[2] = x_ref, y_ref, mass
+        else:
             contract = (x_ref, y_ref, mass)
-            for j, index in enumerate(self._in_index):
-                self._in_np[j] = contract[index]
-            self._in_np[:] = (self._in_np - self._in_offset) / self._in_scale
-            self._api.set_reals(self._in_vr, self._n_in, self._in_val)
+            for j, (index, scale, offset) in enumerate(self._in_plan):
+                vals[j] = (contract[index] - offset) / scale
+        if self._n_in:
+            self._api.set_reals(self._in_vr, self._n_in, vals)
         if self.interface == "me":
             self._me_advance(t, h)
         else:

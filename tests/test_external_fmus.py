@@ -169,3 +169,30 @@ def test_inprocess_transport_runs_mixed_external_groups(fmus):
     gap = np.linalg.norm(result.poses[:, :2] - target, axis=1)
     expected = np.linalg.norm(np.array([[1, 1], [9, 1], [5, 9]]) - target, axis=1) * math.exp(-2.0 * 100 * H)
     assert np.allclose(gap, expected, rtol=1e-5, atol=1e-9)
+
+
+OWN_PARAMS = {"single_integrator": {"k": 6.0},
+              "double_integrator": {"k1": 3.0, "k2": 2.0, "vx0": 0.5, "vy0": -0.2},
+              "unicycle": {"k3": 1.0, "gamma": 3.0, "h": 1.0, "omega_max": math.pi, "v_max": 0.0,
+                           "controller": 0}}
+
+
+@pytest.mark.parametrize("kind", sorted(OWN_PARAMS))
+def test_our_fmus_through_model_exchange_match_their_cosimulation(kind):
+    """FMI 2.0 Model Exchange path: hetcov's RK4 over our FMU's ME interface reproduces the FMU's own
+    RK4 inside doStep (same solver_step), for every kind, with a varying cell mass."""
+    fmu_build = pytest.importorskip("orchestrator.fmu_build")
+    path = fmu_build.fmu_path(kind)
+    p = dict(OWN_PARAMS[kind], x0=1.0, y0=8.0, heading0=0.3, solver_step=0.01)
+    sp = setpoint_schedule(80)
+    masses = np.linspace(0.5, 1.5, len(sp))
+    runs = []
+    for mapping in (None, {"interface": "model-exchange"}):
+        agent = FmuAgent(path, kind, p, mapping=mapping)
+        rows = [agent.initialize()]
+        rows += [agent.step(i * H, H, c[0], c[1], masses[i]) for i, c in enumerate(sp)]
+        agent.close()
+        runs.append(np.array(rows))
+    assert FmuAgent(path, "x", p, mapping={"interface": "me"}).interface == "me"
+    assert np.max(np.abs(runs[0] - runs[1])) < 1e-9
+    assert np.max(np.abs(runs[0][-1, :2] - runs[0][0, :2])) > 1.0      # it moved

@@ -21,6 +21,8 @@ def register(subparsers):
     build.add_argument("--out", type=Path, default=Path("build/fmus"), metavar="DIR",
                        help="output directory (default: build/fmus)")
     build.set_defaults(func=_build)
+    from agents.inspect import add_inspect_parser
+    add_inspect_parser(actions)
 
     def _help(args):
         parser.print_help()
