@@ -1,0 +1,71 @@
+"""The example scenarios with external FMUs: their mapping blocks check and run; and, once the
+scenario loader and geometry are present, the whole scenario runs through the master."""
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from agents.mapping import check_agents
+from orchestrator.transport.base import AgentSpec
+from orchestrator.transport.inprocess import InProcessTransport
+from tests.test_external_fmus import _load_builder
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ("external_pythonfmu.yaml", "external_fmi3.yaml")
+
+
+@pytest.fixture(scope="module")
+def example_dir(tmp_path_factory):
+    """The examples copied next to freshly built FMUs (relative fmu: paths as in the repository)."""
+    d = tmp_path_factory.mktemp("examples")
+    for name in EXAMPLES:
+        shutil.copy(ROOT / "configs/examples" / name, d / name)
+    _load_builder().build(d / "fmus")
+    return d
+
+
+def specs_of(path):
+    data = yaml.safe_load(path.read_text())
+    specs = []
+    for gi, group in enumerate(data["agents"]):
+        for x, y in group["positions"]:
+            if "fmu" not in group:
+                continue
+            params = dict(group.get("gains", {}), x0=x, y0=y, heading0=0.0, solver_step=0.01)
+            specs.append(AgentSpec(len(specs), group["kind"], gi, path.parent / group["fmu"], params,
+                                   group.get("mapping")))
+    return specs
+
+
+@pytest.mark.parametrize("name", EXAMPLES)
+def test_example_mappings_check_and_run(example_dir, name):
+    specs = specs_of(example_dir / name)
+    check_agents(specs, source=example_dir / name)
+    transport = InProcessTransport()
+    poses = transport.start(specs, 0.0)
+    start = np.array([[s.parameters["x0"], s.parameters["y0"]] for s in specs])
+    assert np.allclose(poses[:, :2], start, atol=1e-12)
+    target = np.full((len(specs), 2), 5.0)
+    for k in range(40):
+        result = transport.step(k, 0.05 * k, 0.05, target, np.ones(len(specs)))
+    transport.close()
+    gains = np.array([s.parameters["k"] for s in specs])
+    expected = target + (start - target) * np.exp(-gains * 2.0)[:, None]
+    assert np.max(np.abs(result.poses[:, :2] - expected)) < 1e-6
+    assert np.allclose(np.linalg.norm(result.poses[:, 3:5], axis=1),
+                       np.linalg.norm(result.poses[:, :2] - target, axis=1) * gains, rtol=0.15)   # derived: backward differences
+
+
+@pytest.mark.parametrize("name", EXAMPLES)
+def test_example_scenario_runs_through_the_master(example_dir, name, tmp_path):
+    scenario_mod = pytest.importorskip("orchestrator.scenario")
+    pytest.importorskip("orchestrator.geometry")
+    from orchestrator.cosim.master import run
+    scenario = scenario_mod.load_scenario(example_dir / name, ["timing.stop_time=3"])
+    check_agents(scenario.agents, source=scenario.source)
+    summary = run(scenario, out_dir=tmp_path / "run")
+    assert summary["status"] in ("completed", "converged"), summary["reason"]
+    assert summary["cost_final"] < summary["cost_initial"]
