@@ -181,11 +181,13 @@ class FmuAgent:
         self.interface = b.interface
         self.fmi_version = b.fmi_version
         unzipdir = _unzip(self.path, private=b.only_once_per_process)
-        api = _Fmi3 if b.fmi_version == "3.0" else _Fmi2
+        self._make_api = lambda: (_Fmi3 if b.fmi_version == "3.0" else _Fmi2)(
+            md, unzipdir, b.model_identifier, name, b.interface == "me")
         try:
-            self._api = api(md, unzipdir, b.model_identifier, name, b.interface == "me")
+            self._api = self._make_api()
         except Exception as exc:
             raise MappingError("fmu", f"cannot load the FMU's binary: {str(exc).splitlines()[0]}") from None
+        self._used = False
         variables = {v.name: v for v in md.modelVariables}
         self._n_in = len(b.inputs)
         self._in_plan = [(INPUTS.index(link.contract), link.scale, link.offset) for link in b.inputs]
@@ -228,6 +230,11 @@ class FmuAgent:
             raise
 
     def _initialize(self):
+        if self._instantiated:
+            self.close()
+        if self._used:                   # a fresh wrapper per instance (pythonfmu3 needs it)
+            self._api, self._status = self._make_api(), 0
+        self._used = True
         api = self._api
         api.instantiate(self.time)
         self._instantiated = True

@@ -195,16 +195,19 @@ def _settable_start(var):
         var.causality in ("parameter", "input") or var.initial in ("exact", "approx"))
 
 
-def _lookup(variables, link, field):
+def _lookup(variables, link, field, causality):
     var = variables.get(link.name)
     if var is None:
-        raise MappingError(field, f"no variable '{link.name}' in the FMU; "
-                           + _offer(_names(variables, lambda v: True), link.name))
+        names = _names(variables, lambda v: v.causality == causality)
+        close = difflib.get_close_matches(link.name, list(variables), n=1, cutoff=0.6)
+        hint = f"did you mean '{close[0]}'? " if close else ""
+        raise MappingError(field, f"no variable '{link.name}' in the FMU; {hint}its {causality}s: "
+                           + (", ".join(names) or "none"))
     return var
 
 
 def _check_input(variables, link, field):
-    var = _lookup(variables, link, field)
+    var = _lookup(variables, link, field, "input")
     if var.causality != "input":
         raise MappingError(field, f"'{var.name}' has causality {var.causality}, needs input; "
                            + _offer(_names(variables, lambda v: v.causality == "input")))
@@ -215,7 +218,7 @@ def _check_input(variables, link, field):
 
 
 def _check_output(variables, link, field):
-    var = _lookup(variables, link, field)
+    var = _lookup(variables, link, field, "output")
     if var.causality not in ("output", "local"):
         raise MappingError(field, f"'{var.name}' has causality {var.causality}, needs output; "
                            + _offer(_names(variables, lambda v: v.causality == "output")))
@@ -417,11 +420,12 @@ def check_agent(spec, source=None, instantiate=True):
         raise HetcovError(f"agent group {spec.group}: {where}: {message}") from None
 
 
-def check_agents(specs, source=None):
-    """check_agent once per (group, FMU, mapping): the first agent of each group stands for it."""
+def check_agents(specs, source=None, instantiate=True):
+    """check_agent once per agent group (the first agent of each group stands for it). With
+    instantiate=False only files are read (model description, mapping, binary present)."""
     seen = set()
     for spec in specs:
         if spec.fmu is None or spec.group in seen:
             continue
         seen.add(spec.group)
-        check_agent(spec, source)
+        check_agent(spec, source, instantiate=instantiate)

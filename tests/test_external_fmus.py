@@ -196,3 +196,16 @@ def test_our_fmus_through_model_exchange_match_their_cosimulation(kind):
     assert FmuAgent(path, "x", p, mapping={"interface": "me"}).interface == "me"
     assert np.max(np.abs(runs[0] - runs[1])) < 1e-9
     assert np.max(np.abs(runs[0][-1, :2] - runs[0][0, :2])) > 1.0      # it moved
+
+
+@pytest.mark.parametrize("name,mapping", [("ExtSingleIntegrator.fmu", SI_MAP), ("ExtSiFmi3.fmu", FMI3_MAP),
+                                          ("ExtSiMe.fmu", ME_MAP)])
+def test_reinitialise_after_close_starts_afresh(fmus, name, mapping):
+    """The zenoh agent host re-initialises an agent on a repeated INIT (close, set time, initialize)."""
+    sp = setpoint_schedule(20)
+    agent = FmuAgent(fmus[name], "again", params(), mapping=mapping)
+    first = run_agent(agent, sp, H)
+    agent.time = 0.0
+    second = run_agent(agent, sp, H)
+    assert np.array_equal(first, second)
+    assert np.array_equal(agent.outputs(), second[-1])

@@ -48,6 +48,7 @@ def test_missing_variable_names_it_and_offers_the_closest(fmus):
     text = error_of(fmus["ExtSingleIntegrator.fmu"], with_(SI_MAP, "outputs", x="pos_xx"))
     assert "agents[1].mapping.outputs.x" in text
     assert "no variable 'pos_xx'" in text and "did you mean 'pos_x'?" in text
+    assert "its outputs: pos_x, pos_y, psi_deg, steps" in text
 
 
 def test_wrong_causality(fmus):
