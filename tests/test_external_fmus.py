@@ -209,3 +209,23 @@ def test_reinitialise_after_close_starts_afresh(fmus, name, mapping):
     second = run_agent(agent, sp, H)
     assert np.array_equal(first, second)
     assert np.array_equal(agent.outputs(), second[-1])
+
+
+def test_only_once_per_process_fmus_get_a_private_copy_each(tmp_path):
+    """canBeInstantiatedOnlyOncePerProcess="true": each instance loads its own copy of the binary."""
+    from pythonfmu.builder import FmuBuilder
+    path = FmuBuilder.build_FMU(ROOT / "configs/examples/fmus/ext_single_integrator.py", dest=tmp_path,
+                                needsExecutionTool="false", canBeInstantiatedOnlyOncePerProcess="true")
+    a = FmuAgent(path, "a", params(k=1.0), mapping=SI_MAP)
+    b = FmuAgent(path, "b", params(k=3.0), mapping=SI_MAP)
+    assert a.binding.only_once_per_process
+    assert a._api.fmu.unzipDirectory != b._api.fmu.unzipDirectory
+    sp = setpoint_schedule(50)
+    ta, tb = [a.initialize()], [b.initialize()]
+    for i, c in enumerate(sp):
+        ta.append(a.step(i * H, H, c[0], c[1], 1.0))
+        tb.append(b.step(i * H, H, c[0], c[1], 1.0))
+    a.close()
+    b.close()
+    assert np.max(np.abs(np.array(ta)[:, :2] - closed_form([1.0, 8.0], sp, 1.0, H))) < 1e-9
+    assert np.max(np.abs(np.array(tb)[:, :2] - closed_form([1.0, 8.0], sp, 3.0, H))) < 1e-9
