@@ -367,6 +367,8 @@ class FmuAgent:
                 self._z_prev[:] = self._zn
             if time_event or step_event or state_event:
                 self._event(target)
+                if self._next_event <= target:       # an FMU that repeats a past time event
+                    self._next_event = math.inf
             tc = target
         if nx:
             self._deriv(end, self._xn.copy())    # outputs computed from the derivatives are current

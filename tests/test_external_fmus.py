@@ -229,3 +229,68 @@ def test_only_once_per_process_fmus_get_a_private_copy_each(tmp_path):
     b.close()
     assert np.max(np.abs(np.array(ta)[:, :2] - closed_form([1.0, 8.0], sp, 1.0, H))) < 1e-9
     assert np.max(np.abs(np.array(tb)[:, :2] - closed_form([1.0, 8.0], sp, 3.0, H))) < 1e-9
+
+
+SWITCHING_ME = '''
+from pythonfmu3 import (Fmi3Causality, Fmi3Initial, Fmi3SlaveBase, Fmi3Variability, Float64,
+                        ModelExchange, Fmi3UpdateDiscreteStatesResult)
+
+
+class SwitchingGain(Fmi3SlaveBase, ModelExchange):
+    """p' = -k (p - t) with k doubling at a time event at t = 0.1234 (not on any step grid)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.time = 0.0
+        self.tx = self.ty = 0.0
+        self.k = 1.0
+        self.px = self.py = 0.0
+        self.der_px = self.der_py = 0.0
+        self.factor = 1.0
+        self.register_variable(Float64("time", causality=Fmi3Causality.independent,
+                                       variability=Fmi3Variability.continuous))
+        for name in ("tx", "ty"):
+            self.register_variable(Float64(name, causality=Fmi3Causality.input, start=0.0))
+        self.register_variable(Float64("k", causality=Fmi3Causality.parameter,
+                                       variability=Fmi3Variability.fixed, start=1.0))
+        vrs = {}
+        for name in ("px", "py"):
+            var = Float64(name, causality=Fmi3Causality.output, start=0.0,
+                          variability=Fmi3Variability.continuous, initial=Fmi3Initial.exact)
+            self.register_variable(var)
+            vrs[name] = var.value_reference
+        for name in ("px", "py"):
+            self.register_variable(Float64("der_" + name, causality=Fmi3Causality.local,
+                                           variability=Fmi3Variability.continuous,
+                                           derivative=vrs[name]))
+
+    def get_continuous_state_derivatives(self):
+        k = self.k * self.factor
+        self.der_px = -k * (self.px - self.tx)
+        self.der_py = -k * (self.py - self.ty)
+        return [self.der_px, self.der_py]
+
+    def update_discrete_states(self):
+        if self.time >= 0.1234 - 1e-12:
+            self.factor = 2.0
+            return Fmi3UpdateDiscreteStatesResult()
+        return Fmi3UpdateDiscreteStatesResult(nextEventTimeDefined=True, nextEventTime=0.1234)
+'''
+
+
+def test_model_exchange_time_event_is_hit_exactly(tmp_path):
+    from pythonfmu3.builder import FmuBuilder
+    script = tmp_path / "switching_gain.py"
+    script.write_text(SWITCHING_ME)
+    path = FmuBuilder.build_FMU(script, dest=tmp_path, needsExecutionTool="false")
+    agent = FmuAgent(path, "sw", params(k=2.0, x0=1.0, y0=8.0), mapping=ME_MAP)
+    poses = run_agent(agent, [(5.0, 5.0)] * 10, H)
+    te = 0.1234
+    p0, c = np.array([1.0, 8.0]), np.array([5.0, 5.0])
+    t = np.arange(11) * H
+    exact = np.where((t <= te)[:, None], c + (p0 - c) * np.exp(-2.0 * t)[:, None],
+                     c + (p0 - c) * np.exp(-2.0 * te - 4.0 * (t - te))[:, None])
+    assert np.max(np.abs(poses[:, :2] - exact)) < 1e-7        # RK4 truncation only
+    late = np.where((t <= 0.13)[:, None], c + (p0 - c) * np.exp(-2.0 * t)[:, None],
+                    c + (p0 - c) * np.exp(-2.0 * 0.13 - 4.0 * (t - 0.13))[:, None])
+    assert np.max(np.abs(late - exact)) > 1e-3                   # a switch on the 0.01 grid would show
