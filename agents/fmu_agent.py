@@ -206,6 +206,10 @@ class FmuAgent:
                           and not np.any(self._out_offset != 0.0))
         self._starts = b.starts
         self._heading0 = float((parameters or {}).get("heading0", 0.0))
+        # Until the first setpoint arrives the agent's goal is where it stands, so the outputs read
+        # at initialisation (velocities in particular) are those of an agent at rest.
+        self._rest_goal = (float((parameters or {}).get("x0", 0.0)),
+                           float((parameters or {}).get("y0", 0.0)))
         self._pose = np.zeros(5)
         self._instantiated = False
         self._status = 0                           # worst FMI status seen (3 error, 4 fatal)
@@ -241,6 +245,7 @@ class FmuAgent:
         for var, value in self._starts:
             api.set_start(var, value)
         api.enter_init(self.time)
+        self._set_inputs(*self._rest_goal, 0.0)
         api.fmu.exitInitializationMode()
         if self.interface == "me":
             self._me_start()
@@ -248,7 +253,7 @@ class FmuAgent:
         self._pose[2] = self._heading0
         return self._read(None)
 
-    def _step(self, t, h, x_ref, y_ref, mass):
+    def _set_inputs(self, x_ref, y_ref, mass):
         vals = self._in_val
         if self._in_plain:
             vals[0], vals[1], vals[2] = x_ref, y_ref, mass
@@ -258,6 +263,9 @@ class FmuAgent:
                 vals[j] = (contract[index] - offset) / scale
         if self._n_in:
             self._api.set_reals(self._in_vr, self._n_in, vals)
+
+    def _step(self, t, h, x_ref, y_ref, mass):
+        self._set_inputs(x_ref, y_ref, mass)
         if self.interface == "me":
             self._me_advance(t, h)
         else:

@@ -26,6 +26,10 @@ def main(args):
     if args.transport:
         overrides.append(f"transport.kind={args.transport}")
     scenario = load_scenario(args.scenario, overrides)
+    if scenario.control["move"] != "jump":
+        from agents.mapping import check_agents
+        local = (scenario.transport or {}).get("kind", "inprocess") == "inprocess"
+        check_agents(scenario.agents, scenario.source, instantiate=local)
     out = args.out or scenario.output_dir
     summary = run(scenario, out_dir=out, progress=not args.quiet and sys.stderr.isatty())
     if not args.quiet:

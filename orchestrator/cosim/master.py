@@ -25,7 +25,7 @@ class _Clock:
     """Wall time spent per part of the loop."""
 
     def __init__(self):
-        self.parts = {"geometry_s": 0.0, "fmu_s": 0.0, "bookkeeping_s": 0.0}
+        self.parts = {"geometry_s": 0.0, "fmu_s": 0.0, "bookkeeping_s": 0.0, "output_s": 0.0}
 
     def add(self, part, start):
         now = time.perf_counter()
@@ -61,8 +61,9 @@ def run(scenario, out_dir=None, progress=False, transport=None):
     status, reason = "completed", f"reached stop_time {timing['stop_time']}"
     first = decision = None
     poses = np.asarray(scenario.initial_poses, dtype=float).copy()
+    masses_in = np.ones(n)
     alive = np.ones(n, dtype=bool)
-    t, k = 0.0, 0
+    t, done = 0.0, 0
     bar = None
     if progress:
         from tqdm import tqdm
@@ -73,25 +74,26 @@ def run(scenario, out_dir=None, progress=False, transport=None):
         tick = time.perf_counter()
         poses = transport.start(scenario.agents, 0.0)
         tick = clock.add("fmu_s", tick)
-        masses_in = np.ones(n)
         for k in range(n_steps + 1):
             if k % outer_every == 0 or k == n_steps:
                 decision = controller.step(t, poses, alive)
                 tick = clock.add("geometry_s", tick)
                 first = first or decision
                 recorder.outer_sample(t, decision)
+                tick = clock.add("output_s", tick)
                 masses_in = decision.masses if control["mass_input"] == "cell" else np.ones(n)
                 if converged(decision, poses, alive, timing["tolerance"], timing["rest_tolerance"]):
                     status, reason = "converged", f"every agent within {timing['tolerance']} of its centroid and at rest"
                     recorder.agents_sample(t, poses, decision.setpoints, masses_in)
                     break
+            tick = clock.add("bookkeeping_s", tick)
             recorder.agents_sample(t, poses, decision.setpoints, masses_in)
+            tick = clock.add("output_s", tick)
             if k == n_steps:
                 break
-            tick = clock.add("bookkeeping_s", tick)
             result = transport.step(k, t, h, decision.setpoints, masses_in)
             tick = clock.add("fmu_s", tick)
-            t = (k + 1) * h
+            done, t = k + 1, (k + 1) * h
             poses, alive = result.poses, result.alive
             for lost in result.lost:
                 summary["agents_lost"].append({"id": int(lost), "time": t})
@@ -114,6 +116,8 @@ def run(scenario, out_dir=None, progress=False, transport=None):
         except Exception:
             pass
     last = decision
+    if decision is not None and len(recorder.series["t"].rows) < done + 1:
+        recorder.agents_sample(t, poses, decision.setpoints, masses_in)
     if status in ("interrupted", "fault") and first is not None:
         try:
             last = controller.step(t, poses, alive)
@@ -128,7 +132,7 @@ def run(scenario, out_dir=None, progress=False, transport=None):
         "cost_centroid_initial": first.H_centroid if first else None,
         "cost_centroid_final": last.H_centroid if last else None,
         "sim_time": t,
-        "steps": k,
+        "steps": done,
         "outer_steps": len(recorder.outer["H"].rows),
         "wall_time_s": time.perf_counter() - wall0,
         "timing_breakdown_s": clock.parts,
@@ -136,6 +140,10 @@ def run(scenario, out_dir=None, progress=False, transport=None):
                     "alive": bool(alive[j])} for j, (i, kind) in enumerate(zip(ids, kinds))],
         "dropped_messages": int(getattr(transport, "stats", {}).get("dropped_messages", 0)),
     })
+    derived = getattr(transport, "stats", {}).get("derived", {})
+    for entry in summary["agents"]:
+        if derived.get(entry["id"]):
+            entry["derived_outputs"] = list(derived[entry["id"]])
     summary.update(controller.summary())
     recorder.event(t, "fault" if status == "fault" else "stop", status=status, reason=reason)
     recorder.finish(summary, controller.artifacts())

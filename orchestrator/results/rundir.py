@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-AGENT_COLUMNS = ("t", "id", "kind", "x", "y", "heading", "vx", "vy", "x_ref", "y_ref", "mass")
+AGENT_COLUMNS = ("t", "id", "x", "y", "heading", "vx", "vy", "x_ref", "y_ref", "mass")
 FLUSH_SECONDS = 1.0
 
 
@@ -35,6 +35,16 @@ def _jsonable(value):
     if isinstance(value, Path):
         return str(value)
     return value
+
+
+def _csv_rows(samples, ids):
+    """CSV text of buffered (t, poses, setpoints, masses) samples; floats in shortest round-trip form.
+    One repr of a list of tuples keeps the formatting in C (per-row Python costs 3x more)."""
+    n = len(ids)
+    t = np.repeat([s[0] for s in samples], n).tolist()
+    block = np.concatenate([np.column_stack([p, sp, m]) for _, p, sp, m in samples])
+    rows = list(zip(t, ids * len(samples), *block.T.tolist()))
+    return repr(rows)[2:-2].replace("), (", "\n").replace(", ", ",") + "\n"
 
 
 class _Series:
@@ -73,7 +83,6 @@ class RunRecorder:
             self._agents_csv = open(self.dir / "agents.csv", "w")
             self._agents_csv.write(",".join(AGENT_COLUMNS) + "\n")
             self._outer_csv = None
-        self._kind_col = np.char.add(np.char.add(self.ids.astype(str), ","), self.kinds)
 
     def event(self, t, name, **fields):
         if self.dir is not None:
@@ -120,16 +129,7 @@ class RunRecorder:
             return
         self._last_flush = now
         if self._agent_buffer:
-            buf = io.StringIO()
-            for t, poses, setpoints, masses in self._agent_buffer:
-                block = np.column_stack([poses, setpoints, masses])
-                text = np.char.mod("%.17g", block)
-                lines = np.char.add(np.char.add(f"{t!r},", self._kind_col), ",")
-                for col in range(text.shape[1]):
-                    sep = "," if col < text.shape[1] - 1 else ""
-                    lines = np.char.add(np.char.add(lines, text[:, col]), sep)
-                buf.write("\n".join(lines.tolist()) + "\n")
-            self._agents_csv.write(buf.getvalue())
+            self._agents_csv.write(_csv_rows(self._agent_buffer, self.ids.tolist()))
             self._agents_csv.flush()
             self._agent_buffer.clear()
         if self._outer_buffer and self._outer_csv is not None:

@@ -361,6 +361,9 @@ def _build_density(spec, region, err):
     from orchestrator.density.factory import _KEYS, DensitySpecError
     used = _KEYS.get(spec.get("kind", "uniform"), ())
     spec = {k: v for k, v in spec.items() if v is not None and k in used}
+    if isinstance(spec.get("components"), list):
+        spec["components"] = [{k: v for k, v in c.items() if v is not None} if isinstance(c, dict) else c
+                              for c in spec["components"]]
     try:
         return make_density(spec, region)
     except ScenarioError:

@@ -91,7 +91,7 @@ TIMING = {
     "outer_period": F("number", 0.05, positive=True, doc="outer-controller period, a multiple of comm_step"),
     "stop_time": F("number", 60.0, positive=True, doc="end of the run (s)"),
     "solver_step": F("number", 0.01, positive=True, doc="FMU internal fixed step; should divide comm_step"),
-    "tolerance": F("number", 1e-3, positive=True, doc="converged: every agent this close to its centroid"),
+    "tolerance": F("number", 1e-3, nonneg=True, doc="converged: every agent this close to its centroid (0: run to stop_time)"),
     "rest_tolerance": F("number", 1e-3, positive=True, doc="... and slower than this"),
 }
 

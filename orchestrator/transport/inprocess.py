@@ -28,6 +28,8 @@ class InProcessTransport(Transport):
         poses = np.empty((len(self.agents), 5))
         for i, agent in enumerate(self.agents):
             poses[i] = agent.initialize()
+        self.stats["derived"] = {spec.id: agent.derived for spec, agent in zip(self.specs, self.agents)
+                                 if agent.derived}
         self._poses = poses
         self._alive = np.ones(len(self.agents), dtype=bool)
         return poses.copy()
