@@ -30,7 +30,7 @@ timing:
   comm_step: 0.05
   outer_period: 0.05          # short outer period: the continuous-time law of the stability proof
   solver_step: 0.01
-  stop_time: 120
+  stop_time: 300             # the runs stop earlier once converged (after 50-180 s)
   tolerance: 1.0e-3           # converged: every agent within this of its centroid ...
   rest_tolerance: 1.0e-3      # ... and slower than this
 control:

@@ -208,12 +208,16 @@ def region_polygon(spec, err):
 
 
 def _check_density(d, err):
+    """Validate the density section and drop the keys its kind does not use."""
     kind = d["kind"]
-    used = {"uniform": set(), "gaussian_mixture": {"components"},
-            "basis": {"centers", "sigma", "weights", "constant"}}[kind]
-    for key in ("components", "centers", "sigma", "weights"):
-        if d[key] is not None and key not in used:
-            err(f"density.{key}", f"not used by density kind '{kind}'")
+    used = schema.DENSITY_KIND_KEYS[kind]
+    for key in set(schema.DENSITY) - {"kind", "normalise"}:
+        if key not in used:
+            if d[key] is not None and not (key == "constant" and d[key] == 0.0):
+                err(f"density.{key}", f"not used by density kind '{kind}'")
+            del d[key]
+    if kind == "uniform" and d["value"] is None:
+        d["value"] = 1.0
     if kind == "gaussian_mixture":
         if not d["components"]:
             err("density.components", "a gaussian_mixture needs at least one component")
@@ -233,6 +237,7 @@ def _check_density(d, err):
                     err(f"{where}.cov", "must be positive definite")
         if sum(c["weight"] for c in d["components"]) <= 0:
             err("density.components", "the weights sum to zero")
+        d["components"] = [{k: v for k, v in c.items() if v is not None} for c in d["components"]]
     elif kind == "basis":
         for key in ("centers", "sigma", "weights"):
             if d[key] is None:
@@ -363,7 +368,7 @@ def _build_density(spec, region, err):
     except ScenarioError:
         raise
     except Exception as exc:
-        err("density", str(exc))
+        err(getattr(exc, "field", "density"), getattr(exc, "message", str(exc)))
 
 
 def _agent_specs(groups, timing):

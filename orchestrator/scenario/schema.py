@@ -49,7 +49,7 @@ REGION = {
 }
 
 COMPONENT = {
-    "weight": F("number", 1.0, nonneg=True, doc="mixture weight"),
+    "weight": F("number", 1.0, positive=True, doc="mixture weight"),
     "mean": F("point", REQUIRED, doc="[x, y]"),
     "sigma": F("number", positive=True, doc="isotropic standard deviation (or give cov)"),
     "cov": F("list", doc="full covariance [[a, b], [b, c]], symmetric positive definite"),
@@ -58,12 +58,17 @@ COMPONENT = {
 DENSITY = {
     "kind": F("str", "uniform", choices=("uniform", "gaussian_mixture", "basis"), doc="importance density"),
     "normalise": F("bool", True, doc="scale so that the integral over the region is 1"),
+    "value": F("number", positive=True, doc="uniform: the constant value (matters only without normalise)"),
     "components": F("list", table=COMPONENT, doc="gaussian_mixture: the components"),
     "centers": F("points", doc="basis: Gaussian basis centres [[x, y], ...]"),
     "sigma": F("number", positive=True, doc="basis: common standard deviation"),
     "weights": F("list", doc="basis: the weights a (one per centre, >= 0)"),
     "constant": F("number", 0.0, nonneg=True, doc="basis: constant added to K(q)^T a"),
 }
+
+# the density keys each kind uses (the rest must be absent)
+DENSITY_KIND_KEYS = {"uniform": ("value",), "gaussian_mixture": ("components",),
+                     "basis": ("centers", "sigma", "weights", "constant")}
 
 RANDOM_PLACEMENT = {
     "seed": F("int", 0, doc="random seed (same seed, same starts)"),
