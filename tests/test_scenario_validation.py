@@ -79,11 +79,17 @@ def test_wrong_type(tmp_path, value):
     assert exc.field == "timing.stop_time" and "expected a number" in exc.message
 
 
-@pytest.mark.parametrize("key", ["comm_step", "outer_period", "stop_time", "solver_step", "tolerance"])
+@pytest.mark.parametrize("key", ["comm_step", "outer_period", "stop_time", "solver_step", "rest_tolerance"])
 @pytest.mark.parametrize("value", [0, -0.05])
 def test_non_positive_step(tmp_path, key, value):
     exc = error(tmp_path, with_(timing={key: value}))
     assert exc.field == f"timing.{key}" and "positive" in exc.message
+
+
+def test_tolerance_zero_runs_to_stop_time(tmp_path):
+    assert load_scenario(write(tmp_path, with_(timing={"tolerance": 0}))).timing["tolerance"] == 0
+    exc = error(tmp_path, with_(timing={"tolerance": -1e-3}))
+    assert exc.field == "timing.tolerance" and "non-negative" in exc.message
 
 
 def test_outer_period_not_multiple(tmp_path):
