@@ -1,7 +1,5 @@
 """Every bad scenario input is one ScenarioError naming the file and the field."""
 
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np

@@ -56,8 +56,9 @@ def format_table(rows):
                      f"{_f(r['grid_initial'], 10)}{_pct(r['grid_initial'], r['thesis_initial'])}"
                      f"{_f(r['grid_final'], 10)}{_pct(r['grid_final'], r['thesis_final'])}"
                      f"  {_f(r['exact_initial'], 10)}{_f(r['exact_final'], 10)}{exact_d:>10}")
-    lines.append("costs are H_centroid (SPEC section 2); d = relative difference to the thesis; exact = "
-                 "continuous cells, agents as FMUs")
+    lines.append("costs are H_centroid (SPEC section 2); d = relative difference to the thesis")
+    lines.append("grid = the thesis' discrete Lloyd iteration; exact = exact cells, every agent an FMU "
+                 "(configs/thesis/ch3_*.yaml; uniform_unit runs setting B)")
     return "\n".join(line.rstrip() for line in lines)
 
 
