@@ -60,7 +60,7 @@ def render_frames(run, idx, dpi=80):
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     size = 40 if n <= 30 else 14 if n <= 100 else 7
-    for kind in sorted(set(kinds)):          # legend proxies; the moving markers are drawn per frame
+    for kind in style.kinds_in_order(kinds):          # legend proxies; the moving markers are drawn per frame
         st = style.kind_style(kind)
         ax.scatter([], [], s=40, marker=st["marker"], c=st["color"], edgecolors="k", linewidths=0.5,
                    label=st["label"])
@@ -78,7 +78,7 @@ def render_frames(run, idx, dpi=80):
                             alpha=0.7, zorder=4, animated=True)
     ax.add_collection(trails)
     groups = []
-    for kind in sorted(set(kinds)):
+    for kind in style.kinds_in_order(kinds):
         st = style.kind_style(kind)
         groups.append((kinds == kind, ax.scatter(P[0, kinds == kind, 0], P[0, kinds == kind, 1], s=size,
                                                  marker=st["marker"], c=st["color"], edgecolors="k",

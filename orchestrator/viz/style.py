@@ -26,6 +26,12 @@ def arrow_width(n):
     return 0.004 if n <= 30 else 0.0025
 
 
+def kinds_in_order(kinds):
+    """The distinct kinds: single, double, unicycle first, others after (sorted)."""
+    order = list(KIND_STYLE)
+    return sorted(set(map(str, kinds)), key=lambda k: (order.index(k) if k in order else len(order), k))
+
+
 def kind_style(kind):
     return KIND_STYLE.get(str(kind), OTHER_STYLE)
 
@@ -98,7 +104,7 @@ def draw_agents(ax, points, kinds, headings=None, labels=True, size=None):
     n = len(points)
     size = size or (40 if n <= 30 else 14 if n <= 100 else 7)
     handles = []
-    for kind in sorted(set(kinds), key=lambda k: (k not in KIND_STYLE, k)):
+    for kind in kinds_in_order(kinds):
         sel = kinds == kind
         st = kind_style(kind)
         handles.append(ax.scatter(points[sel, 0], points[sel, 1], s=size, marker=st["marker"],
