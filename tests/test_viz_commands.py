@@ -306,3 +306,26 @@ def test_report_with_animation(runs, tmp_path):
     assert len(gif) == 1
     with Image.open(io.BytesIO(base64.b64decode(gif[0]))) as im:
         assert im.n_frames == 41
+
+
+def test_lost_agent_with_nan_rows(runs, tmp_path):
+    """An agent lost mid-run (NaN samples from then on): every command still works, the agent gets
+    no final cell and is marked lost."""
+    import json
+
+    run_dir = shutil.copytree(runs["plain"], tmp_path / "lost")
+    z = dict(np.load(run_dir / "timeseries.npz"))
+    for key in ("positions", "headings", "velocities", "setpoints", "masses", "centroids"):
+        z[key][20:, 3] = np.nan
+    np.savez(run_dir / "timeseries.npz", **z)
+    summary = json.loads((run_dir / "summary.json").read_text())
+    summary["agents_lost"] = [{"id": 3, "time": 2.0}]
+    (run_dir / "summary.json").write_text(json.dumps(summary))
+    run = load_run(run_dir)
+    edges, owner = run.cells(run.positions[-1])
+    assert 3 not in set(owner) and len(set(owner)) == 6
+    assert len(plot_run(run, tmp_path / "p")) == 5
+    assert cli(["animate", str(run_dir), "--frames", "6", "--out", str(tmp_path / "l.gif"), "--no-mp4"]) == 0
+    assert cli(["export", str(run_dir), "--format", "mat", "--out", str(tmp_path / "l.mat")]) == 0
+    m = scipy.io.loadmat(tmp_path / "l.mat")
+    assert np.isnan(m["positions"][20:, 3]).all() and m["agents_lost"].tolist() == [[3.0, 2.0]]
