@@ -329,3 +329,36 @@ def test_lost_agent_with_nan_rows(runs, tmp_path):
     assert cli(["export", str(run_dir), "--format", "mat", "--out", str(tmp_path / "l.mat")]) == 0
     m = scipy.io.loadmat(tmp_path / "l.mat")
     assert np.isnan(m["positions"][20:, 3]).all() and m["agents_lost"].tolist() == [[3.0, 2.0]]
+
+
+def test_fallback_geometry_agrees_with_the_real_modules(runs):
+    """The stand-ins used when a run's scenario cannot be rebuilt here (fallback.py) against the real
+    scenario / density / geometry modules: same density values, same cells."""
+    pytest.importorskip("orchestrator.scenario")
+    from orchestrator.viz import fallback
+
+    for kind in ("adaptive", "nonconvex"):
+        run = load_run(runs[kind])
+        assert run._scenario_obj is not None
+        poly = fallback.region_polygon(run.scenario.get("region"))
+        assert poly.symmetric_difference(run.region).area < 1e-9
+        q = np.random.default_rng(0).uniform(0.2, 9.8, (500, 2))
+        q = q[shapely_contains(run.region, q)]
+        dens = fallback.DictDensity(run.scenario.get("density"), poly)
+        np.testing.assert_allclose(dens(q), run.density(q), rtol=1e-4)
+        pts = run.positions[-1]
+        pts = pts[shapely_contains(run.region, pts)]
+        e_real, o_real = run.cells(pts)
+        e_fb, o_fb = fallback.voronoi_edges(pts, poly)
+        np.testing.assert_allclose(_areas(e_fb, o_fb, len(pts)), _areas(e_real, o_real, len(pts)), rtol=1e-9)
+
+
+def shapely_contains(polygon, pts):
+    import shapely
+
+    return shapely.contains_xy(polygon, pts[:, 0], pts[:, 1])
+
+
+def _areas(edges, owner, n):
+    cross = edges[:, 0] * edges[:, 3] - edges[:, 2] * edges[:, 1]
+    return 0.5 * np.bincount(owner, weights=cross, minlength=n)
