@@ -55,13 +55,18 @@ def run_libcosim(kind, parameters):
     return np.array(rows)
 
 
-def run_fmpy(kind, parameters):
+def run_fmpy(kind, parameters, libcosim_clock=False):
+    """libcosim keeps time in integer nanoseconds and passes h = t[k+1] - t[k] of the times in seconds,
+    which differs from H in the last bits; with libcosim_clock fmpy is given exactly those steps."""
     x_ref, y_ref, mass = setpoints(0)
     s = Slave(kind, parameters, {"x_ref": x_ref, "y_ref": y_ref, "mass": mass})
+    ns = int(round(H * 1e9))
     rows = []
     for k in range(STEPS):
-        x_ref, y_ref, mass = setpoints(k)
-        rows.append(s.step(H, x_ref=x_ref, y_ref=y_ref, mass=mass))
+        s.set(**dict(zip(("x_ref", "y_ref", "mass"), setpoints(k))))
+        t0, t1 = (k * ns / 1e9, (k + 1) * ns / 1e9) if libcosim_clock else (k * H, (k + 1) * H)
+        s.fmu.doStep(currentCommunicationPoint=t0, communicationStepSize=t1 - t0)
+        rows.append(s.outputs())
     s.close()
     return np.array(rows)
 
@@ -70,8 +75,7 @@ def run_fmpy(kind, parameters):
 def test_libcosim_trajectory_equals_fmpy(case):
     kind = case.removesuffix("_projection")
     a = run_libcosim(kind, CASES[case])
-    b = run_fmpy(kind, CASES[case])
-    assert a.shape == b.shape == (STEPS, 5)
-    assert np.all(np.isfinite(a))
-    np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+    assert a.shape == (STEPS, 5) and np.all(np.isfinite(a))
+    assert np.array_equal(a, run_fmpy(kind, CASES[case], libcosim_clock=True))  # bit for bit
+    np.testing.assert_allclose(a, run_fmpy(kind, CASES[case]), rtol=0, atol=1e-11)
     assert np.ptp(a[:, 0]) > 1.0  # the agent really moved, following the setpoints
