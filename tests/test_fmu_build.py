@@ -94,6 +94,9 @@ def test_bad_parameters_and_setting_outputs_are_errors(capfd):
     assert "solver_step must be a positive finite number" in capfd.readouterr().out
     with pytest.raises(FMICallException):
         Slave("unicycle", {"controller": 2})
+    with pytest.raises(FMICallException):
+        Slave("double_integrator", {"k2": -1.0})
+    assert "k2 must be >= 0" in capfd.readouterr().out
     s = Slave("single_integrator")
     with pytest.raises(FMICallException):
         s.fmu.setReal([s.vr["x"]], [1.0])
@@ -199,3 +202,14 @@ def test_fmpy_can_rebuild_the_binary_from_the_shipped_sources(tmp_path):
     a = Slave("unicycle", params, {"x_ref": 5.0, "y_ref": 5.0}, path=rebuilt).run(0.05, 40)[1]
     b = Slave("unicycle", params, {"x_ref": 5.0, "y_ref": 5.0}).run(0.05, 40)[1]
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
+
+
+def test_c_sources_are_warning_free():
+    cc = fmu_build.find_compiler()
+    include = ["-I", str(fmu_build.fmi_include_dir()), "-I", str(ROOT / "fmus" / "common")]
+    common = [str(ROOT / "fmus" / "common" / name) for name in ("fmi2_wrapper.c", "describe.c")]
+    models = [str(ROOT / "fmus" / kind / "model.c") for kind in KINDS]
+    cmd = cc + ["-fsyntax-only", "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Werror",
+                *include, *common, *models]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr

@@ -17,16 +17,10 @@ def single_exact(t, p0, c, k=K):
 def double_exact(t, p0, v0, c, mass=1.0, k1=K1, k2=K2):
     """p'' + k2 p' + k1 M p = k1 M C, per coordinate, by the matrix exponential of its 2x2 system."""
     a = np.array([[0.0, 1.0], [-k1 * mass, -k2]])
-    out = []
-    for tk in np.atleast_1d(t):
-        e = expm(a * tk)
-        pos, vel = [], []
-        for d in range(2):
-            z = e @ np.array([p0[d] - c[d], v0[d]])
-            pos.append(c[d] + z[0])
-            vel.append(z[1])
-        out.append(pos + vel)
-    return np.array(out)  # (k, 4): x, y, vx, vy
+    e = expm(a[None] * np.atleast_1d(t)[:, None, None])          # (k, 2, 2)
+    z = np.stack([np.subtract(p0, c), np.asarray(v0, float)])   # rows: position error, velocity
+    zt = np.einsum("kij,jd->kid", e, z)                           # (k, 2, 2 coordinates)
+    return np.column_stack([c[0] + zt[:, 0, 0], c[1] + zt[:, 0, 1], zt[:, 1, 0], zt[:, 1, 1]])
 
 
 def test_outputs_valid_before_first_step():

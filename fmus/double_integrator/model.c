@@ -67,6 +67,8 @@ static void update_memory(const double *v, const double *x, double *mem) {
 }
 
 static const char *check(const double *v) {
+    if (!(v[K1] >= 0.0)) return "k1 must be >= 0";
+    if (!(v[K2] >= 0.0)) return "k2 must be >= 0";
     return hc_check_solver_step(v[SOLVER_STEP]);
 }
 

@@ -55,6 +55,7 @@ static void update_memory(const double *v, const double *x, double *mem) {
 }
 
 static const char *check(const double *v) {
+    if (!(v[K] >= 0.0)) return "k must be >= 0";
     return hc_check_solver_step(v[SOLVER_STEP]);
 }
 

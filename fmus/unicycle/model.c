@@ -109,6 +109,7 @@ static void update_memory(const double *v, const double *x, double *mem) {
 static const char *check(const double *v) {
     if (v[CONTROLLER] != 0.0 && v[CONTROLLER] != 1.0) return "controller must be 0 (polar) or 1 (projection)";
     if (!(v[V_MAX] >= 0.0)) return "v_max must be >= 0 (0: unlimited)";
+    if (!(v[K3] >= 0.0 && v[GAMMA] >= 0.0 && v[H] >= 0.0)) return "k3, gamma and h must be >= 0";
     return hc_check_solver_step(v[SOLVER_STEP]);
 }
 
