@@ -213,3 +213,15 @@ def test_c_sources_are_warning_free():
                 *include, *common, *models]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_reset_gives_the_same_run_again():
+    s = Slave("unicycle", {"x0": 9.0, "y0": 1.0, "heading0": 2.0}, {"x_ref": 5.0, "y_ref": 5.0})
+    first = s.run(0.05, 20)[1]
+    s.fmu.reset()
+    s.fmu.setupExperiment(startTime=0.0)
+    s.fmu.enterInitializationMode()
+    s.set(x0=9.0, y0=1.0, heading0=2.0, x_ref=5.0, y_ref=5.0)
+    s.fmu.exitInitializationMode()
+    s.t = 0.0
+    assert np.array_equal(s.run(0.05, 20)[1], first)
