@@ -55,6 +55,17 @@ class _Fmpy:
         self.t += COMM_STEP
         f.fmi2GetReal(c, self.cout, 5, self.cres)
 
+    def substep_us(self, repeat, min_time):
+        """Cost of one RK4 substep inside the FMU: doStep over 201 vs 1 substeps, differenced."""
+        f, c = self.fmu, self.fmu.component
+
+        def steps(h):
+            def go():
+                f.fmi2DoStep(c, self.t, h, 1)
+                self.t += h
+            return median_ms(go, repeat=repeat, min_time=min_time)
+        return (steps(2.01) - steps(0.01)) / 200 * 1e3
+
     def close(self):
         self.fmu.terminate()
         self.fmu.freeInstance()
@@ -116,6 +127,8 @@ def run(quick=False):
                                ("fmpy ctypes (FmuAgent path)", f.step_ctypes)):
                 ms = median_ms(fn, repeat=repeat, min_time=min_time)
                 rows.append(row("fmu_step", 1, f"{kind}: {method}", ms, us_per_step=ms * 1e3))
+            us = f.substep_us(repeat, min_time)
+            rows.append(row("fmu_step", 1, f"{kind}: one RK4 substep in C", us * 1e-3, us_per_step=us))
         finally:
             f.close()
         try:
