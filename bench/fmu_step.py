@@ -121,14 +121,15 @@ def run(quick=False):
     rows = []
     for kind in KINDS:
         path = fmu_path(kind)
+        name = f"fmu_step/{kind.split('_')[0]}"
         f = _Fmpy(path)
         try:
             for method, fn in (("fmpy set+doStep+get", f.step_highlevel),
                                ("fmpy ctypes (FmuAgent path)", f.step_ctypes)):
                 ms = median_ms(fn, repeat=repeat, min_time=min_time)
-                rows.append(row("fmu_step", 1, f"{kind}: {method}", ms, us_per_step=ms * 1e3))
+                rows.append(row(name, 1, method, ms, kind=kind, us_per_step=ms * 1e3))
             us = f.substep_us(repeat, min_time)
-            rows.append(row("fmu_step", 1, f"{kind}: one RK4 substep in C", us * 1e-3, us_per_step=us))
+            rows.append(row(name, 1, "one RK4 substep inside the FMU", us * 1e-3, kind=kind, us_per_step=us))
         finally:
             f.close()
         try:
@@ -138,7 +139,7 @@ def run(quick=False):
         err = _trajectory_difference(path, steps=50 if quick else 200)
         for method, fn in (("libcosim set+step+get", lc.step_io), ("libcosim step", lc.step_plain)):
             ms = median_ms(fn, repeat=repeat, min_time=min_time)
-            rows.append(row("fmu_step", 1, f"{kind}: {method}", ms, err, us_per_step=ms * 1e3))
+            rows.append(row(name, 1, method, ms, err, kind=kind, us_per_step=ms * 1e3))
     return rows
 
 
@@ -146,4 +147,4 @@ if __name__ == "__main__":
     quick = "--quick" in sys.argv
     for r in run(quick=quick):
         err = "" if r["error"] is None else f"  max |libcosim - fmpy| = {r['error']:.1e}"
-        print(f"{r['method']:<48} {r['us_per_step']:8.2f} us/step{err}")
+        print(f"{r['kind']:<18} {r['method']:<32} {r['us_per_step']:8.2f} us{err}")
