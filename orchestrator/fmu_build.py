@@ -100,7 +100,10 @@ def build_fmu(kind: str, out_file: str | os.PathLike) -> Path:
     """Compile one FMU and write it atomically to out_file (temp file + rename)."""
     _check_kind(kind)
     out_file = Path(out_file)
-    out_file.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        out_file.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise HetcovError(f"cannot create the FMU directory {out_file.parent}: {exc.strerror}") from None
     cc = find_compiler()
     digest = source_digest(kind)
     guid = "{" + str(uuid.UUID(digest[:32])) + "}"
@@ -117,7 +120,10 @@ def build_fmu(kind: str, out_file: str | os.PathLike) -> Path:
         _run(cc + CFLAGS + [*includes, "-o", str(describe), str(common / "describe.c"), str(model), "-lm"],
              tmp, f"compiling the {kind} model description generator")
         xml = _run([str(describe), guid], tmp, f"writing the {kind} model description")
-        fd, partial = tempfile.mkstemp(prefix=f".{kind}-", suffix=".fmu.part", dir=out_file.parent)
+        try:
+            fd, partial = tempfile.mkstemp(prefix=f".{kind}-", suffix=".fmu.part", dir=out_file.parent)
+        except OSError as exc:
+            raise HetcovError(f"cannot write to {out_file.parent}: {exc.strerror}") from None
         os.close(fd)
         try:
             with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:

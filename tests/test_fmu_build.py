@@ -225,3 +225,12 @@ def test_reset_gives_the_same_run_again():
     s.fmu.exitInitializationMode()
     s.t = 0.0
     assert np.array_equal(s.run(0.05, 20)[1], first)
+
+
+def test_cli_unwritable_output_is_a_one_line_error(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "fmus", "build", "--out", str(blocker / "x")],
+                          cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("hetcov: error: cannot create the FMU directory") and "Traceback" not in proc.stderr
