@@ -1,0 +1,121 @@
+"""Per-agent adaptive density estimator (SPEC section 5; Schwager, Rus and Slotine 2009; thesis ch. 4).
+
+Pure numerics, no geometry: the caller supplies, for every agent, the basis features at its position
+K(p_i) (n, m), the measurement phi(p_i) (n,), the cell term Phi_i = int_{V_i} K(q) (q - p_i)^T dq
+(n, m, 2), the real velocity p_i' (n, 2) and the Voronoi neighbour pairs.
+
+Continuous laws (per agent i):
+    Lambda_i' = w(t) K_i K_i^T,   lambda_i' = w(t) K_i phi_i
+    a_pre_i'  = -Phi_i p_i' - gamma_a (Lambda_i a_i - lambda_i) - zeta sum_j l_ij (a_i - a_j)
+    a_i'      = Gamma (a_pre_i' - I_proj a_pre_i')
+
+Discrete step over [t, t + h] (what `AdaptiveEstimator.step` does):
+  1. Lambda_i += h w K_i K_i^T, lambda_i += h w K_i phi_i   (rectangle rule at the measurement time)
+  2. projected explicit Euler on a_hat with K, phi, Phi, p' held over the step:
+        a_i <- max(a_i + h_s Gamma a_pre_i', a_min)  componentwise, repeated s times, h_s = h / s,
+     with s the smallest count keeping h_s * (gamma_a max(Gamma) tr Lambda_i + 2 zeta max(Gamma) deg)
+     <= 1 (a bound on the stiffest rate), so that the step is stable and monotone for any gains and
+     any amount of data. With normalised densities and the Table 4.1 gains s = 1.
+The max(., a_min) is the Euclidean projection onto the box {a >= a_min}; with a diagonal Gamma it is
+also the projection in the Gamma^-1 metric of the Lyapunov function (eq. 4.17), and as the true a
+lies in the box, it never increases ||a_hat - a||_{Gamma^-1} (projection onto a convex set is
+non-expansive). It is the discrete form of I_proj: a component at a_min with a_pre' < 0 stays at
+a_min, and no component is ever below a_min after a step (exactly). Its fixed points with frozen
+data are exactly the box-constrained least-squares solutions (projected gradient descent).
+l_ij = 1 for Voronoi neighbours (the graph from the last partition).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Weighting:
+    """w(t) of the Lambda/lambda integrals: "constant" (1 up to `until`, then 0) or "exponential"
+    (exp(-rate t)). Both are integrable when `until` is finite / rate > 0."""
+
+    kind: str = "constant"
+    until: float = float("inf")
+    rate: float = 0.0
+
+    def __call__(self, t):
+        if self.kind == "constant":
+            return 1.0 if t <= self.until else 0.0
+        if self.kind == "exponential":
+            return float(np.exp(-self.rate * t))
+        raise ValueError(f"unknown weighting kind {self.kind!r}")
+
+
+class AdaptiveEstimator:
+    """State a_hat (n, m), Lambda (n, m, m), lambda (n, m) for a team of n agents."""
+
+    def __init__(self, n, m, a0, a_min, gamma_a=20.0, Gamma=1e-2, zeta=0.0, weighting=Weighting()):
+        self.n, self.m = int(n), int(m)
+        self.a_min = float(a_min)
+        self.gamma_a = float(gamma_a)
+        gamma_diag = np.broadcast_to(np.asarray(Gamma, float), (self.m,)).copy()
+        if np.any(gamma_diag <= 0):
+            raise ValueError("Gamma must be positive")
+        self.Gamma = gamma_diag                       # diagonal of the gain matrix
+        self.zeta = float(zeta)
+        self.weighting = weighting
+        a0 = np.broadcast_to(np.asarray(a0, float), (self.n, self.m))
+        self.a_hat = np.maximum(a0, self.a_min).copy()
+        self.Lam = np.zeros((self.n, self.m, self.m))
+        self.lam = np.zeros((self.n, self.m))
+
+    def step(self, t, h, K, phi, Phi, vel, neighbours=None, active=None):
+        """Advance every active agent over one step of length h; K, phi measured at time t."""
+        active = np.ones(self.n, bool) if active is None else np.asarray(active, bool)
+        w = self.weighting(t)
+        K = np.asarray(K, float)
+        phi = np.asarray(phi, float)
+        if w > 0.0:
+            Ka = K[active]
+            self.Lam[active] += (h * w) * Ka[:, :, None] * Ka[:, None, :]
+            self.lam[active] += (h * w) * Ka * phi[active, None]
+
+        drive = -np.einsum("imk,ik->im", np.asarray(Phi, float), np.asarray(vel, float))
+        drive += self.gamma_a * self.lam
+        pairs = None
+        if self.zeta > 0.0 and neighbours is not None and len(neighbours):
+            pairs = np.asarray(neighbours, int).reshape(-1, 2)
+            pairs = pairs[active[pairs[:, 0]] & active[pairs[:, 1]]]
+        g = self.Gamma
+        rate = self.gamma_a * g.max() * np.trace(self.Lam[active], axis1=1, axis2=2).max(initial=0.0)
+        if pairs is not None and len(pairs):
+            rate += 2.0 * self.zeta * g.max() * np.bincount(pairs.ravel(), minlength=self.n).max()
+        substeps = max(1, int(np.ceil(h * rate)))
+        hs = h / substeps
+        for _ in range(substeps):
+            a_pre = drive - self.gamma_a * np.einsum("imj,ij->im", self.Lam, self.a_hat)
+            if pairs is not None and len(pairs):
+                a_pre -= self.zeta * self.consensus_term(pairs)
+            new = np.maximum(self.a_hat + hs * g * a_pre, self.a_min)
+            self.a_hat[active] = new[active]
+        return substeps
+
+    def consensus_term(self, pairs):
+        """sum_j l_ij (a_i - a_j) over the given neighbour pairs (l_ij = 1)."""
+        out = np.zeros_like(self.a_hat)
+        d = self.a_hat[pairs[:, 0]] - self.a_hat[pairs[:, 1]]
+        np.add.at(out, pairs[:, 0], d)
+        np.add.at(out, pairs[:, 1], -d)
+        return out
+
+    def parameter_error(self, a_true, active=None):
+        """(1/n) sum_i ||a_hat_i - a|| over the active agents."""
+        err = np.linalg.norm(self.a_hat - np.asarray(a_true, float)[None, :], axis=1)
+        return float(err.mean() if active is None else err[np.asarray(active, bool)].mean())
+
+    def spread(self, active=None):
+        """Largest distance of an agent's estimate from the team's mean estimate."""
+        a = self.a_hat if active is None else self.a_hat[np.asarray(active, bool)]
+        return float(np.linalg.norm(a - a.mean(axis=0), axis=1).max())
+
+    def estimation_energy(self, a_true):
+        """1/2 sum_i a~_i^T Gamma^-1 a~_i, the estimator's part of the Lyapunov function (eq. 4.17)."""
+        e = self.a_hat - np.asarray(a_true, float)[None, :]
+        return float(0.5 * np.sum(e * e / self.Gamma[None, :]))
+
