@@ -1,0 +1,51 @@
+# Thesis section 4.4.1, Experiment 1: adaptive coverage, bimodal density unknown to the agents,
+# thesis random start (SPEC section 7); same team, start and density as ch3_bimodal_random.
+# Thesis: "51.6% reduction" of the cost; average parameter error decreasing.
+# Each agent steers by its own estimate phi_hat_i; H and H_centroid are reported under the true phi.
+name: ch4_adaptive_random
+region: {preset: square}       # Q = [0, 10]^2
+density:                      # Chapter 4 basis density, Table 4.1 (the thesis' code for 3.4.3/3.4.4)
+  kind: basis                 # phi = sum_j a_j K_j(q) + constant, then normalised over Q
+  sigma: 1.8
+  centers: [[1.6666666666666667, 1.6666666666666667], [1.6666666666666667, 5.0], [1.6666666666666667, 8.333333333333334],
+            [5.0, 1.6666666666666667], [5.0, 5.0], [5.0, 8.333333333333334],
+            [8.333333333333334, 1.6666666666666667], [8.333333333333334, 5.0], [8.333333333333334, 8.333333333333334]]
+  weights: [1000, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 1000]
+  # The thesis' code adds 0.1/10201 per grid node to Gaussians scaled 1/(sqrt(2 pi) sigma); with our
+  # K_j = exp(-|q-c_j|^2 / (2 sigma^2)) / (2 pi sigma^2) the same shape needs 0.1/(10201 sqrt(2 pi) 1.8).
+  constant: 2.1727e-06
+  normalise: true
+agents:                       # agents 1-5 single, 6-10 double, 11-15 unicycle (section 3.4); gains Table 3.1
+  - kind: single_integrator
+    positions: [[0.3, 8.6], [9.2, 8.9], [7, 0.2], [1.9, 0.6], [8.7, 1.5]]
+    gains: {k: 6}
+  - kind: double_integrator
+    positions: [[4.2, 7.2], [2.3, 6.7], [1.6, 3.5], [7.4, 1.7], [0.7, 7.9]]
+    gains: {k1: 3, k2: 2}
+  - kind: unicycle
+    positions: [[3.8, 6.1], [9.4, 0.2], [2.9, 4.7], [4.4, 8.7], [3.2, 4.5]]
+    headings: [0, 0, 0, 0, 0]
+    controller: polar         # eq. (3.7); the thesis found it better than projection (section 3.5)
+    gains: {k3: 1, gamma: 3, h: 1, omega_max: 3.141592653589793}
+timing:
+  comm_step: 0.05
+  outer_period: 0.05          # short outer period: the continuous-time law of the stability proof
+  solver_step: 0.01
+  stop_time: 120
+  tolerance: 1.0e-3           # converged: every agent within this of its centroid ...
+  rest_tolerance: 1.0e-3      # ... and slower than this
+control:
+  # The thesis' Simulink double integrator used M = 1 (SPEC section 3); `--set control.mass_input=cell`
+  # gives the mass-weighted law of the stability proof (much slower in low-density cells).
+  mass_input: one
+  integration: exact
+  move: dynamics
+adaptive:                     # SPEC section 5; gains thesis Table 4.1, no consensus
+  enabled: true
+  gamma_a: 20
+  Gamma: 1.0e-2               # Gamma = 1e-2 I
+  a_min: 0.1                  # in the units of density.weights (divided by the normalisation internally)
+  # a_hat0 defaults to a_min in every component (the thesis' code: a_mat = a_min everywhere)
+  weighting: {kind: constant} # w(t) = 1 for the whole run
+  zeta: 0                     # no consensus (the thesis)
+  noise: {std: 0, seed: 0}
