@@ -75,7 +75,6 @@ def test_lost_agent_gets_no_cell_and_is_frozen(setup):
     np.testing.assert_array_equal(ctl.est.a_hat[2], before)
 
 
-@pytest.mark.slow
 def test_lyapunov_non_increasing_with_exact_geometry(setup):
     """Eq. (4.17) for single integrators, outer period = comm step, the master's call order."""
     region, density, unit = setup
