@@ -125,7 +125,7 @@ class AdaptiveController(OuterController):
         alive = np.asarray(alive, bool)
         p = poses[:, :2]
         K = self.density.features(p)
-        phi = self.density(p)
+        phi = K @ self.a_true + self.constant             # the sensor: the true phi(p_i)
         if self.noise_std > 0:
             phi = phi + self.rng.normal(0.0, self.noise_std, phi.shape)
         Phi = self.comp_first - self.comp_mass[:, :, None] * p[:, None, :]

@@ -88,21 +88,22 @@ class AdaptiveEstimator:
             rate += 2.0 * self.zeta * g.max() * np.bincount(pairs.ravel(), minlength=self.n).max()
         substeps = max(1, int(np.ceil(h * rate)))
         hs = h / substeps
+        lap = self.laplacian(pairs) if pairs is not None and len(pairs) else None
         for _ in range(substeps):
             a_pre = drive - self.gamma_a * np.einsum("imj,ij->im", self.Lam, self.a_hat)
-            if pairs is not None and len(pairs):
-                a_pre -= self.zeta * self.consensus_term(pairs)
+            if lap is not None:
+                a_pre -= self.zeta * (lap @ self.a_hat)
             new = np.maximum(self.a_hat + hs * g * a_pre, self.a_min)
             self.a_hat[active] = new[active]
         return substeps
 
-    def consensus_term(self, pairs):
-        """sum_j l_ij (a_i - a_j) over the given neighbour pairs (l_ij = 1)."""
-        out = np.zeros_like(self.a_hat)
-        d = self.a_hat[pairs[:, 0]] - self.a_hat[pairs[:, 1]]
-        np.add.at(out, pairs[:, 0], d)
-        np.add.at(out, pairs[:, 1], -d)
-        return out
+    def laplacian(self, pairs):
+        """Graph Laplacian L (n, n) of the neighbour pairs, l_ij = 1: (L a)_i = sum_j (a_i - a_j)."""
+        lap = np.zeros((self.n, self.n))
+        np.add.at(lap, (pairs[:, 0], pairs[:, 1]), -1.0)
+        np.add.at(lap, (pairs[:, 1], pairs[:, 0]), -1.0)
+        lap[np.diag_indices(self.n)] = -lap.sum(axis=1)
+        return lap
 
     def parameter_error(self, a_true, active=None):
         """(1/n) sum_i ||a_hat_i - a|| over the active agents."""
