@@ -16,6 +16,12 @@ param_error, spread) is multiplied back by Z, i.e. in the scenario's weight unit
 Between outer steps an agent's cell is the one of the last partition; Phi_i = int_{V_i} K (q - p_i)^T
 uses that cell's component moments with the agent's current position (exact when outer_period ==
 comm_step). Consensus (zeta > 0) runs over the Voronoi neighbours of the last partition, l_ij = 1.
+The master calls observe(t, h, poses, alive) with the poses at the end of the step, time t; the
+sensor is read there and the laws advance over [t - h, t].
+
+The gain Gamma depends on how the basis is scaled: K_j -> c K_j, a -> a / c leaves phi unchanged and
+is the same law with Gamma -> c^2 Gamma. Our K_j carries 1/(2 pi sigma^2) (a normal pdf); on a basis
+of unit peak Table 4.1's 1e-2 corresponds to 1e-2 (2 pi sigma^2)^2 = 4.1 here.
 """
 
 import time
