@@ -33,8 +33,8 @@ timing:
   outer_period: 0.05          # short outer period: the continuous-time law of the stability proof
   solver_step: 0.01
   stop_time: 120
-  tolerance: 1.0e-3           # converged: every agent within this of its centroid ...
-  rest_tolerance: 1.0e-3      # ... and slower than this
+  tolerance: 1.0e-2           # converged: every agent within 1 cm of its (estimated) centroid ...
+  rest_tolerance: 1.0e-2      # ... and slower than 1 cm/s
 control:
   # The thesis' Simulink double integrator used M = 1 (SPEC section 3); `--set control.mass_input=cell`
   # gives the mass-weighted law of the stability proof (much slower in low-density cells).
