@@ -93,3 +93,30 @@ def test_boundary_points():
 def test_invalid_points():
     with pytest.raises(ValueError):
         voronoi_cells(np.array([[np.nan, 1.0]]), Region.from_preset("square"))
+
+
+def test_nearly_coincident_and_outside_points_square():
+    sq = Region.from_preset("square")
+    p = np.array([[5.0, 5.0], [5.0 + 1e-14, 5.0], [2.0, 8.0], [12.0, 5.0], [-1.0, -1.0]])
+    c = voronoi_cells(p, sq)
+    a = areas(c)
+    assert a.sum() == pytest.approx(100.0, rel=1e-12)
+    assert np.all(a >= -1e-12)
+
+
+def test_degenerate_grid_cocircular():
+    # a regular grid: every Voronoi vertex is shared by 4 cells (cocircular Delaunay quads)
+    g = np.stack(np.meshgrid(np.arange(5) * 2 + 1.0, np.arange(5) * 2 + 1.0), -1).reshape(-1, 2)
+    c = voronoi_cells(g, Region.from_preset("square"))
+    np.testing.assert_allclose(areas(c), 4.0, rtol=1e-12)
+    assert len(c.neighbours) == 2 * 5 * 4          # only edge-sharing pairs, no diagonal ones
+
+
+def test_multipart_cell_in_notch():
+    # a generator below the notch gap, far from the others, owns parts of both prongs
+    notch = Region.from_preset("notch")
+    p = np.array([[5.0, 4.0], [1.0, 1.0], [9.0, 1.0]])
+    c = voronoi_cells(p, notch)
+    assert areas(c).sum() == pytest.approx(notch.area, rel=1e-13)
+    geo = c.geometries()
+    np.testing.assert_allclose([g.area for g in geo], areas(c), atol=1e-11)

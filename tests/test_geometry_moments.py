@@ -117,3 +117,19 @@ def test_quadrature_density_matches_exact_polynomial():
     cells = voronoi_cells(rng.uniform(0, 10, (10, 2)), Region.from_preset("notch"))
     poly = QuadratureDensity(lambda q: 1.0 + 0.0 * q[:, 0], order=4)
     np.testing.assert_allclose(poly.moments(cells).second, Uniform().moments(cells).second, atol=1e-11)
+
+
+@pytest.mark.parametrize("mean", [[5.0, 5.0], [5.0, 3.0], [0.0, 4.0], [10.0, 10.0], [-3.0, 4.0], [2.5, 2.5]])
+def test_gaussian_mean_on_ridges_vertices_boundary_outside(mean):
+    # grid points: (5, 5) is a Voronoi vertex, (5, 3) on a ridge, (0, 4) on the region boundary on a
+    # ridge, (10, 10) a corner, (-3, 4) outside, (2.5, 2.5) a generator
+    g = np.stack(np.meshgrid([2.5, 7.5], [2.5, 7.5]), -1).reshape(-1, 2)
+    g = np.vstack([g, [[2.5, 5.5]]])
+    region = Region.from_preset("square")
+    cells = voronoi_cells(g, region)
+    G = GaussianMixture([1.0], [mean], covs=[[[1.5, 0.4], [0.4, 1.0]]])
+    m = G.moments(cells)
+    q = quadrature.integrate(G, cells, order=24, refine=2)
+    np.testing.assert_allclose(m.mass, q.mass, atol=1e-12)
+    np.testing.assert_allclose(m.first, q.first, atol=1e-11)
+    assert m.mass.sum() == pytest.approx(G.total(region), abs=1e-13)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry.moments import Moments, gaussian_component_moments, polygon_moments
+from ..geometry.moments import gaussian_component_moments, gaussian_mixture_moments, polygon_moments
 from .base import Density
 
 
@@ -41,9 +41,7 @@ class Basis(Density):
         return M, L
 
     def moments(self, cells):
-        M, L, S = gaussian_component_moments(cells, self.centers, self._covs, second=True)
-        a = self.a
-        out = Moments(M @ a, np.einsum("nki,k->ni", L, a), np.einsum("nkij,k->nij", S, a))
+        out = gaussian_mixture_moments(cells, self.a, self.centers, self._covs)
         if self.constant:
             out = out + polygon_moments(cells).scaled(self.constant)
         return out

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry.moments import Moments, gaussian_component_moments
+from ..geometry.moments import gaussian_component_moments, gaussian_mixture_moments
 from .base import Density
 
 
@@ -46,9 +46,7 @@ class GaussianMixture(Density):
         return gaussian_component_moments(cells, self.means, self.covs, second=second)
 
     def moments(self, cells):
-        M, L, S = gaussian_component_moments(cells, self.means, self.covs, second=True)
-        w = self.weights
-        return Moments(M @ w, np.einsum("nki,k->ni", L, w), np.einsum("nkij,k->nij", S, w))
+        return gaussian_mixture_moments(cells, self.weights, self.means, self.covs)
 
     def scaled(self, c):
         return GaussianMixture(self.weights * c, self.means, self.covs)

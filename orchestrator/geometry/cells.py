@@ -39,6 +39,8 @@ class Cells:
     left: np.ndarray = None         # (S,)
     right: np.ndarray = None        # (S,)  -1: the region's boundary
     region: object = None
+    generators: np.ndarray = None   # agent ids whose Voronoi cells these are (qhull-kept, distinct);
+                                    # None for Cells that are not a Voronoi partition of `points`
     _vor: tuple = field(default=None, repr=False)    # (vertex coords (V, 2), owner (V,)) unclipped
     _geoms: list = field(default=None, repr=False)
 
@@ -59,7 +61,7 @@ class Cells:
 def _empty(n, pts, region):
     z4 = np.zeros((0, 4))
     zi = np.zeros(0, dtype=int)
-    return Cells(n, z4, zi, np.zeros((0, 2), dtype=int), pts, z4, zi, zi, region,
+    return Cells(n, z4, zi, np.zeros((0, 2), dtype=int), pts, z4, zi, zi, region, zi,
                  (np.zeros((0, 2)), zi))
 
 
@@ -85,6 +87,67 @@ def _split(starts, vec, ids, params, count):
     return all_ids[:-1][same], all_t[:-1][same], all_t[1:][same]
 
 
+def _distinct(pts):
+    """Indices of the first occurrence of every distinct point, ascending."""
+    if len(pts) == 1:
+        return np.zeros(1, dtype=int)
+    order = np.lexsort((pts[:, 1], pts[:, 0]))
+    sp = pts[order]
+    dup = np.zeros(len(pts), dtype=bool)
+    dup[1:] = (sp[1:, 0] == sp[:-1, 0]) & (sp[1:, 1] == sp[:-1, 1])
+    if not dup.any():
+        return np.arange(len(pts))
+    return np.sort(order[~dup])
+
+
+def _ridges(local, m):
+    """Delaunay of `local`; oriented Voronoi ridges touching the first m points.
+
+    Returns (ra, rb, P, r, used, vor): ridge from P to P + r with point ra on its left and rb on its
+    right (ra < m or rb < m), `used` marks points qhull kept, vor = (coords, owner) of the
+    unclipped ridge ends per point < m, sorted by owner."""
+    tri = Delaunay(local)
+    simp, nbr = tri.simplices, tri.neighbors
+    used = np.zeros(len(local), dtype=bool)
+    used[simp.ravel()] = True
+    cc = _circumcentres(local, simp)
+    T = len(simp)
+    t_idx = np.tile(np.arange(T), 3)
+    nb = nbr.T.ravel()
+    a = simp[:, [1, 2, 0]].T.ravel()
+    b = simp[:, [2, 0, 1]].T.ravel()
+    sel = (nb > t_idx) & ((a < m) | (b < m))
+    ra, rb, v0, v1 = a[sel], b[sel], t_idx[sel], nb[sel]
+    P = cc[v0]
+    r = cc[v1] - P
+    d_ab = local[ra] - local[rb]
+    flip = (r[:, 0] * d_ab[:, 1] - r[:, 1] * d_ab[:, 0]) < 0
+    ra, rb = np.where(flip, rb, ra), np.where(flip, ra, rb)
+    vo = np.concatenate([ra, rb, ra, rb])
+    vc = np.concatenate([P, P, P + r, P + r])
+    keep = vo < m
+    vo, vc = vo[keep], vc[keep]
+    order = np.argsort(vo, kind="stable")
+    return ra, rb, P, r, used, (vc[order], vo[order])
+
+
+def _finish(n, pts, region, gen, centre, segments, left, right, vor, tol, used):
+    segments = segments + np.concatenate([centre, centre])
+    left = gen[left]
+    inner = right >= 0
+    right = np.where(inner, gen[np.maximum(right, 0)], -1)
+    edges = np.concatenate([segments, segments[inner][:, [2, 3, 0, 1]]])
+    owner = np.concatenate([left, right[inner]])
+    lr = np.sort(np.stack([left[inner], right[inner]], axis=1), axis=1)
+    if len(lr):
+        code = np.unique(lr[:, 0] * n + lr[:, 1])
+        neighbours = np.stack([code // n, code % n], axis=1)
+    else:
+        neighbours = np.zeros((0, 2), dtype=int)
+    return Cells(n, edges, owner, neighbours, pts, segments, left, right, region, gen[used[:len(gen)]],
+                 (vor[0] + centre, gen[vor[1]]))
+
+
 def voronoi_cells(points, region) -> Cells:
     pts = np.asarray(points, dtype=float)
     if pts.ndim != 2 or (pts.size and pts.shape[1] != 2):
@@ -94,11 +157,14 @@ def voronoi_cells(points, region) -> Cells:
         raise ValueError("voronoi_cells: points must be finite")
     if n == 0:
         return _empty(0, pts, region)
-    _, first = np.unique(pts, axis=0, return_index=True)
-    gen = np.sort(first)                          # agent ids that own a cell
+    gen = _distinct(pts)                          # agent ids that own a cell
     g = pts[gen]
     m = len(g)
+    return _clipped(n, pts, region, gen, g)
 
+
+def _clipped(n, pts, region, gen, g):
+    m = len(g)
     xmin, ymin, xmax, ymax = region.bounds
     lo = np.minimum(g.min(axis=0), (xmin, ymin))
     hi = np.maximum(g.max(axis=0), (xmax, ymax))
@@ -106,39 +172,10 @@ def voronoi_cells(points, region) -> Cells:
     scale = max(float(np.hypot(*(hi - lo))), 1e-300)
     R = 3.0 * scale
     ghosts = np.array([[R, 0.0], [0.0, R], [-R, 0.0], [0.0, -R]])
-    local = np.vstack([g - centre, ghosts])
-    tri = Delaunay(local)
-    simp, nbr = tri.simplices, tri.neighbors
-    used = np.zeros(m + 4, dtype=bool)
-    used[simp.ravel()] = True
-    cc = _circumcentres(local, simp)
-
-    # Voronoi ridges: one per interior Delaunay edge between two real generators
-    t_idx = np.arange(len(simp))
-    ra, rb, v0, v1 = [], [], [], []
-    for k in range(3):
-        nb = nbr[:, k]
-        sel = nb > t_idx
-        ra.append(simp[sel, (k + 1) % 3]); rb.append(simp[sel, (k + 2) % 3])
-        v0.append(t_idx[sel]); v1.append(nb[sel])
-    ra, rb, v0, v1 = map(np.concatenate, (ra, rb, v0, v1))
-    # unclipped Voronoi polygons (hull of each generator's ridge ends), for geometries()
-    vo = np.concatenate([ra, rb])
-    vv = np.concatenate([v0, v0])
-    vw = np.concatenate([v1, v1])
-    sel = vo < m
-    vo, vv, vw = vo[sel], vv[sel], vw[sel]
-    vo2 = np.concatenate([vo, vo])
-    order = np.argsort(vo2, kind="stable")
-    vor = (cc[np.concatenate([vv, vw])][order] + centre, gen[vo2[order]])
+    local = np.concatenate([g - centre, ghosts])
+    ra, rb, P, r, used, vor = _ridges(local, m)
     real = (ra < m) & (rb < m)
-    ra, rb, v0, v1 = ra[real], rb[real], v0[real], v1[real]
-    P = cc[v0]
-    r = cc[v1] - P
-    # orient: generator `ra` on the left of P -> P + r
-    d_ab = local[ra] - local[rb]
-    flip = (r[:, 0] * d_ab[:, 1] - r[:, 1] * d_ab[:, 0]) < 0
-    ra, rb = np.where(flip, rb, ra), np.where(flip, ra, rb)
+    ra, rb, P, r = ra[real], rb[real], P[real], r[real]
 
     # intersections ridge x region boundary
     bs = region.segments - np.concatenate([centre, centre])
@@ -150,7 +187,8 @@ def voronoi_cells(points, region) -> Cells:
     with np.errstate(divide="ignore", invalid="ignore"):
         t = (w[..., 0] * s[None, :, 1] - w[..., 1] * s[None, :, 0]) / denom
         u = (w[..., 0] * r[:, None, 1] - w[..., 1] * r[:, None, 0]) / denom
-    hit = (np.abs(denom) > 0) & (t >= -_EPS) & (t <= 1 + _EPS) & (u >= -_EPS) & (u <= 1 + _EPS)
+    lo_, hi_ = -_EPS, 1 + _EPS
+    hit = (t >= lo_) & (t <= hi_) & (u >= lo_) & (u <= hi_)      # NaN/inf (parallel) fail
     hs, hb = np.nonzero(hit)
     ht, hu = np.clip(t[hs, hb], 0, 1), np.clip(u[hs, hb], 0, 1)
 
@@ -160,19 +198,20 @@ def voronoi_cells(points, region) -> Cells:
     rlen = np.hypot(r[:, 0], r[:, 1])
     keep = (t1 - t0) * rlen[pid] > tol
     pid, t0, t1 = pid[keep], t0[keep], t1[keep]
-    mid = P[pid] + (0.5 * (t0 + t1))[:, None] * r[pid] + centre
+    rp, Pp = r[pid], P[pid]
+    mid = Pp + (0.5 * (t0 + t1))[:, None] * rp + centre
     inside = region.contains_strict(mid)
-    pid, t0, t1 = pid[inside], t0[inside], t1[inside]
-    seg_r = np.hstack([P[pid] + t0[:, None] * r[pid], P[pid] + t1[:, None] * r[pid]])
-    left_r, right_r = ra[pid], rb[pid]
+    pid, t0, t1, rp, Pp = pid[inside], t0[inside], t1[inside], rp[inside], Pp[inside]
+    seg_r = np.concatenate([Pp + t0[:, None] * rp, Pp + t1[:, None] * rp], axis=1)
 
     # region boundary pieces, each owned by the generator nearest to its midpoint
     bid, u0, u1 = _split(Q, s, hb, hu, B)
     slen = np.hypot(s[:, 0], s[:, 1])
     keep = (u1 - u0) * slen[bid] > tol
     bid, u0, u1 = bid[keep], u0[keep], u1[keep]
-    seg_b = np.hstack([Q[bid] + u0[:, None] * s[bid], Q[bid] + u1[:, None] * s[bid]])
-    midb = 0.5 * (seg_b[:, :2] + seg_b[:, 2:])
+    sb_, Qb = s[bid], Q[bid]
+    seg_b = np.concatenate([Qb + u0[:, None] * sb_, Qb + u1[:, None] * sb_], axis=1)
+    midb = Qb + (0.5 * (u0 + u1))[:, None] * sb_
     alive = np.flatnonzero(used[:m])
     if len(alive) * len(midb) <= 40000:
         d2 = ((midb[:, None, :] - local[alive][None]) ** 2).sum(-1)
@@ -180,12 +219,7 @@ def voronoi_cells(points, region) -> Cells:
     else:
         own_b = alive[cKDTree(local[alive]).query(midb)[1]]
 
-    segments = np.vstack([seg_r, seg_b]) + np.concatenate([centre, centre])
-    left = gen[np.concatenate([left_r, own_b])]
-    right = np.concatenate([gen[right_r], np.full(len(own_b), -1)])
-    inner = right >= 0
-    edges = np.vstack([segments, segments[inner][:, [2, 3, 0, 1]]])
-    owner = np.concatenate([left, right[inner]])
-    pairs = np.sort(np.stack([left[inner], right[inner]], axis=1), axis=1)
-    neighbours = np.unique(pairs, axis=0) if len(pairs) else np.zeros((0, 2), dtype=int)
-    return Cells(n, edges, owner, neighbours.astype(int), pts, segments, left, right, region, vor)
+    segments = np.concatenate([seg_r, seg_b])
+    left = np.concatenate([ra[pid], own_b])
+    right = np.concatenate([rb[pid], np.full(len(own_b), -1)])
+    return _finish(n, pts, region, gen, centre, segments, left, right, vor, tol, used)

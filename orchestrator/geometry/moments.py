@@ -11,9 +11,10 @@ Closed forms:
     mass   of the signed triangle (0, A, B) = angle/2pi - sign * [T(h, s_B/h) - T(h, s_A/h)]  (Owen's T)
     int z phi      = - oint phi n ds                       (erf terms)
     int z_i z_j phi = delta_ij M - oint z_j n_i phi ds      (erf and exp terms)
-  The angle terms of a cell add up to its winding number about the mean, an integer unless the
-  mean lies on the boundary, so it is rounded: what is left is of the size of the cell's own mass,
-  which keeps tail cells accurate. Differences of T far along a line use
+  The angle terms of a cell add up to its winding number about the mean (1 for the cell holding
+  the mean, else 0; fractional only with the mean on the boundary), so the winding number is found
+  by locating the mean (nearest generator) and only the T parts are summed: what is left is of the
+  size of the cell's own mass, which keeps tail cells accurate. Differences of T far along a line use
   T(h, a) = Q(h)/2 + Q(ah)/2 - Q(h) Q(ah) - T(ah, 1/a); the relative error of a cell's mass
   is then about eps * exp(min(h, s)^2 / 2): below 1e-10 for cells within 5 sigma (whitened) of the
   mean along both the foot direction and the edge; ~1e-5 only at 7 sigma x 7 sigma, where the
@@ -58,20 +59,22 @@ class Moments:
 
 
 def _scatter(cells, values, ncomp=1):
-    """Sum per-segment values (S, ncomp, ...) into cells: + for left, - for right."""
+    """Sum per-segment values (S, ncomp, d) into cells (n, ncomp, d): + left, - right."""
     S = len(cells.segments)
     n = cells.n
     v = values.reshape(S, ncomp, -1)
     d = v.shape[2]
     inner = cells.right >= 0
-    comp = np.arange(ncomp)
-    idx = np.concatenate([(cells.left[:, None] * ncomp + comp).ravel(),
-                          (cells.right[inner][:, None] * ncomp + comp).ravel()])
+    if ncomp == 1:
+        idx = np.concatenate([cells.left, cells.right[inner]])
+    else:
+        comp = np.arange(ncomp)
+        idx = np.concatenate([(cells.left[:, None] * ncomp + comp).ravel(),
+                              (cells.right[inner][:, None] * ncomp + comp).ravel()])
+    vv = np.concatenate([v.reshape(S * ncomp, d), -v[inner].reshape(-1, d)])
     out = np.empty((n * ncomp, d))
-    vl = v.reshape(S * ncomp, d)
-    vr = v[inner].reshape(-1, d)
     for j in range(d):
-        out[:, j] = np.bincount(idx, np.concatenate([vl[:, j], -vr[:, j]]), minlength=n * ncomp)
+        out[:, j] = np.bincount(idx, vv[:, j], minlength=n * ncomp)
     return out.reshape(n, ncomp, d)
 
 
@@ -137,38 +140,103 @@ def _tdiff(h, sa, sb):
     return out
 
 
-def gaussian_segment_terms(segments, means, chol_inv):
-    """Whitened per-(segment, component) boundary terms.
+CUTOFF = 13.0           # whitened distance beyond which a segment's Gaussian terms are < 1e-36
 
-    Returns angle/2pi (S, K), tmass (S, K) [the Owen's T part, subtract], z1 (S, K, 2),
-    z2 (S, K, 2, 2) [without the delta_ij M part]."""
-    X0 = segments[:, None, :2] - means[None]
-    X1 = segments[:, None, 2:] - means[None]
-    A = np.einsum("kij,skj->ski", chol_inv, X0)
-    B = np.einsum("kij,skj->ski", chol_inv, X1)
-    d = B - A
-    ell = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
-    u = d / ell[..., None]
-    sa = A[..., 0] * u[..., 0] + A[..., 1] * u[..., 1]
+
+def _chol(covs):
+    covs = np.asarray(covs, dtype=float).reshape(-1, 2, 2)
+    l00 = np.sqrt(covs[:, 0, 0])
+    l10 = covs[:, 1, 0] / l00
+    l11 = np.sqrt(covs[:, 1, 1] - l10 * l10)
+    return l00, l10, l11
+
+
+def gaussian_segment_terms(segments, means, covs, angles=False):
+    """Per-(segment, component) boundary terms of N(mu_k, Sigma_k) in ORIGINAL coordinates.
+
+    Returns a dict of (S, K) arrays: m (mass, without the winding part), fx, fy (first moment),
+    sxx, sxy, syy (second moment about the origin), and `angle` (winding angle / 2 pi) if asked."""
+    l00, l10, l11 = _chol(covs)
+    mx, my = means[:, 0], means[:, 1]
+    ax = (segments[:, None, 0] - mx) / l00
+    ay = (segments[:, None, 1] - my - l10 * ax) / l11
+    bx = (segments[:, None, 2] - mx) / l00
+    by = (segments[:, None, 3] - my - l10 * bx) / l11
+    dx, dy = bx - ax, by - ay
+    ell = np.sqrt(dx * dx + dy * dy)
+    ux, uy = dx / ell, dy / ell
+    sa = ax * ux + ay * uy
     sb = sa + ell
-    c = u[..., 0] * A[..., 1] - u[..., 1] * A[..., 0]
+    c = ux * ay - uy * ax
     h = np.abs(c)
-    sign = -np.sign(c)
-    cross_ab = A[..., 0] * B[..., 1] - A[..., 1] * B[..., 0]
-    dot_ab = A[..., 0] * B[..., 0] + A[..., 1] * B[..., 1]
-    # a segment through the mean spans a degenerate triangle: no angle, no mass
-    angle = np.where(cross_ab == 0.0, 0.0, np.arctan2(cross_ab, dot_ab)) / _TWO_PI
-    tm = sign * _tdiff(h.ravel(), sa.ravel(), sb.ravel()).reshape(h.shape)
-    g = np.exp(-0.5 * h * h) / np.sqrt(_TWO_PI)
-    I0 = g * _dPhi(sa, sb)
-    I1 = (np.exp(-0.5 * (A[..., 0] ** 2 + A[..., 1] ** 2))
-          - np.exp(-0.5 * (B[..., 0] ** 2 + B[..., 1] ** 2))) / _TWO_PI
-    nrm = np.stack([u[..., 1], -u[..., 0]], axis=-1)
-    F = A - sa[..., None] * u
-    z1 = -nrm * I0[..., None]
-    line = F * I0[..., None] + u * I1[..., None]           # oint z_j phi ds
-    z2 = -nrm[..., :, None] * line[..., None, :]
-    return angle, tm, z1, z2
+    a2 = ax * ax + ay * ay
+    b2 = bx * bx + by * by
+    rmin2 = np.where(sa > 0, a2, np.where(sb < 0, b2, h * h))
+    act = rmin2 < CUTOFF * CUTOFF
+    shape = h.shape
+    m = np.zeros(shape)
+    if act.all():
+        m = np.sign(c) * _tdiff(h.ravel(), sa.ravel(), sb.ravel()).reshape(shape)
+    elif act.any():
+        m[act] = np.sign(c[act]) * _tdiff(h[act], sa[act], sb[act])
+    # m = -(sign of triangle) * T-part: the mass of the segment's triangle minus its angle part
+    I0 = np.exp(-0.5 * h * h) * (1.0 / np.sqrt(_TWO_PI)) * _dPhi(sa, sb)
+    I1 = (np.exp(-0.5 * a2) - np.exp(-0.5 * b2)) * (1.0 / _TWO_PI)
+    z1x, z1y = -uy * I0, ux * I0
+    fxw, fyw = ax - sa * ux, ay - sa * uy           # foot point F
+    lx, ly = fxw * I0 + ux * I1, fyw * I0 + uy * I1  # oint z phi ds
+    zaa = -uy * lx + m
+    zab = 0.5 * (-uy * ly + ux * lx)
+    zbb = ux * ly + m
+    gx = l00 * z1x
+    gy = l10 * z1x + l11 * z1y
+    out = {
+        "m": m,
+        "fx": mx * m + gx,
+        "fy": my * m + gy,
+        "sxx": l00 * l00 * zaa + 2.0 * mx * gx + m * mx * mx,
+        "sxy": l00 * (l10 * zaa + l11 * zab) + mx * gy + gx * my + m * mx * my,
+        "syy": l10 * l10 * zaa + 2.0 * l10 * l11 * zab + l11 * l11 * zbb + 2.0 * my * gy + m * my * my,
+    }
+    if angles:
+        cross_ab = ax * by - ay * bx
+        dot_ab = ax * bx + ay * by
+        out["angle"] = np.where(cross_ab == 0.0, 0.0, np.arctan2(cross_ab, dot_ab)) / _TWO_PI
+    return out
+
+
+def winding(cells, means, covs):
+    """(n, K) winding number of every cell about every mean: 1 inside, 0 outside, fractional on
+    the boundary. Voronoi cells locate the mean by its nearest generator; anything ambiguous
+    (on or near a cell boundary, other Cells) uses the segment angle sum."""
+    n, K = cells.n, len(means)
+    W = np.zeros((n, K))
+    amb = np.ones(K, dtype=bool)
+    gens = getattr(cells, "generators", None)
+    region = cells.region
+    if gens is not None and len(gens) and region is not None:
+        gp = cells.points[gens]
+        scale = region.diameter
+        d2 = ((means[:, None, :] - gp[None]) ** 2).sum(-1)          # (K, g)
+        if len(gens) > 1:
+            two = np.partition(d2, 1, axis=1)[:, :2]
+            gap = np.sqrt(two[:, 1]) - np.sqrt(two[:, 0])
+        else:
+            gap = np.full(K, np.inf)
+        near = np.argmin(d2, axis=1)
+        bd = region.boundary_distance(means)
+        clear = bd > 1e-8 * scale
+        inside = region.contains(means) & clear
+        amb = ~clear | (inside & (gap <= 1e-8 * scale))
+        ok = inside & ~amb
+        W[gens[near[ok]], np.flatnonzero(ok)] = 1.0
+    if amb.any():
+        ks = np.flatnonzero(amb)
+        t = gaussian_segment_terms(cells.segments, means[ks], np.asarray(covs)[ks], angles=True)
+        wind = _scatter(cells, t["angle"][..., None], len(ks))[..., 0]
+        r = np.round(wind)
+        W[:, ks] = np.where(np.abs(wind - r) < 1e-9, r, wind)
+    return W
 
 
 def gaussian_component_moments(cells, means, covs, second=True):
@@ -177,32 +245,40 @@ def gaussian_component_moments(cells, means, covs, second=True):
     Returns mass (n, K), first (n, K, 2), and second (n, K, 2, 2) about the origin (or None)."""
     means = np.asarray(means, dtype=float).reshape(-1, 2)
     covs = np.asarray(covs, dtype=float).reshape(-1, 2, 2)
-    K = len(means)
-    n = cells.n
+    K, n = len(means), cells.n
     if len(cells.segments) == 0 or K == 0:
         z = np.zeros((n, K))
         return z, np.zeros((n, K, 2)), (np.zeros((n, K, 2, 2)) if second else None)
-    L = np.linalg.cholesky(covs)
-    Linv = np.linalg.inv(L)
-    angle, tm, z1, z2 = gaussian_segment_terms(cells.segments, means, Linv)
-    S = len(cells.segments)
-    if second:
-        packed = np.concatenate([angle[..., None], tm[..., None], z1, z2.reshape(S, K, 4)], axis=2)
-    else:
-        packed = np.concatenate([angle[..., None], tm[..., None], z1], axis=2)
-    acc = _scatter(cells, packed, K)                      # (n, K, d)
-    wind = acc[..., 0]
-    r = np.round(wind)
-    wind = np.where(np.abs(wind - r) < 1e-9, r, wind)
-    M = wind - acc[..., 1]
-    Z1 = acc[..., 2:4]
-    first = means[None] * M[..., None] + np.einsum("kij,nkj->nki", L, Z1)
+    t = gaussian_segment_terms(cells.segments, means, covs)
+    keys = ("m", "fx", "fy", "sxx", "sxy", "syy") if second else ("m", "fx", "fy")
+    acc = _scatter(cells, np.stack([t[k] for k in keys], axis=-1), K)
+    W = winding(cells, means, covs)
+    M = acc[..., 0] + W
+    first = acc[..., 1:3] + W[..., None] * means[None]
     if not second:
         return M, first, None
-    Z2 = acc[..., 4:8].reshape(n, K, 2, 2) + M[..., None, None] * np.eye(2)
-    Z2 = 0.5 * (Z2 + np.swapaxes(Z2, -1, -2))
-    LZ1 = first - means[None] * M[..., None]
-    sec = np.einsum("kia,nkab,kjb->nkij", L, Z2, L) \
-        + means[None, :, :, None] * LZ1[..., None, :] + LZ1[..., :, None] * means[None, :, None, :] \
-        + M[..., None, None] * (means[:, :, None] * means[:, None, :])[None]
+    mm = covs + means[:, :, None] * means[:, None, :]
+    sxy = acc[..., 4]
+    sec = np.stack([np.stack([acc[..., 3], sxy], -1), np.stack([sxy, acc[..., 5]], -1)], -2) \
+        + W[..., None, None] * mm[None]
     return M, first, sec
+
+
+def gaussian_mixture_moments(cells, weights, means, covs) -> Moments:
+    """Moments of sum_k w_k N(mu_k, Sigma_k): components are summed per segment before scattering."""
+    means = np.asarray(means, dtype=float).reshape(-1, 2)
+    covs = np.asarray(covs, dtype=float).reshape(-1, 2, 2)
+    w = np.asarray(weights, dtype=float)
+    n = cells.n
+    if len(cells.segments) == 0 or len(w) == 0:
+        return Moments.zeros(n)
+    t = gaussian_segment_terms(cells.segments, means, covs)
+    vals = np.stack([t[k] @ w for k in ("m", "fx", "fy", "sxx", "sxy", "syy")], axis=-1)
+    acc = _scatter(cells, vals)[:, 0, :]
+    Ww = winding(cells, means, covs) * w[None]                     # (n, K)
+    mm = covs + means[:, :, None] * means[:, None, :]
+    M = acc[:, 0] + Ww.sum(1)
+    first = acc[:, 1:3] + Ww @ means
+    ws = np.tensordot(Ww, mm, axes=(1, 0))
+    sec = np.stack([np.stack([acc[:, 3], acc[:, 4]], -1), np.stack([acc[:, 4], acc[:, 5]], -1)], -2) + ws
+    return Moments(M, first, sec)
