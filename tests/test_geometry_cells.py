@@ -13,9 +13,16 @@ def areas(c):
     return 0.5 * np.bincount(c.owner, e[:, 0] * e[:, 3] - e[:, 2] * e[:, 1], minlength=c.n)
 
 
+@pytest.fixture(params=["voronoi", "delaunay"])
+def qhull_path(request, monkeypatch):
+    import orchestrator.geometry.cells as cells_mod
+    monkeypatch.setattr(cells_mod, "VORONOI_MAX", 10 ** 9 if request.param == "voronoi" else 0)
+    return request.param
+
+
 @pytest.mark.parametrize("region", REGIONS, ids=lambda r: r.name or "holed")
 @pytest.mark.parametrize("n", [1, 2, 3, 15, 200])
-def test_cells_partition_region(region, n):
+def test_cells_partition_region(region, n, qhull_path):
     rng = np.random.default_rng(n)
     p = rng.uniform(-1, 11, (n, 2))
     c = voronoi_cells(p, region)
@@ -83,7 +90,7 @@ def test_points_outside_region():
     assert a[3] == 0 and a[0] > 0
 
 
-def test_boundary_points():
+def test_boundary_points(qhull_path):
     # points on the boundary and on corners (the "unit square" start of the thesis)
     p = np.array([[0.1 * (i % 4), 0.1 * np.floor(i / np.sqrt(15))] for i in range(1, 16)])
     c = voronoi_cells(p, Region.from_preset("square"))
@@ -95,7 +102,7 @@ def test_invalid_points():
         voronoi_cells(np.array([[np.nan, 1.0]]), Region.from_preset("square"))
 
 
-def test_nearly_coincident_and_outside_points_square():
+def test_nearly_coincident_and_outside_points_square(qhull_path):
     sq = Region.from_preset("square")
     p = np.array([[5.0, 5.0], [5.0 + 1e-14, 5.0], [2.0, 8.0], [12.0, 5.0], [-1.0, -1.0]])
     c = voronoi_cells(p, sq)
@@ -104,7 +111,7 @@ def test_nearly_coincident_and_outside_points_square():
     assert np.all(a >= -1e-12)
 
 
-def test_degenerate_grid_cocircular():
+def test_degenerate_grid_cocircular(qhull_path):
     # a regular grid: every Voronoi vertex is shared by 4 cells (cocircular Delaunay quads)
     g = np.stack(np.meshgrid(np.arange(5) * 2 + 1.0, np.arange(5) * 2 + 1.0), -1).reshape(-1, 2)
     c = voronoi_cells(g, Region.from_preset("square"))

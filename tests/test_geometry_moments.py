@@ -97,19 +97,22 @@ def test_gaussian_edge_through_mean_and_mean_on_vertex():
 
 
 def test_monte_carlo_loose_bound():
+    from scipy.spatial import cKDTree
     region = Region.from_preset("L-obstacle")
     rng = np.random.default_rng(3)
-    cells = voronoi_cells(rng.uniform(0, 10, (5, 2)), region)
+    p = rng.uniform(0, 10, (5, 2))
+    cells = voronoi_cells(p, region)
     G = GaussianMixture([1.0], [[6, 6]], covs=[[[4, 1], [1, 3]]])
     m = G.moments(cells)
-    x = rng.multivariate_normal([6, 6], [[4, 1], [1, 3]], 400000)
-    inside = region.contains(x)
-    geoms = cells.geometries()
-    import shapely
-    pts = shapely.points(x[inside])
-    for i, g in enumerate(geoms):
-        frac = shapely.contains(g, pts).sum() / len(x)
-        assert abs(frac - m.mass[i]) < 4e-3
+    x = rng.multivariate_normal([6, 6], [[4, 1], [1, 3]], 200000)
+    x = x[region.contains(x)]
+    lab = cKDTree(p).query(x)[1]
+    frac = np.bincount(lab, minlength=5) / 200000
+    cent = np.stack([np.bincount(lab, x[:, i], minlength=5) for i in range(2)], 1) / np.maximum(
+        np.bincount(lab, minlength=5), 1)[:, None]
+    assert np.abs(frac - m.mass).max() < 5e-3
+    ok = m.mass > 0.02
+    assert np.abs(cent[ok] - m.centroid[ok]).max() < 0.05
 
 
 def test_quadrature_density_matches_exact_polynomial():

@@ -15,8 +15,7 @@ def region_cells(region) -> Cells:
     zero = np.zeros(len(seg), dtype=int)
     return Cells(1, seg.copy(), zero, np.zeros((0, 2), dtype=int),
                  np.asarray(region.polygon.representative_point().coords), seg, zero,
-                 np.full(len(seg), -1), region, np.zeros(1, dtype=int),
-                 (np.zeros((0, 2)), np.zeros(0, dtype=int)))
+                 np.full(len(seg), -1), region, np.zeros(1, dtype=int), None)
 
 
 class Density:

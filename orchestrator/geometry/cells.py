@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
-from scipy.spatial import Delaunay, cKDTree
+from scipy.spatial import Delaunay, Voronoi, cKDTree
 
 _EPS = 1e-12
 
@@ -41,19 +41,30 @@ class Cells:
     region: object = None
     generators: np.ndarray = None   # agent ids whose Voronoi cells these are (qhull-kept, distinct);
                                     # None for Cells that are not a Voronoi partition of `points`
-    _vor: tuple = field(default=None, repr=False)    # (vertex coords (V, 2), owner (V,)) unclipped
+    _vor: tuple = field(default=None, repr=False)    # unclipped ridges, for geometries()
     _geoms: list = field(default=None, repr=False)
 
     def geometries(self):
-        """shapely geometry of every cell (Polygon / MultiPolygon / empty), built on first use."""
+        """shapely geometry of every cell (Polygon / MultiPolygon / empty), built on first use:
+        the unclipped Voronoi polygon (hull of its ridge ends) intersected with the region."""
         if self._geoms is None:
-            coords, own = self._vor
             geoms = np.array([shapely.Polygon()] * self.n, dtype=object)
-            if len(own):
-                mp = shapely.multipoints(coords, indices=own)
-                ids = np.unique(own)
-                hulls = shapely.convex_hull(mp)
-                geoms[ids] = shapely.intersection(hulls, self.region.polygon)
+            if self._vor is not None and self.region is not None:
+                ra, rb, P, r, m, gen, centre = self._vor
+                vo = np.concatenate([ra, rb, ra, rb])
+                vc = np.concatenate([P, P, P + r, P + r])
+                keep = vo < m
+                vo, vc = vo[keep], vc[keep]
+                order = np.argsort(vo, kind="stable")
+                own = gen[vo[order]]
+                if len(own):
+                    hulls = shapely.convex_hull(shapely.multipoints(vc[order] + centre, indices=own))
+                    ids = np.unique(own)
+                    geoms[ids] = shapely.intersection(hulls[ids], self.region.polygon)
+                elif len(gen) == 1:                      # one generator: the whole region
+                    geoms[gen[0]] = self.region.polygon
+            elif self.n == 1 and self.region is not None and len(self.segments):
+                geoms[0] = self.region.polygon            # the whole region as one cell
             self._geoms = list(geoms)
         return self._geoms
 
@@ -61,8 +72,7 @@ class Cells:
 def _empty(n, pts, region):
     z4 = np.zeros((0, 4))
     zi = np.zeros(0, dtype=int)
-    return Cells(n, z4, zi, np.zeros((0, 2), dtype=int), pts, z4, zi, zi, region, zi,
-                 (np.zeros((0, 2)), zi))
+    return Cells(n, z4, zi, np.zeros((0, 2), dtype=int), pts, z4, zi, zi, region, zi, None)
 
 
 def _circumcentres(p, simp):
@@ -100,12 +110,39 @@ def _distinct(pts):
     return np.sort(order[~dup])
 
 
+VORONOI_MAX = 600       # below this many generators qhull's own Voronoi output is faster
+
+
 def _ridges(local, m):
+    if len(local) <= VORONOI_MAX:
+        return _ridges_voronoi(local, m)
+    return _ridges_delaunay(local, m)
+
+
+def _orient(ra, rb, P, r, local):
+    d_ab = local[ra] - local[rb]
+    flip = (r[:, 0] * d_ab[:, 1] - r[:, 1] * d_ab[:, 0]) < 0
+    return np.where(flip, rb, ra), np.where(flip, ra, rb), P, r
+
+
+def _ridges_voronoi(local, m):
+    vor = Voronoi(local)
+    rp = vor.ridge_points
+    rv = np.asarray(vor.ridge_vertices)
+    sel = ((rp[:, 0] < m) | (rp[:, 1] < m)) & (rv.min(axis=1) >= 0)
+    rp, rv = rp[sel], rv[sel]
+    used = np.zeros(len(local), dtype=bool)
+    used[vor.ridge_points.ravel()] = True
+    P = vor.vertices[rv[:, 0]]
+    r = vor.vertices[rv[:, 1]] - P
+    return _orient(rp[:, 0], rp[:, 1], P, r, local) + (used,)
+
+
+def _ridges_delaunay(local, m):
     """Delaunay of `local`; oriented Voronoi ridges touching the first m points.
 
-    Returns (ra, rb, P, r, used, vor): ridge from P to P + r with point ra on its left and rb on its
-    right (ra < m or rb < m), `used` marks points qhull kept, vor = (coords, owner) of the
-    unclipped ridge ends per point < m, sorted by owner."""
+    Returns (ra, rb, P, r, used): ridge from P to P + r with point ra on its left and rb on its
+    right (ra < m or rb < m); `used` marks the points qhull kept."""
     tri = Delaunay(local)
     simp, nbr = tri.simplices, tri.neighbors
     used = np.zeros(len(local), dtype=bool)
@@ -120,18 +157,10 @@ def _ridges(local, m):
     ra, rb, v0, v1 = a[sel], b[sel], t_idx[sel], nb[sel]
     P = cc[v0]
     r = cc[v1] - P
-    d_ab = local[ra] - local[rb]
-    flip = (r[:, 0] * d_ab[:, 1] - r[:, 1] * d_ab[:, 0]) < 0
-    ra, rb = np.where(flip, rb, ra), np.where(flip, ra, rb)
-    vo = np.concatenate([ra, rb, ra, rb])
-    vc = np.concatenate([P, P, P + r, P + r])
-    keep = vo < m
-    vo, vc = vo[keep], vc[keep]
-    order = np.argsort(vo, kind="stable")
-    return ra, rb, P, r, used, (vc[order], vo[order])
+    return _orient(ra, rb, P, r, local) + (used,)
 
 
-def _finish(n, pts, region, gen, centre, segments, left, right, vor, tol, used):
+def _finish(n, pts, region, gen, centre, segments, left, right, vor, used):
     segments = segments + np.concatenate([centre, centre])
     left = gen[left]
     inner = right >= 0
@@ -145,7 +174,7 @@ def _finish(n, pts, region, gen, centre, segments, left, right, vor, tol, used):
     else:
         neighbours = np.zeros((0, 2), dtype=int)
     return Cells(n, edges, owner, neighbours, pts, segments, left, right, region, gen[used[:len(gen)]],
-                 (vor[0] + centre, gen[vor[1]]))
+                 vor + (gen, centre))
 
 
 def voronoi_cells(points, region) -> Cells:
@@ -163,24 +192,44 @@ def voronoi_cells(points, region) -> Cells:
     return _clipped(n, pts, region, gen, g)
 
 
+def _frame(region, lo, hi):
+    """Local frame: centre, scale, ghost points (whose cells never reach Q) and Q's boundary."""
+    centre = 0.5 * (np.asarray(lo, dtype=float) + hi)
+    scale = max(float(np.hypot(*(np.asarray(hi) - lo))), 1e-300)
+    R = 3.0 * scale
+    ghosts = np.array([[R, 0.0], [0.0, R], [-R, 0.0], [0.0, -R]])
+    Q = region.segments[:, :2] - centre
+    s = region.segments[:, 2:] - region.segments[:, :2]
+    return centre, scale, ghosts, Q, s
+
+
+def _region_frame(region):
+    fr = getattr(region, "_cells_frame", None)
+    if fr is None:
+        xmin, ymin, xmax, ymax = region.bounds
+        fr = _frame(region, (xmin, ymin), (xmax, ymax))
+        region._cells_frame = fr
+    return fr
+
+
 def _clipped(n, pts, region, gen, g):
     m = len(g)
     xmin, ymin, xmax, ymax = region.bounds
-    lo = np.minimum(g.min(axis=0), (xmin, ymin))
-    hi = np.maximum(g.max(axis=0), (xmax, ymax))
-    centre = 0.5 * (lo + hi)
-    scale = max(float(np.hypot(*(hi - lo))), 1e-300)
-    R = 3.0 * scale
-    ghosts = np.array([[R, 0.0], [0.0, R], [-R, 0.0], [0.0, -R]])
+    gx0, gy0 = g.min(axis=0)
+    gx1, gy1 = g.max(axis=0)
+    if gx0 >= xmin and gy0 >= ymin and gx1 <= xmax and gy1 <= ymax:
+        centre, scale, ghosts, Q, s = _region_frame(region)     # the common case, cached
+    else:
+        lo = np.minimum((gx0, gy0), (xmin, ymin))
+        hi = np.maximum((gx1, gy1), (xmax, ymax))
+        centre, scale, ghosts, Q, s = _frame(region, lo, hi)
     local = np.concatenate([g - centre, ghosts])
-    ra, rb, P, r, used, vor = _ridges(local, m)
+    ra, rb, P, r, used = _ridges(local, m)
+    vor = (ra, rb, P, r, m)
     real = (ra < m) & (rb < m)
     ra, rb, P, r = ra[real], rb[real], P[real], r[real]
 
     # intersections ridge x region boundary
-    bs = region.segments - np.concatenate([centre, centre])
-    Q = bs[:, :2]
-    s = bs[:, 2:] - Q
     S, B = len(P), len(Q)
     denom = r[:, None, 0] * s[None, :, 1] - r[:, None, 1] * s[None, :, 0]
     w = Q[None, :, :] - P[:, None, :]
@@ -213,7 +262,7 @@ def _clipped(n, pts, region, gen, g):
     seg_b = np.concatenate([Qb + u0[:, None] * sb_, Qb + u1[:, None] * sb_], axis=1)
     midb = Qb + (0.5 * (u0 + u1))[:, None] * sb_
     alive = np.flatnonzero(used[:m])
-    if len(alive) * len(midb) <= 40000:
+    if len(alive) * len(midb) <= 2000:
         d2 = ((midb[:, None, :] - local[alive][None]) ** 2).sum(-1)
         own_b = alive[np.argmin(d2, axis=1)]
     else:
@@ -222,4 +271,4 @@ def _clipped(n, pts, region, gen, g):
     segments = np.concatenate([seg_r, seg_b])
     left = np.concatenate([ra[pid], own_b])
     right = np.concatenate([rb[pid], np.full(len(own_b), -1)])
-    return _finish(n, pts, region, gen, centre, segments, left, right, vor, tol, used)
+    return _finish(n, pts, region, gen, centre, segments, left, right, vor, used)

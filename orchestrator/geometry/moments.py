@@ -114,7 +114,7 @@ def _shift(M, L, S2, c):
 def _dPhi(sa, sb):
     """Phi(sb) - Phi(sa) for sa <= sb without cancellation in the tails."""
     pos = sa > 0
-    return np.where(pos, ndtr(-sa) - ndtr(-sb), ndtr(sb) - ndtr(sa))
+    return ndtr(np.where(pos, -sa, sb)) - ndtr(np.where(pos, -sb, sa))
 
 
 def _tdiff(h, sa, sb):
