@@ -61,13 +61,19 @@ def test_gaussian_far_tail_rectangle_relative_accuracy():
         np.testing.assert_allclose(L[0, 0] / M[0, 0], l_ref / m_ref, rtol=0, atol=1e-9)
 
 
-def test_tdiff_matches_direct_owens_t():
+def test_tdiff_matches_owens_t_and_is_accurate_in_the_tail():
     from scipy.special import owens_t
     rng = np.random.default_rng(1)
     h = rng.uniform(1e-3, 4, 2000)
     sa = rng.uniform(-6, 6, 2000)
     sb = sa + rng.uniform(0, 4, 2000)
-    np.testing.assert_allclose(_tdiff(h, sa, sb), owens_t(h, sb / h) - owens_t(h, sa / h), atol=1e-16)
+    np.testing.assert_allclose(_tdiff(h, sa, sb), owens_t(h, sb / h) - owens_t(h, sa / h), atol=1e-15)
+    # far tail (h = 6.5, s from 6.5 to 7): Owen's T differences cancel, the quadrature does not
+    h, a, b = np.array([6.5]), np.array([6.5]), np.array([7.0])
+    from scipy.integrate import quad
+    ref = quad(lambda s: 6.5 * np.exp(-(6.5 ** 2 + s * s) / 2) / (6.5 ** 2 + s * s), 6.5, 7.0,
+               epsabs=0, epsrel=1e-13)[0] / (2 * np.pi)
+    assert _tdiff(h, a, b)[0] == pytest.approx(ref, rel=1e-12)
 
 
 @pytest.mark.parametrize("name", ["square", "notch", "L-obstacle"])

@@ -117,8 +117,51 @@ def _dPhi(sa, sb):
     return ndtr(np.where(pos, -sa, sb)) - ndtr(np.where(pos, -sb, sa))
 
 
+_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(8)
+_GL_PANELS = 16
+
+
+def _tdiff_gl(h, sa, sb, panels):
+    """(1/2pi) int_sa^sb h exp(-(h^2+s^2)/2) / (h^2+s^2) ds by composite 8-point Gauss-Legendre."""
+    ell = (sb - sa) / panels
+    k = np.arange(panels)
+    mid = sa[:, None] + ell[:, None] * (k + 0.5)[None]               # (P, panels)
+    s = (mid[:, :, None] + 0.5 * ell[:, None, None] * _GL_NODES).reshape(len(h), -1)
+    h2 = (h * h)[:, None]
+    r2 = h2 + s * s
+    f = np.exp(-0.5 * r2) / r2
+    return (0.5 / _TWO_PI) * h * ell * (f.reshape(len(h), panels, -1) @ _GL_WEIGHTS).sum(1)
+
+
 def _tdiff(h, sa, sb):
-    """T(h, sb/h) - T(h, sa/h) for h >= 0, sa <= sb, accurate relative to the triangle's mass."""
+    """T(h, sb/h) - T(h, sa/h) for h >= 0, sa <= sb, accurate relative to the triangle's mass.
+
+    Owen's T differences lose about exp(min(h, |s|)^2 / 2) * eps relative where both h and the
+    nearer |s| are large (the far tail). There the integrand (1/2pi) h exp(-(h^2+s^2)/2)/(h^2+s^2)
+    over [sa, sb], smooth with poles at s = +-ih, is integrated by composite Gauss-Legendre
+    instead (at most 16 panels of length <= h/2 and <= 2/r_max; ~1e-13 relative)."""
+    ell = sb - sa
+    near_s = np.where(sa > 0, sa, np.where(sb < 0, -sb, 0.0))
+    tail = np.minimum(h, near_s) > 4.0
+    panels = np.zeros_like(h)
+    if tail.any():
+        ht, et = h[tail], ell[tail]
+        rmax = np.sqrt(ht * ht + np.maximum(sa[tail] ** 2, sb[tail] ** 2))
+        need = np.maximum(2.0 * et / ht, 0.5 * et * rmax)
+        panels[tail] = np.where(need <= _GL_PANELS, np.maximum(np.ceil(need), 1.0), 0.0)
+    out = np.empty_like(h)
+    for p in range(1, _GL_PANELS + 1):
+        sel = panels == p
+        if sel.any():
+            out[sel] = _tdiff_gl(h[sel], sa[sel], sb[sel], p)
+    rest = panels == 0
+    if rest.any():
+        out[rest] = _tdiff_owens(h[rest], sa[rest], sb[rest])
+    return out
+
+
+def _tdiff_owens(h, sa, sb):
+    """T(h, sb/h) - T(h, sa/h) from Owen's T, with the far-tail identity where it cancels less."""
     far = ((sa > h) | (sb < -h))                       # both on one side, beyond the foot point
     pa = np.where(sb < 0, -sb, sa)                     # nearer |s|
     pb = np.where(sb < 0, -sa, sb)                     # farther |s|
