@@ -143,17 +143,17 @@ def _tdiff(h, sa, sb):
     ell = sb - sa
     near_s = np.where(sa > 0, sa, np.where(sb < 0, -sb, 0.0))
     tail = np.minimum(h, near_s) > 4.0
+    if not tail.any():
+        return _tdiff_owens(h, sa, sb)
     panels = np.zeros_like(h)
-    if tail.any():
-        ht, et = h[tail], ell[tail]
-        rmax = np.sqrt(ht * ht + np.maximum(sa[tail] ** 2, sb[tail] ** 2))
-        need = np.maximum(2.0 * et / ht, 0.5 * et * rmax)
-        panels[tail] = np.where(need <= _GL_PANELS, np.maximum(np.ceil(need), 1.0), 0.0)
+    ht, et = h[tail], ell[tail]
+    rmax = np.sqrt(ht * ht + np.maximum(sa[tail] ** 2, sb[tail] ** 2))
+    need = np.maximum(2.0 * et / ht, 0.5 * et * rmax)
+    panels[tail] = np.where(need <= _GL_PANELS, np.maximum(np.ceil(need), 1.0), 0.0)
     out = np.empty_like(h)
-    for p in range(1, _GL_PANELS + 1):
+    for p in np.unique(panels[panels > 0]):
         sel = panels == p
-        if sel.any():
-            out[sel] = _tdiff_gl(h[sel], sa[sel], sb[sel], p)
+        out[sel] = _tdiff_gl(h[sel], sa[sel], sb[sel], int(p))
     rest = panels == 0
     if rest.any():
         out[rest] = _tdiff_owens(h[rest], sa[rest], sb[rest])
@@ -161,26 +161,21 @@ def _tdiff(h, sa, sb):
 
 
 def _tdiff_owens(h, sa, sb):
-    """T(h, sb/h) - T(h, sa/h) from Owen's T, with the far-tail identity where it cancels less."""
-    far = ((sa > h) | (sb < -h))                       # both on one side, beyond the foot point
-    pa = np.where(sb < 0, -sb, sa)                     # nearer |s|
+    """T(h, sb/h) - T(h, sa/h) from Owen's T, with the far-tail identity where it cancels less:
+    beyond the foot point (|s| > h on both ends) T(h, s/h) = Q(h)/2 + Q(s)/2 - Q(h)Q(s) - T(s, h/s)."""
+    far = (sa > h) | (sb < -h)
+    pa = np.where(sb < 0, -sb, sa)                     # nearer |s| (far case)
     pb = np.where(sb < 0, -sa, sb)                     # farther |s|
-    out = np.empty_like(h)
-    if far.any():
-        hf, af, bf = h[far], pa[far], pb[far]
-        qh = ndtr(-hf)
-        t = owens_t(np.concatenate([bf, af]), np.concatenate([hf / bf, hf / af]))
-        k = len(hf)
-        out[far] = ((0.5 - qh) * (ndtr(-bf) - ndtr(-af)) - t[:k] + t[k:])
-    near = ~far
-    if near.any():
-        hn = h[near]
-        ok = hn > 0
-        hs = np.where(ok, hn, 1.0)
-        t = owens_t(np.concatenate([hs, hs]), np.concatenate([sb[near] / hs, sa[near] / hs]))
-        k = len(hn)
-        out[near] = np.where(ok, t[:k] - t[k:], 0.0)
-    return out
+    ok = h > 0
+    hs = np.where(ok, h, 1.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = np.concatenate([np.where(far, pb, hs), np.where(far, pa, hs)])
+        a = np.concatenate([np.where(far, h / pb, sb / hs), np.where(far, h / pa, sa / hs)])
+    t = owens_t(x, a)
+    k = len(h)
+    t1, t2 = t[:k], t[k:]
+    farval = (0.5 - ndtr(-h)) * (ndtr(-pb) - ndtr(-pa)) - t1 + t2
+    return np.where(far, farval, np.where(ok, t1 - t2, 0.0))
 
 
 CUTOFF = 13.0           # whitened distance beyond which a segment's Gaussian terms are < 1e-36
