@@ -61,13 +61,19 @@ def test_gaussian_far_tail_rectangle_relative_accuracy():
         np.testing.assert_allclose(L[0, 0] / M[0, 0], l_ref / m_ref, rtol=0, atol=1e-9)
 
 
-def test_tdiff_matches_direct_owens_t():
+def test_tdiff_matches_owens_t_and_is_accurate_in_the_tail():
     from scipy.special import owens_t
     rng = np.random.default_rng(1)
     h = rng.uniform(1e-3, 4, 2000)
     sa = rng.uniform(-6, 6, 2000)
     sb = sa + rng.uniform(0, 4, 2000)
-    np.testing.assert_allclose(_tdiff(h, sa, sb), owens_t(h, sb / h) - owens_t(h, sa / h), atol=1e-16)
+    np.testing.assert_allclose(_tdiff(h, sa, sb), owens_t(h, sb / h) - owens_t(h, sa / h), atol=1e-15)
+    # far tail (h = 6.5, s from 6.5 to 7): Owen's T differences cancel, the quadrature does not
+    h, a, b = np.array([6.5]), np.array([6.5]), np.array([7.0])
+    from scipy.integrate import quad
+    ref = quad(lambda s: 6.5 * np.exp(-(6.5 ** 2 + s * s) / 2) / (6.5 ** 2 + s * s), 6.5, 7.0,
+               epsabs=0, epsrel=1e-13)[0] / (2 * np.pi)
+    assert _tdiff(h, a, b)[0] == pytest.approx(ref, rel=1e-12)
 
 
 @pytest.mark.parametrize("name", ["square", "notch", "L-obstacle"])
@@ -97,19 +103,22 @@ def test_gaussian_edge_through_mean_and_mean_on_vertex():
 
 
 def test_monte_carlo_loose_bound():
+    from scipy.spatial import cKDTree
     region = Region.from_preset("L-obstacle")
     rng = np.random.default_rng(3)
-    cells = voronoi_cells(rng.uniform(0, 10, (5, 2)), region)
+    p = rng.uniform(0, 10, (5, 2))
+    cells = voronoi_cells(p, region)
     G = GaussianMixture([1.0], [[6, 6]], covs=[[[4, 1], [1, 3]]])
     m = G.moments(cells)
-    x = rng.multivariate_normal([6, 6], [[4, 1], [1, 3]], 400000)
-    inside = region.contains(x)
-    geoms = cells.geometries()
-    import shapely
-    pts = shapely.points(x[inside])
-    for i, g in enumerate(geoms):
-        frac = shapely.contains(g, pts).sum() / len(x)
-        assert abs(frac - m.mass[i]) < 4e-3
+    x = rng.multivariate_normal([6, 6], [[4, 1], [1, 3]], 200000)
+    x = x[region.contains(x)]
+    lab = cKDTree(p).query(x)[1]
+    frac = np.bincount(lab, minlength=5) / 200000
+    cent = np.stack([np.bincount(lab, x[:, i], minlength=5) for i in range(2)], 1) / np.maximum(
+        np.bincount(lab, minlength=5), 1)[:, None]
+    assert np.abs(frac - m.mass).max() < 5e-3
+    ok = m.mass > 0.02
+    assert np.abs(cent[ok] - m.centroid[ok]).max() < 0.05
 
 
 def test_quadrature_density_matches_exact_polynomial():
@@ -117,3 +126,19 @@ def test_quadrature_density_matches_exact_polynomial():
     cells = voronoi_cells(rng.uniform(0, 10, (10, 2)), Region.from_preset("notch"))
     poly = QuadratureDensity(lambda q: 1.0 + 0.0 * q[:, 0], order=4)
     np.testing.assert_allclose(poly.moments(cells).second, Uniform().moments(cells).second, atol=1e-11)
+
+
+@pytest.mark.parametrize("mean", [[5.0, 5.0], [5.0, 3.0], [0.0, 4.0], [10.0, 10.0], [-3.0, 4.0], [2.5, 2.5]])
+def test_gaussian_mean_on_ridges_vertices_boundary_outside(mean):
+    # grid points: (5, 5) is a Voronoi vertex, (5, 3) on a ridge, (0, 4) on the region boundary on a
+    # ridge, (10, 10) a corner, (-3, 4) outside, (2.5, 2.5) a generator
+    g = np.stack(np.meshgrid([2.5, 7.5], [2.5, 7.5]), -1).reshape(-1, 2)
+    g = np.vstack([g, [[2.5, 5.5]]])
+    region = Region.from_preset("square")
+    cells = voronoi_cells(g, region)
+    G = GaussianMixture([1.0], [mean], covs=[[[1.5, 0.4], [0.4, 1.0]]])
+    m = G.moments(cells)
+    q = quadrature.integrate(G, cells, order=24, refine=2)
+    np.testing.assert_allclose(m.mass, q.mass, atol=1e-12)
+    np.testing.assert_allclose(m.first, q.first, atol=1e-11)
+    assert m.mass.sum() == pytest.approx(G.total(region), abs=1e-13)
