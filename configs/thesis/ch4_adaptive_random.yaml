@@ -31,7 +31,7 @@ timing:
   comm_step: 0.05
   outer_period: 0.05          # short outer period: the continuous-time law of the stability proof
   solver_step: 0.01
-  stop_time: 120
+  stop_time: 300             # learning is slower than moving: runs stop early once converged
   tolerance: 1.0e-2           # converged: every agent within 1 cm of its (estimated) centroid ...
   rest_tolerance: 1.0e-2      # ... and slower than 1 cm/s
 control:
@@ -43,9 +43,9 @@ control:
 adaptive:                     # SPEC section 5; gains thesis Table 4.1, no consensus
   enabled: true
   gamma_a: 20
-  Gamma: 1.0e-2               # Gamma = 1e-2 I, literally. Its meaning depends on the basis scaling:
-                              # 1e-2 on a basis of unit peak is 4.1 on our K_j (the N(c_j, sigma^2)
-                              # pdf); --set adaptive.Gamma=4 learns ~400x faster
+  Gamma: 4.1                  # Table 4.1's Gamma = 1e-2 I is for a basis of unit peak; the same law on
+                              # our K_j (the N(c_j, sigma^2) pdf, peak 1/(2 pi sigma^2)) has Gamma
+                              # scaled by (2 pi sigma^2)^2: 1e-2 * 410 = 4.1
   a_min: 0.1                  # in the units of density.weights (divided by the normalisation internally)
   # a_hat0 defaults to a_min in every component (the thesis' code: a_mat = a_min everywhere)
   weighting: {kind: constant} # w(t) = 1 for the whole run
