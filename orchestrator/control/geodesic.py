@@ -14,16 +14,22 @@ Method
   of side `resolution` covering Q, each clipped to Q exactly (shapely); the weight is the clipped
   area, the node its centroid. Error: O(resolution^2) for smooth phi inside cells plus the cell
   boundaries crossing squares (measured in tests/test_geodesic_field.py against closed forms).
+  Exact shortcut: when every clipped Euclidean cell is star-shaped from its agent (all of it in line
+  of sight), the geodesic cells are the Euclidean cells, so mass, target (= centroid) and H_geo (= H)
+  are taken from the exact Euclidean moments; the grid is used only while some cell is not.
 - Target and steering. The gradient of H_geo = 1/2 sum_i ∫_{G_i} d_geo(q, p_i)^2 phi with respect to p_i
   is -∫_{G_i} d_geo(q, p_i) u_i(q) phi dq, u_i(q) the unit vector of the first leg of the shortest path
   from p_i to q. The target is T_i = p_i + g_i with g_i = (1/M_i) ∫ d_geo u_i phi (the mean of the
   log map): in a convex cell this is exactly the Euclidean centroid, and its fixed points are exactly
   the stationary points of H_geo (centroidal geodesic Voronoi configurations). One distance evaluation
   per agent per outer step, instead of one per candidate point for an argmin of ∫ d_geo(q, x)^2 phi.
-  The setpoint is the first of T_i, the projection of T_i onto Q, p_i + 2^-k g_i (k = 1..12) whose
-  straight segment from p_i lies inside Q (line of sight), optionally capped at `max_step`; so the
-  inner controller's straight-line motion never leaves Q, and the flow p' = k (s - p) is a descent
-  direction for H_geo.
+  The setpoint is the candidate nearest to T_i whose predicted path stays inside Q. Candidates: T_i,
+  its projection onto Q, p_i + a R(b) g_i for a in {1, 1/2, 1/4, 1/10} and rotations b up to +-120 deg,
+  the previous setpoint and the agent's own position. For single integrators the path is the straight
+  segment (line of sight); for double integrators (momentum) and unicycles (curved paths, reversing)
+  the inner loop of SPEC section 3 is simulated forward with the setpoint held (`InnerModel`, RK4,
+  horizon 4 s). Keeping the previous setpoint among the candidates makes the choice recursively
+  feasible. For single integrators the chosen setpoint is a descent direction for H_geo.
 - An agent outside Q (possible only with another controller) is given d_geo = |p - p'| + d_geo(p', q),
   p' its nearest point in Q, and the setpoint p'.
 """
@@ -37,10 +43,13 @@ from shapely.ops import nearest_points
 
 from ..errors import HetcovError
 from .base import OuterController, OuterDecision
-from .nonconvex import ExcursionMonitor
+from .nonconvex import ExcursionMonitor, final_geodesic_cost
 from .outer import outer_step
 
-__all__ = ["GeodesicField", "GeodesicController", "geodesic_cost", "field_for"]
+__all__ = ["GeodesicField", "GeodesicController", "geodesic_cost", "field_for", "InnerModel",
+           "safe_setpoints"]
+
+KINDS = {"single_integrator": 0, "double_integrator": 1, "unicycle": 2}
 
 
 def _orient2(ax, ay, bx, by, cx, cy):
@@ -160,38 +169,59 @@ class GeodesicField:
             d[~direct] = np.inf
         return d + off, hop
 
-    def evaluate(self, points, phi_nodes):
-        """Geodesic cells of `points` over the quadrature: labels (N,), mass (n,), H_geo, and
-        g (n, 2) = (1/M_i) ∫_{G_i} d_geo u_i phi (the mean log map; NaN rows for empty cells)."""
+    def evaluate(self, points, phi_nodes, exact=None):
+        """Geodesic cells of `points`: labels (N,), mass (n,), H_geo and g (n, 2) = (1/M_i) ∫_{G_i}
+        d_geo u_i phi (the mean log map; NaN rows for empty cells).
+
+        With `exact` (the OuterStep of the same points: exact Euclidean cells) the grid only carries
+        the difference between the geodesic and the Euclidean figures, which vanishes at every node
+        whose Euclidean-nearest agent sees it: H_geo = H + 1/2 ∫ (d_geo,min^2 - d_min^2) phi and the
+        same for mass and first moment. The grid error is then confined to the shadow regions behind
+        reflex corners instead of every cell boundary."""
         P = np.asarray(points, float)
-        n = len(P)
-        dist = np.empty((n, len(self.nodes)))
-        hops = np.empty((n, len(self.nodes), 2))
+        n, N = len(P), len(self.nodes)
+        dist = np.empty((n, N))
+        hops = np.empty((n, N, 2))
         for i in range(n):
             dist[i], hops[i] = self.distances(P[i])
+        cols = np.arange(N)
         labels = np.argmin(dist, axis=0)
-        dmin = dist[labels, np.arange(len(labels))]
+        dmin = dist[labels, cols]
         wphi = self.weights * phi_nodes
         finite = np.isfinite(dmin)
-        mass = np.bincount(labels[finite], wphi[finite], minlength=n)
-        H = 0.5 * float(np.sum((wphi * dmin**2)[finite]))
-        hop = hops[labels, np.arange(len(labels))]
+        wphi_f = np.where(finite, wphi, 0.0)
+        hop = hops[labels, cols]
         u = hop - P[labels]
         norm = np.linalg.norm(u, axis=1)
-        v = np.where(norm[:, None] > 0, u * (dmin / np.maximum(norm, 1e-300))[:, None], 0.0)
-        v[~finite] = 0.0
-        gx = np.bincount(labels, wphi * v[:, 0], minlength=n)
-        gy = np.bincount(labels, wphi * v[:, 1], minlength=n)
+        v = np.where(norm[:, None] > 0, u * (np.where(finite, dmin, 0.0)
+                                             / np.maximum(norm, 1e-300))[:, None], 0.0)
+        mass = np.bincount(labels, wphi_f, minlength=n)
+        H = 0.5 * float(np.sum(wphi_f * np.where(finite, dmin, 0.0) ** 2))
+        first = np.stack([np.bincount(labels, wphi_f * v[:, 0], minlength=n),
+                          np.bincount(labels, wphi_f * v[:, 1], minlength=n)], 1)
+        if exact is not None:
+            diff = self.nodes[:, None, :] - P[None]
+            eu = np.einsum("kij,kij->ki", diff, diff)
+            elab = np.argmin(eu, axis=1)
+            e2 = eu[cols, elab]
+            e_mass = np.bincount(elab, wphi, minlength=n)
+            e_first = np.stack([np.bincount(elab, wphi * diff[cols, elab, 0], minlength=n),
+                                np.bincount(elab, wphi * diff[cols, elab, 1], minlength=n)], 1)
+            M_x = np.asarray(exact.mass, float)
+            C_x = np.nan_to_num(np.asarray(exact.centroid, float))
+            first = (M_x[:, None] * (C_x - P)) + (first - e_first)
+            mass = M_x + (mass - e_mass)
+            H = float(exact.H) + H - 0.5 * float(np.sum(wphi * e2))
         with np.errstate(invalid="ignore", divide="ignore"):
-            g = np.stack([gx, gy], 1) / mass[:, None]
-        g[mass <= 0] = np.nan
+            g = first / mass[:, None]
+        g[mass <= 1e-300] = np.nan
         return labels, mass, H, g
 
     def segment_inside(self, a, b):
         return bool(self.poly.covers(shapely.LineString([a, b]))) if np.any(a != b) else \
             bool(self.poly.covers(shapely.Point(a)))
 
-    def steer(self, p, g, max_step=None):
+    def steer_segment(self, p, g, max_step=None):
         """Feasible setpoint towards p + g (see the module docstring)."""
         p0, off = self._project(p)
         if off > 0 or not np.all(np.isfinite(g)):
@@ -213,6 +243,157 @@ class GeodesicField:
         return p0
 
 
+class InnerModel:
+    """The agents' inner loops (SPEC section 3) with a held setpoint, vectorised over a batch of
+    (agent, candidate setpoint) pairs; used to predict whether a setpoint keeps an agent inside Q."""
+
+    def __init__(self, kinds, gains=None, mass_one=True, horizon=4.0, dt=0.1):
+        self.kinds = np.asarray(kinds, int)
+        n = len(self.kinds)
+        g = {"k": 6.0, "k1": 3.0, "k2": 2.0, "k3": 1.0, "gamma": 3.0, "h": 1.0,
+             "omega_max": np.pi, "v_max": 0.0}
+        gains = gains or [{} for _ in range(n)]
+        self.g = {key: np.array([float(gains[i].get(key, g[key])) for i in range(n)]) for key in g}
+        self.mass_one, self.horizon, self.dt = mass_one, float(horizon), float(dt)
+
+    def _rhs(self, x, kind, g, sp, mass):
+        d = np.zeros_like(x)
+        e = x[:, :2] - sp
+        si, di, un = kind == 0, kind == 1, kind == 2
+        d[si, :2] = -g["k"][si, None] * e[si]
+        d[di, :2] = x[di, 3:5]
+        d[di, 3:5] = -(g["k1"][di] * mass[di])[:, None] * e[di] - g["k2"][di, None] * x[di, 3:5]
+        if un.any():
+            xu, eu = x[un], -e[un]
+            rho = np.hypot(eu[:, 0], eu[:, 1])
+            theta = np.arctan2(eu[:, 1], eu[:, 0])
+            alpha = (theta - xu[:, 2] + np.pi) % (2 * np.pi) - np.pi
+            sinc = np.where(np.abs(alpha) > 1e-9, np.sin(alpha) / np.where(alpha == 0, 1, alpha), 1.0)
+            gam = g["gamma"][un]
+            v = gam * np.cos(alpha) * rho
+            vmax = g["v_max"][un]
+            v = np.where(vmax > 0, np.clip(v, -vmax, vmax), v)
+            om = g["k3"][un] * alpha + gam * np.cos(alpha) * sinc * (alpha + g["h"][un] * theta)
+            om = np.clip(om, -g["omega_max"][un], g["omega_max"][un])
+            stop = rho < 1e-6
+            v, om = np.where(stop, 0.0, v), np.where(stop, 0.0, om)
+            du = np.zeros_like(xu)
+            du[:, 0], du[:, 1], du[:, 2] = v * np.cos(xu[:, 2]), v * np.sin(xu[:, 2]), om
+            d[un] = du
+        return d
+
+    def paths(self, states, agent, setpoints, masses):
+        """Positions (S, B, 2) along the predicted closed-loop paths (S = horizon / dt samples)."""
+        x = np.asarray(states, float).copy()
+        kind = self.kinds[agent]
+        g = {key: val[agent] for key, val in self.g.items()}
+        mass = np.ones(len(x)) if self.mass_one else np.asarray(masses, float)
+        h = self.dt
+        out = []
+        for _ in range(int(round(self.horizon / h))):
+            k1 = self._rhs(x, kind, g, setpoints, mass)
+            k2 = self._rhs(x + 0.5 * h * k1, kind, g, setpoints, mass)
+            k3 = self._rhs(x + 0.5 * h * k2, kind, g, setpoints, mass)
+            k4 = self._rhs(x + h * k3, kind, g, setpoints, mass)
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            out.append(x[:, :2].copy())
+        return np.array(out)
+
+
+def _candidates(field, p, g, prev, max_step):
+    cands = []
+    if np.all(np.isfinite(g)):
+        L = float(np.linalg.norm(g))
+        if max_step is not None and L > max_step:
+            g, L = g * (max_step / L), max_step
+        target = p + g
+        cands.append(target)
+        cands.append(field._project(target)[0])
+        if L > 1e-12:
+            base = np.arctan2(g[1], g[0])
+            for b in np.deg2rad([0, 20, -20, 40, -40, 60, -60, 90, -90, 120, -120]):
+                u = np.array([np.cos(base + b), np.sin(base + b)])
+                for a in (1.0, 0.5, 0.25, 0.1):
+                    cands.append(p + a * L * u)
+    else:
+        target = p.copy()
+    if prev is not None and np.all(np.isfinite(prev)):
+        cands.append(np.asarray(prev, float))
+    cands.append(p.copy())
+    return target, np.array(cands)
+
+
+def safe_setpoints(field, poses, g, masses, model=None, previous=None, max_step=None):
+    """Per agent, the candidate setpoint nearest to p + g whose predicted path stays inside Q."""
+    poses = np.asarray(poses, float)
+    n = len(poses)
+    out = np.empty((n, 2))
+    todo = []
+    for i in range(n):
+        p0, off = field._project(poses[i, :2])
+        if off > 0:
+            out[i] = p0                          # outside (another controller's doing): come back
+            continue
+        prev = None if previous is None else previous[i]
+        target, cands = _candidates(field, p0, g[i], prev, max_step)
+        inside = shapely.intersects_xy(field.poly, cands[:, 0], cands[:, 1])
+        seg_ok = np.array([ok and field.segment_inside(p0, c) for ok, c in zip(inside, cands)])
+        order = np.argsort(np.linalg.norm(cands - target, axis=1), kind="stable")
+        if model is None or model.kinds[i] == 0:
+            pick = next((j for j in order if seg_ok[j]), None)
+            out[i] = cands[pick] if pick is not None else p0
+        else:
+            feasible = cands[order][seg_ok[order]]
+            todo.append((i, np.vstack([feasible, p0[None]])))   # holding position is the last resort
+    if todo:
+        rows = [(i, c) for i, cs in todo for c in cs]
+        agent = np.array([i for i, _ in rows])
+        sp = np.array([c for _, c in rows])
+        paths = model.paths(poses[agent], agent, sp, np.asarray(masses, float)[agent])
+        ok = shapely.intersects_xy(field.poly, paths[..., 0], paths[..., 1]).all(axis=0)
+        start = 0
+        for i, cs in todo:
+            sel = ok[start:start + len(cs)]
+            pick = int(np.argmax(sel)) if sel.any() else len(cs) - 1
+            out[i] = cs[pick]
+            start += len(cs)
+    return out
+
+
+def _subset_model(model, idx):
+    sub = InnerModel.__new__(InnerModel)
+    sub.kinds = model.kinds[idx]
+    sub.g = {k: v[idx] for k, v in model.g.items()}
+    sub.mass_one, sub.horizon, sub.dt = model.mass_one, model.horizon, model.dt
+    return sub
+
+
+def star_shaped_cells(points, geoms, poly):
+    """True when every Euclidean cell V_i (clipped to Q) is seen whole from its generator p_i: every
+    fan triangle (p_i, a, b) over V_i's boundary edges lies in Q. Then the geodesic cells equal the
+    Euclidean ones (for q in V_i: d_geo(q, p_i) = |q - p_i| <= |q - p_j| <= d_geo(q, p_j)), and every
+    geodesic figure is the exact Euclidean one."""
+    tris = []
+    for p, g in zip(np.asarray(points, float), geoms):
+        if g is None or g.is_empty:
+            continue
+        for part in getattr(g, "geoms", [g]):
+            if part.geom_type != "Polygon":
+                continue
+            for ring in [part.exterior, *part.interiors]:
+                c = np.asarray(ring.coords, float)
+                a, b = c[:-1], c[1:]
+                area2 = (a[:, 0] - p[0]) * (b[:, 1] - p[1]) - (a[:, 1] - p[1]) * (b[:, 0] - p[0])
+                keep = np.abs(area2) > 1e-12
+                if keep.any():
+                    tri = np.stack([np.broadcast_to(p, a.shape)[keep], a[keep], b[keep],
+                                    np.broadcast_to(p, a.shape)[keep]], axis=1)
+                    tris.append(shapely.polygons(tri))
+    if not tris:
+        return True
+    return bool(shapely.covers(poly.buffer(1e-9), np.concatenate(tris)).all())
+
+
 _FIELDS: dict = {}
 
 
@@ -228,8 +409,15 @@ def field_for(region, resolution):
 
 def geodesic_cost(points, region, density, resolution=0.05):
     """1/2 sum_i ∫_{G_i} d_geo(q, p_i)^2 phi over the geodesic cells of `points` (any method's)."""
+    pts = np.asarray(points, float)[:, :2]
+    if region.contains(pts).all():
+        st = outer_step(pts, region, density)
+        if star_shaped_cells(pts, st.cells.geometries(), region.polygon):
+            return float(st.H)
+    else:
+        st = outer_step(pts, region, density)
     f = field_for(region, resolution)
-    _, _, H, _ = f.evaluate(np.asarray(points, float)[:, :2], np.asarray(density(f.nodes), float))
+    _, _, H, _ = f.evaluate(pts, np.asarray(density(f.nodes), float), exact=st)
     return H
 
 
@@ -239,14 +427,27 @@ class GeodesicController(OuterController):
     H / H_centroid in the decision are the Euclidean figures of the same positions (comparable with
     every other method); extras['cost_geodesic'] is H_geo at the agents' positions."""
 
-    def __init__(self, region, density, resolution=0.1, max_step=None):
+    def __init__(self, region, density, resolution=0.1, max_step=None, cost_resolution=0.05,
+                 model=None):
         self.region, self.density = region, density
+        self.model = model
+        self.previous = None
         self.field = field_for(region, resolution)
         self.phi_nodes = np.asarray(density(self.field.nodes), float)
         self.max_step = max_step
         self.monitor = ExcursionMonitor(region)
         self.cost_geodesic = None
         self.cost_geodesic_initial = None
+        self.cost_resolution = cost_resolution
+
+    @classmethod
+    def from_scenario(cls, scenario):
+        nc = scenario.nonconvex or {}
+        kinds = [KINDS.get(a.kind, 0) for a in scenario.agents]
+        model = InnerModel(kinds, [dict(a.parameters or {}) for a in scenario.agents],
+                           mass_one=(scenario.control or {}).get("mass_input", "cell") == "one")
+        return cls(scenario.region, scenario.density, resolution=nc.get("resolution", 0.1),
+                   max_step=nc.get("max_step"), model=model)
 
     def step(self, t, poses, alive):
         poses = np.asarray(poses, float)
@@ -254,20 +455,29 @@ class GeodesicController(OuterController):
         alive = np.ones(n, bool) if alive is None else np.asarray(alive, bool)
         pts = poses[:, :2]
         idx = np.flatnonzero(alive)
-        _, mass, H_geo, g = self.field.evaluate(pts[idx], self.phi_nodes)
         out = outer_step(pts[idx], self.region, self.density)
+        exact = bool(self.region.contains(pts[idx]).all()) and star_shaped_cells(
+            pts[idx], out.cells.geometries(), self.region.polygon)
+        if exact:                       # geodesic cells = Euclidean cells: exact figures
+            mass, H_geo = np.asarray(out.mass, float), float(out.H)
+            g = np.where(mass[:, None] > 0, np.asarray(out.centroid, float) - pts[idx], np.nan)
+        else:
+            _, mass, H_geo, g = self.field.evaluate(pts[idx], self.phi_nodes, exact=out)
         setpoints, masses, centroids = pts.copy(), np.zeros(n), pts.copy()
-        for a, i in enumerate(idx):
-            if np.all(np.isfinite(g[a])):
-                centroids[i] = pts[i] + g[a]
-                setpoints[i] = self.field.steer(pts[i], g[a], self.max_step)
-            else:
-                setpoints[i] = self.field.steer(pts[i], np.zeros(2), self.max_step)
         masses[idx] = mass
+        ok = np.all(np.isfinite(g), axis=1)
+        centroids[idx[ok]] = pts[idx[ok]] + g[ok]
+        model = None
+        if self.model is not None:
+            model = self.model if len(idx) == n else _subset_model(self.model, idx)
+        prev = None if self.previous is None else self.previous[idx]
+        setpoints[idx] = safe_setpoints(self.field, poses[idx], g, masses[idx], model, prev,
+                                        self.max_step)
+        self.previous = setpoints.copy()
         self.cost_geodesic = H_geo
         if self.cost_geodesic_initial is None:
             self.cost_geodesic_initial = H_geo
-        extras = {"cost_geodesic": H_geo, **self.monitor.extras()}
+        extras = {"cost_geodesic": H_geo, "geodesic_exact": float(exact), **self.monitor.extras()}
         return OuterDecision(setpoints=setpoints, masses=masses, centroids=centroids,
                              H=float(out.H), H_centroid=float(out.H_centroid), cells=None,
                              extras=extras)
@@ -276,5 +486,11 @@ class GeodesicController(OuterController):
         self.monitor.observe(t, h, poses, alive)
 
     def summary(self):
+        """cost_geodesic_final: geodesic_cost of the final positions at `cost_resolution`, the same
+        evaluation as for every other method (the per-step extras use the controller's resolution)."""
         return {**self.monitor.summary(), "cost_geodesic_initial": self.cost_geodesic_initial,
-                "cost_geodesic_final": self.cost_geodesic}
+                "cost_geodesic_final": final_geodesic_cost(self.monitor, self.region, self.density,
+                                                           self.cost_resolution)}
+
+    def artifacts(self):
+        return {"excursions.npz": self.monitor.timeseries()}

@@ -28,12 +28,12 @@ import numpy as np
 import shapely
 
 from ..errors import HetcovError
-from .base import OuterController, OuterDecision
+from .base import OuterController, OuterDecision, scatter_alive
 from .outer import outer_step
 
 __all__ = ["ExcursionMonitor", "HeuristicController", "heuristic_weight",
            "boundary_distance_moments", "triangulate_cells", "triangle_moments",
-           "segment_distance", "region_edges"]
+           "segment_distance", "region_edges", "final_geodesic_cost"]
 
 # Radon's 7-point rule, exact for polynomials of degree 5 (barycentric coordinates, weights sum to 1).
 _S15 = math.sqrt(15.0)
@@ -67,7 +67,9 @@ class ExcursionMonitor:
         self._prev = None
         self._in_hole = None
         self._history = []
+        self._t = []
         self.last_distance = None
+        self.last_positions = self.last_alive = None
 
     def _init(self, n):
         self.time_outside = np.zeros(n)
@@ -98,6 +100,8 @@ class ExcursionMonitor:
                 self.hole_entries += entered
                 self._in_hole[k] = inside_now
         self._prev = pts.copy()
+        self._t.append(float(t))
+        self.last_positions, self.last_alive = pts.copy(), alive.copy()
         self.last_distance = dist
         self._history.append(dist)
 
@@ -108,10 +112,10 @@ class ExcursionMonitor:
                 "max_excursion": float(self.max_excursion.max(initial=0.0))}
 
     def timeseries(self) -> dict:
-        """{'outside_distance': (K, n)}, one row per observed communication step."""
+        """{'t': (K,), 'outside_distance': (K, n)}, one row per observed communication step."""
         if not self._history:
-            return {"outside_distance": np.zeros((0, 0))}
-        return {"outside_distance": np.array(self._history)}
+            return {"t": np.zeros(0), "outside_distance": np.zeros((0, 0))}
+        return {"t": np.array(self._t), "outside_distance": np.array(self._history)}
 
     def summary(self) -> dict:
         if self.time_outside is None:
@@ -225,7 +229,7 @@ def segment_distance(points, edges):
     return best
 
 
-def boundary_distance_moments(geoms, region, tol=1e-10, max_level=5):
+def boundary_distance_moments(geoms, region, tol=1e-10, max_level=4):
     """∫_{V_i} D and ∫_{V_i} D q for every cell. D is evaluated by `segment_distance` over the region's
     edges (the same exact quantity as Region.boundary_distance, vectorised in numpy for speed)."""
     tris, owner = triangulate_cells(geoms)
@@ -239,7 +243,8 @@ class HeuristicController(OuterController):
 
     d = 0 is plain clipping (plain Lloyd on the clipped cells), with the same excursion metrics."""
 
-    def __init__(self, region, density, d=2.0, c=0.5, clock="seconds", tol=1e-10, max_level=5):
+    def __init__(self, region, density, d=2.0, c=0.5, clock="seconds", tol=1e-10, max_level=4,
+                 cost_resolution=0.05):
         if clock not in ("seconds", "iterations"):
             raise HetcovError(f"nonconvex.heuristic.clock: expected 'seconds' or 'iterations', got {clock!r}")
         if d < 0 or c < 0:
@@ -249,6 +254,15 @@ class HeuristicController(OuterController):
         self.tol, self.max_level = tol, max_level
         self.monitor = ExcursionMonitor(region)
         self.iteration = 0
+        self.cost_resolution = cost_resolution
+
+    @classmethod
+    def from_scenario(cls, scenario):
+        """`nonconvex.heuristic` null or false (or d = 0): plain clipping with the excursion metrics."""
+        nc = scenario.nonconvex or {}
+        heur = nc.get("heuristic") or {"d": 0.0}
+        return cls(scenario.region, scenario.density, d=heur.get("d", 2.0), c=heur.get("c", 0.5),
+                   clock=heur.get("clock", "seconds"))
 
     def weight(self, t):
         tau = t if self.clock == "seconds" else self.iteration
@@ -272,8 +286,8 @@ class HeuristicController(OuterController):
         target = pts[idx].copy()
         ok = m_h > 1e-300
         target[ok] = f_h[ok] / m_h[ok, None]
-        setpoints, masses = pts.copy(), np.zeros(n)
-        setpoints[idx], masses[idx] = target, mass
+        setpoints = np.where(alive[:, None], scatter_alive(alive, target, np.nan), pts)
+        masses = scatter_alive(alive, mass, 0.0)
         self.iteration += 1
         extras = {"heuristic_weight": w, **self.monitor.extras()}
         return OuterDecision(setpoints=setpoints, masses=masses, centroids=setpoints.copy(),
@@ -284,4 +298,18 @@ class HeuristicController(OuterController):
         self.monitor.observe(t, h, poses, alive)
 
     def summary(self):
-        return self.monitor.summary()
+        return {**self.monitor.summary(),
+                "cost_geodesic_final": final_geodesic_cost(self.monitor, self.region, self.density,
+                                                           self.cost_resolution)}
+
+    def artifacts(self):
+        return {"excursions.npz": self.monitor.timeseries()}
+
+
+def final_geodesic_cost(monitor, region, density, resolution):
+    """geodesic_cost of the last observed positions of the live agents (None before any step)."""
+    if monitor.last_positions is None:
+        return None
+    from .geodesic import geodesic_cost
+    alive = monitor.last_alive
+    return geodesic_cost(monitor.last_positions[alive], region, density, resolution)
