@@ -28,7 +28,7 @@ Method
   the previous setpoint and the agent's own position. For single integrators the path is the straight
   segment (line of sight); for double integrators (momentum) and unicycles (curved paths, reversing)
   the inner loop of SPEC section 3 is simulated forward with the setpoint held (`InnerModel`, RK4,
-  horizon 4 s). Keeping the previous setpoint among the candidates makes the choice recursively
+  horizon 3 s). Keeping the previous setpoint among the candidates makes the choice recursively
   feasible. For single integrators the chosen setpoint is a descent direction for H_geo.
 - An agent outside Q (possible only with another controller) is given d_geo = |p - p'| + d_geo(p', q),
   p' its nearest point in Q, and the setpoint p'.
@@ -247,7 +247,7 @@ class InnerModel:
     """The agents' inner loops (SPEC section 3) with a held setpoint, vectorised over a batch of
     (agent, candidate setpoint) pairs; used to predict whether a setpoint keeps an agent inside Q."""
 
-    def __init__(self, kinds, gains=None, mass_one=True, horizon=4.0, dt=0.1):
+    def __init__(self, kinds, gains=None, mass_one=True, horizon=3.0, dt=0.1):
         self.kinds = np.asarray(kinds, int)
         n = len(self.kinds)
         g = {"k": 6.0, "k1": 3.0, "k2": 2.0, "k3": 1.0, "gamma": 3.0, "h": 1.0,
@@ -345,18 +345,27 @@ def safe_setpoints(field, poses, g, masses, model=None, previous=None, max_step=
         else:
             feasible = cands[order][seg_ok[order]]
             todo.append((i, np.vstack([feasible, p0[None]])))   # holding position is the last resort
-    if todo:
-        rows = [(i, c) for i, cs in todo for c in cs]
-        agent = np.array([i for i, _ in rows])
-        sp = np.array([c for _, c in rows])
+    start = 0
+    for width in (1, 6, None):          # nearest candidates first; most agents stop at the first
+        if not todo:
+            break
+        rows = [(i, c, j) for i, cs in todo for j, c in enumerate(cs[start:start + width]
+                                                                  if width else cs[start:])]
+        agent = np.array([r[0] for r in rows])
+        sp = np.array([r[1] for r in rows])
         paths = model.paths(poses[agent], agent, sp, np.asarray(masses, float)[agent])
         ok = shapely.intersects_xy(field.poly, paths[..., 0], paths[..., 1]).all(axis=0)
-        start = 0
+        remaining = []
         for i, cs in todo:
-            sel = ok[start:start + len(cs)]
-            pick = int(np.argmax(sel)) if sel.any() else len(cs) - 1
-            out[i] = cs[pick]
-            start += len(cs)
+            mine = np.flatnonzero((agent == i) & ok)
+            if len(mine):
+                out[i] = sp[mine[0]]
+            elif width is None:
+                out[i] = cs[-1]
+            else:
+                remaining.append((i, cs))
+        todo = remaining
+        start += width or 0
     return out
 
 
