@@ -464,6 +464,8 @@ class GeodesicController(OuterController):
         alive = np.ones(n, bool) if alive is None else np.asarray(alive, bool)
         pts = poses[:, :2]
         idx = np.flatnonzero(alive)
+        if self.monitor.last_positions is None:
+            self.monitor.observe(t, 0.0, poses, alive)     # the initial sample (t = 0 row)
         out = outer_step(pts[idx], self.region, self.density)
         exact = bool(self.region.contains(pts[idx]).all()) and star_shaped_cells(
             pts[idx], out.cells.geometries(), self.region.polygon)

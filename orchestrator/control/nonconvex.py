@@ -49,8 +49,10 @@ _WEIGHTS = np.array([9 / 40, _W1, _W1, _W1, _W2, _W2, _W2])
 class ExcursionMonitor:
     """How long and how far each agent was outside the region, and how often it entered a hole.
 
-    observe() after every communication step with the poses at the END of the step: an agent outside at
-    that sample is counted outside for the whole step h (right-endpoint rule). A hole entry is a step whose
+    observe() after every communication step with the poses at the END of the step (the owning
+    controller also observes the initial poses once, with h = 0, so the series lines up with
+    agents.csv): an agent outside at that sample is counted outside for the whole step h
+    (right-endpoint rule). A hole entry is a step whose
     straight swept segment meets the interior of one of the region's holes while the agent was not in that
     hole at the previous sample. Usable with any controller (the master attaches one to the plain
     Euclidean controller; the non-convex controllers own one)."""
@@ -274,6 +276,8 @@ class HeuristicController(OuterController):
         alive = np.ones(n, bool) if alive is None else np.asarray(alive, bool)
         pts = poses[:, :2]
         idx = np.flatnonzero(alive)
+        if self.monitor.last_positions is None:
+            self.monitor.observe(t, 0.0, poses, alive)     # the initial sample (t = 0 row)
         out = outer_step(pts[idx], self.region, self.density)
         mass = np.asarray(out.mass, float)
         first = np.where(mass[:, None] > 0, np.nan_to_num(out.centroid) * mass[:, None], 0.0)
