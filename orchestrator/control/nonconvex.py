@@ -17,7 +17,12 @@ cells are triangulated (shapely constrained Delaunay, works for non-convex, hole
 and each triangle is integrated with a 7-point degree-5 rule under adaptive 1-to-4 refinement: a triangle
 is accepted when the rule and the sum over its four children agree to `tol` relative to its area times
 the region's diameter, or at `max_level`. Triangles on the medial axis are the only ones that refine
-deeply; their error falls as (size)^2. See tests/test_nonconvex_moments.py for the measured accuracy.
+deeply; their error falls as (size)^2, i.e. 4x per level (tests/test_nonconvex_moments.py).
+Measured on 15 random cells of the notch against level 9: max_level 3 / 4 / 5 give a centroid error of
+7e-5 / 1e-5 / 8e-7 (region units) in 9 / 17 / 33 ms. The default 4 is far inside the inner loop's
+convergence tolerance (1e-3), and the D term's weight decays anyway; the cost figures never use it.
+(geometry's QuadratureDensity with uniform refinement stalls near 6e-5 at 120 ms on the same cells,
+because its fan triangles straddle the kinks at every level.)
 """
 
 from __future__ import annotations
