@@ -65,3 +65,15 @@ def test_excursion_monitor_hand_made_track():
     assert s["max_excursion"] == pytest.approx(0.5)
     assert s["hole_entries"] == 1                                # (2,5) -> (8,5) cuts the hole
     assert mon.timeseries()["outside_distance"].shape == (8, 1)
+
+
+def test_lost_agent_gets_no_cell():
+    region, density = _setup()
+    model = InnerModel([0, 1, 2])
+    ctrl = GeodesicController(region, density, resolution=0.25, model=model)
+    poses = np.array([[1.0, 1.0, 0, 0, 0], [8.0, 1.0, 0, 0, 0], [1.0, 8.0, 0, 0, 0]])
+    alive = np.array([True, False, True])
+    dec = ctrl.step(0.0, poses, alive)
+    assert dec.masses[1] == 0.0 and np.allclose(dec.setpoints[1], poses[1, :2])
+    assert dec.masses[alive].sum() == pytest.approx(1.0, rel=1e-9)
+    assert region.contains(dec.setpoints).all()
