@@ -17,6 +17,10 @@ Method
   Exact shortcut: when every clipped Euclidean cell is star-shaped from its agent (all of it in line
   of sight), the geodesic cells are the Euclidean cells, so mass, target (= centroid) and H_geo (= H)
   are taken from the exact Euclidean moments; the grid is used only while some cell is not.
+  Otherwise the grid carries only the geodesic-minus-Euclidean difference (see `evaluate`).
+  Measured (square with a central hole, 5 agents, H_geo = 2.222379): resolution 0.2 / 0.1 / 0.05 /
+  0.025 give errors 1.4e-4 / 1.1e-5 / 5.8e-6 / 9e-7 with the exact correction (plain grid: 1.5e-3 /
+  3.8e-4 / 9.7e-5 / 2.4e-5) in 4 / 14 / 64 / 247 ms. Controller default 0.1, final cost 0.05.
 - Target and steering. The gradient of H_geo = 1/2 sum_i ∫_{G_i} d_geo(q, p_i)^2 phi with respect to p_i
   is -∫_{G_i} d_geo(q, p_i) u_i(q) phi dq, u_i(q) the unit vector of the first leg of the shortest path
   from p_i to q. The target is T_i = p_i + g_i with g_i = (1/M_i) ∫ d_geo u_i phi (the mean of the
