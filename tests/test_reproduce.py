@@ -72,7 +72,8 @@ def test_grid_controller_through_master_matches_thesis_grid():
     from orchestrator.scenario import load_scenario
     for case in (tg.CASES[0], tg.CASES[3]):
         s = load_scenario(ROOT / "configs" / "thesis" / f"{case.scenario}.yaml",
-                          ["control.integration=thesis-grid", "control.move=jump", "timing.stop_time=20"])
+                          ["control.integration=thesis-grid", "control.move=jump", "timing.stop_time=20",
+                           "timing.tolerance=0"])
         summary = master.run(s, out_dir=None, progress=False)
         ref = tg.run_case(case)
         assert summary["status"] == "converged"
