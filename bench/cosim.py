@@ -3,6 +3,7 @@ outer step every comm_step), wall time split into geometry, FMU stepping and boo
 time per communication step at scale (200 and 1000 agents)."""
 
 import tempfile
+import time
 from pathlib import Path
 
 from bench.common import row
@@ -17,12 +18,18 @@ def thesis_cosim(stop_time=60.0):
 
     scenario = load_scenario(CONFIG, NO_STOP + [f"timing.stop_time={stop_time}"])
     with tempfile.TemporaryDirectory() as out:
+        start = time.perf_counter()
         summary = run(scenario, out_dir=Path(out) / "run")
+        total = time.perf_counter() - start
     parts = summary["timing_breakdown_s"]
-    rows = [row("cosim_thesis_15", 15, "in-process total", summary["wall_time_s"] * 1e3,
+    rows = [row("cosim_thesis_15", 15, "in-process total, files included", total * 1e3,
                 steps=summary["steps"], sim_time=summary["sim_time"])]
     for part, seconds in parts.items():
-        rows.append(row("cosim_thesis_15", 15, part.removesuffix("_s"), seconds * 1e3))
+        rows.append(row("cosim_thesis_15", 15, f"  {part.removesuffix('_s')}", seconds * 1e3))
+    rows.append(row("cosim_thesis_15", 15, "  writing the run directory at the end",
+                    (total - sum(parts.values())) * 1e3))
+    ratio = (parts["fmu_s"] + parts["bookkeeping_s"]) / parts["geometry_s"]
+    rows.append(row("cosim_thesis_15", 15, "(fmu + bookkeeping) / geometry", ratio))
     return rows
 
 
@@ -36,7 +43,7 @@ def scale(n, steps):
     groups = [("single_integrator", n - 2 * third), ("double_integrator", third),
               ("unicycle", third)]
     spec = {"name": f"scale_{n}",
-            "agents": [{"kind": kind, "count": count, "placement": {"random": {"seed": g + 1}}}
+            "agents": [{"kind": kind, "count": count, "placement": {"random": {"seed": g + 1, "min_spacing": 0.02}}}
                        for g, (kind, count) in enumerate(groups)],
             "timing": {"comm_step": 0.05, "outer_period": 0.05, "stop_time": steps * 0.05,
                        "tolerance": 0.0}}
@@ -44,10 +51,15 @@ def scale(n, steps):
         path = Path(tmp) / f"scale_{n}.yaml"
         path.write_text(yaml.safe_dump(spec))
         summary = run(load_scenario(path), out_dir=None)
-    per_step = summary["wall_time_s"] * 1e3 / max(1, summary["steps"])
     parts = {k.removesuffix("_s") + "_ms": v * 1e3 / max(1, summary["steps"])
-             for k, v in summary["timing_breakdown_s"].items()}
-    return [row("cosim_scale", n, "in-process per comm step", per_step, **parts)]
+             for k, v in summary["timing_breakdown_s"].items() if k != "start_s"}
+    per_step = sum(parts.values())
+    rows = [row("cosim_scale", n, "in-process per comm step", per_step)]
+    rows += [row("cosim_scale", n, f"  {part.removesuffix('_ms')} per comm step", value)
+             for part, value in parts.items()]
+    rows.append(row("cosim_scale", n, "start (instantiate FMUs)",
+                    summary["timing_breakdown_s"]["start_s"] * 1e3))
+    return rows
 
 
 def run(quick=False):

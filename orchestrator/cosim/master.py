@@ -25,7 +25,8 @@ class _Clock:
     """Wall time spent per part of the loop."""
 
     def __init__(self):
-        self.parts = {"geometry_s": 0.0, "fmu_s": 0.0, "bookkeeping_s": 0.0, "output_s": 0.0}
+        self.parts = {"start_s": 0.0, "geometry_s": 0.0, "fmu_s": 0.0, "bookkeeping_s": 0.0,
+                      "output_s": 0.0}
 
     def add(self, part, start):
         now = time.perf_counter()
@@ -73,7 +74,7 @@ def run(scenario, out_dir=None, progress=False, transport=None):
     try:
         tick = time.perf_counter()
         poses = transport.start(scenario.agents, 0.0)
-        tick = clock.add("fmu_s", tick)
+        tick = clock.add("start_s", tick)
         for k in range(n_steps + 1):
             if k % outer_every == 0 or k == n_steps:
                 decision = controller.step(t, poses, alive)
