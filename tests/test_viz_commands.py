@@ -8,6 +8,7 @@ import shutil
 import numpy as np
 import pytest
 import scipy.io
+import yaml
 from PIL import Image
 
 from orchestrator.cli import main as cli
@@ -188,11 +189,12 @@ def test_bad_run_dir_is_one_line_exit_2(tmp_path, capsys, setup, message, comman
 
 def test_raster_cost_matches_closed_form():
     """One agent at the centre of [0,10]^2, uniform phi = 1/100: H = 1/2 * (2 * 10 * 250/3) / 100."""
-    from orchestrator.viz import fallback
+    from orchestrator.density import make_density
+    from orchestrator.geometry.region import Region
 
-    region = fallback.region_polygon({"preset": "square"})
-    density = fallback.DictDensity({"kind": "uniform"}, region)
-    *_, H = fields.cost_field(np.array([[5.0, 5.0]]), density, region, res=400)
+    region = Region.from_preset("square")
+    density = make_density({"kind": "uniform"}, region)
+    *_, H = fields.cost_field(np.array([[5.0, 5.0]]), density, region.polygon, res=400)
     assert H == pytest.approx(25 / 3, rel=1e-4)
 
 
@@ -331,26 +333,25 @@ def test_lost_agent_with_nan_rows(runs, tmp_path):
     assert np.isnan(m["positions"][20:, 3]).all() and m["agents_lost"].tolist() == [[3.0, 2.0]]
 
 
-def test_fallback_geometry_agrees_with_the_real_modules(runs):
-    """The stand-ins used when a run's scenario cannot be rebuilt here (fallback.py) against the real
-    scenario / density / geometry modules: same density values, same cells."""
-    pytest.importorskip("orchestrator.scenario")
-    from orchestrator.viz import fallback
+def test_a_run_whose_fmu_is_missing_here_still_plots(runs, tmp_path):
+    """A run directory copied to a machine without the user's FMU: region, density and cells are
+    rebuilt from the resolved scenario alone."""
+    import shutil
 
-    for kind in ("adaptive", "nonconvex"):
-        run = load_run(runs[kind])
-        assert run._scenario_obj is not None
-        poly = fallback.region_polygon(run.scenario.get("region"))
-        assert poly.symmetric_difference(run.region).area < 1e-9
-        q = np.random.default_rng(0).uniform(0.2, 9.8, (500, 2))
-        q = q[shapely_contains(run.region, q)]
-        dens = fallback.DictDensity(run.scenario.get("density"), poly)
-        np.testing.assert_allclose(dens(q), run.density(q), rtol=1e-4)
-        pts = run.positions[-1]
-        pts = pts[shapely_contains(run.region, pts)]
-        e_real, o_real = run.cells(pts)
-        e_fb, o_fb = fallback.voronoi_edges(pts, poly)
-        np.testing.assert_allclose(_areas(e_fb, o_fb, len(pts)), _areas(e_real, o_real, len(pts)), rtol=1e-9)
+    copy = tmp_path / "copied"
+    shutil.copytree(runs["nonconvex"], copy)
+    sc = yaml.safe_load((copy / "scenario.yaml").read_text())
+    sc["agents"][0]["fmu"] = str(tmp_path / "not_here.fmu")
+    (copy / "scenario.yaml").write_text(yaml.safe_dump(sc, sort_keys=False))
+    run, original = load_run(copy), load_run(runs["nonconvex"])
+    assert run._scenario_obj is None
+    assert run.region.symmetric_difference(original.region).area < 1e-12
+    q = np.random.default_rng(0).uniform(0.2, 9.8, (200, 2))
+    np.testing.assert_allclose(run.density(q), original.density(q))
+    pts = run.positions[-1]
+    pts = pts[shapely_contains(run.region, pts)]
+    np.testing.assert_allclose(_areas(*run.cells(pts), len(pts)), _areas(*original.cells(pts), len(pts)))
+    assert plot_run(copy)
 
 
 def shapely_contains(polygon, pts):

@@ -39,15 +39,15 @@ def _scenario(n, adaptive, nonconvex):
 
 
 def make_run_dir(path, n=8, steps=60, adaptive=False, nonconvex=False, write_npz=True, truncate_csv=False):
-    from orchestrator.viz import fallback
+    from orchestrator.scenario.load import region_and_density
     from orchestrator.viz.fields import raster, outside_distance
 
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)
     sc, p, kinds = _scenario(n, adaptive, nonconvex)
     (path / "scenario.yaml").write_text(yaml.safe_dump(sc, sort_keys=False))
-    region = fallback.region_polygon(sc["region"])
-    density = fallback.DictDensity(sc["density"], region)
+    region_obj, density = region_and_density(sc, path / "scenario.yaml")
+    region = region_obj.polygon
     X, Y, inside, area = raster(region, 60)
     q = np.column_stack([X[inside], Y[inside]])
     w = density(q) * area

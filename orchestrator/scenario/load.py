@@ -349,19 +349,19 @@ def _check_inside(groups, polygon, err):
 
 
 # ---- build ---------------------------------------------------------------------------------------
-def _build_region(spec, err):
+def build_region(spec, err):
     from orchestrator.geometry.region import Region
     try:
-        if spec["preset"] is not None:
-            return Region.from_preset(spec["preset"])
-        return Region.from_vertices(spec["exterior"], spec["holes"])
+        if spec.get("preset") is not None or spec.get("exterior") is None:
+            return Region.from_preset(spec.get("preset") or "square")
+        return Region.from_vertices(spec["exterior"], spec.get("holes") or ())
     except ScenarioError:
         raise
     except Exception as exc:
         err("region", str(exc))
 
 
-def _build_density(spec, region, err):
+def build_density(spec, region, err):
     from orchestrator.density import make_density
     from orchestrator.density.factory import _KEYS, DensitySpecError
     used = _KEYS.get(spec.get("kind", "uniform"), ())
@@ -435,6 +435,14 @@ def validate(data, file):
     return r, polygon, warnings
 
 
+def region_and_density(resolved, file):
+    """Region and density of an already resolved scenario (a run directory's scenario.yaml), without
+    the agent checks: enough to draw a run whose FMUs are not on this machine."""
+    err = _Err(file)
+    region = build_region(resolved["region"], err)
+    return region, build_density(resolved["density"], region, err)
+
+
 def load_scenario(path, overrides=()):
     """Read, override, validate and build a scenario. Raises ScenarioError on any bad input."""
     path = Path(path)
@@ -443,13 +451,13 @@ def load_scenario(path, overrides=()):
         apply_override(data, text, path)
     resolved, polygon, warnings = validate(data, path)
     err = _Err(path)
-    region = _build_region(resolved["region"], err)
+    region = build_region(resolved["region"], err)
     polygon = region.polygon if polygon is None else polygon
     _place(resolved["agents"], polygon, err)
     _check_inside(resolved["agents"], polygon, err)
     for g in resolved["agents"]:
         g["placement"] = None
-    density = _build_density(resolved["density"], region, err)
+    density = build_density(resolved["density"], region, err)
     agents, poses = _agent_specs(resolved["agents"], resolved["timing"])
     for w in warnings:
         print(f"hetcov: warning: {path}: {w}", file=sys.stderr)

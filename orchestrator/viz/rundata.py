@@ -14,7 +14,6 @@ import yaml
 
 from orchestrator.errors import HetcovError
 
-from . import fallback
 
 AGENT_COLUMNS = ("t", "id", "kind", "x", "y", "heading", "vx", "vy", "x_ref", "y_ref", "mass")
 KIND_ORDER = ("single_integrator", "double_integrator", "unicycle")
@@ -67,34 +66,33 @@ class RunData:
     @cached_property
     def _scenario_obj(self):
         """The Scenario from orchestrator.scenario, or None where it cannot be rebuilt here."""
-        try:
-            from orchestrator.scenario import load_scenario
-        except ImportError:
-            return None
+        from orchestrator.scenario import load_scenario
         try:
             return load_scenario(self.path / "scenario.yaml")
         except (HetcovError, OSError, ValueError, KeyError, TypeError):
             return None
 
     @cached_property
-    def _region_obj(self):
+    def _region_and_density(self):
         sc = self._scenario_obj
-        return getattr(sc, "region", None) if sc is not None else None
+        if sc is not None:
+            return sc.region, sc.density
+        from orchestrator.scenario.load import region_and_density
+        return region_and_density(self.scenario, self.path / "scenario.yaml")
+
+    @property
+    def _region_obj(self):
+        return self._region_and_density[0]
 
     @cached_property
     def region(self):
         """The region as a shapely polygon (holes included)."""
-        if self._region_obj is not None and hasattr(self._region_obj, "polygon"):
-            return self._region_obj.polygon
-        return fallback.region_polygon(self.scenario.get("region"))
+        return self._region_obj.polygon
 
     @cached_property
     def density(self):
         """phi(q): (k, 2) -> (k,), the true density as the run used it."""
-        sc = self._scenario_obj
-        if sc is not None and getattr(sc, "density", None) is not None:
-            return sc.density
-        return fallback.DictDensity(self.scenario.get("density"), self.region)
+        return self._region_and_density[1]
 
     def cells(self, points):
         """Voronoi cells of `points` in the region: (E, 4) edges [x0, y0, x1, y1] and (E,) owners.
@@ -102,17 +100,9 @@ class RunData:
         points = np.asarray(points, float)
         ok = np.isfinite(points).all(axis=1)
         index = np.flatnonzero(ok)
-        edges = owner = None
-        if self._region_obj is not None:
-            try:
-                from orchestrator.geometry.cells import voronoi_cells
-            except ImportError:
-                voronoi_cells = None
-            if voronoi_cells is not None:
-                c = voronoi_cells(points[ok], self._region_obj)
-                edges, owner = np.asarray(c.edges, float).reshape(-1, 4), np.asarray(c.owner, int)
-        if edges is None:
-            edges, owner = fallback.voronoi_edges(points[ok], self.region)
+        from orchestrator.geometry.cells import voronoi_cells
+        c = voronoi_cells(points[ok], self._region_obj)
+        edges, owner = np.asarray(c.edges, float).reshape(-1, 4), np.asarray(c.owner, int)
         return edges, index[owner] if len(owner) else owner
 
     def basis_features(self):
