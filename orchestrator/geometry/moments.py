@@ -243,6 +243,20 @@ def gaussian_segment_terms(segments, means, covs, angles=False):
     return out
 
 
+def _locate(region, means):
+    """(clear of the boundary, inside) for the means; cached on the region (densities are fixed)."""
+    cache = region.__dict__.setdefault("_mean_location", {})
+    key = means.tobytes()
+    hit = cache.get(key)
+    if hit is None:
+        clear = region.boundary_distance(means) > 1e-8 * region.diameter
+        hit = (clear, region.contains(means) & clear)
+        if len(cache) > 64:
+            cache.clear()
+        cache[key] = hit
+    return hit
+
+
 def winding(cells, means, covs):
     """(n, K) winding number of every cell about every mean: 1 inside, 0 outside, fractional on
     the boundary. Voronoi cells locate the mean by its nearest generator; anything ambiguous
@@ -262,9 +276,7 @@ def winding(cells, means, covs):
         else:
             gap = np.full(K, np.inf)
         near = np.argmin(d2, axis=1)
-        bd = region.boundary_distance(means)
-        clear = bd > 1e-8 * scale
-        inside = region.contains(means) & clear
+        clear, inside = _locate(region, means)
         amb = ~clear | (inside & (gap <= 1e-8 * scale))
         ok = inside & ~amb
         W[gens[near[ok]], np.flatnonzero(ok)] = 1.0
