@@ -79,6 +79,7 @@ def test_duplicates_lowest_index_owns():
     c = voronoi_cells(p, sq)
     np.testing.assert_allclose(areas(c), [50, 50, 0], atol=1e-12)
     assert c.neighbours.tolist() == [[0, 1]]
+    np.testing.assert_allclose([g.area for g in c.geometries()], [50, 50, 0], atol=1e-12)
 
 
 def test_points_outside_region():
@@ -127,3 +128,52 @@ def test_multipart_cell_in_notch():
     assert areas(c).sum() == pytest.approx(notch.area, rel=1e-13)
     geo = c.geometries()
     np.testing.assert_allclose([g.area for g in geo], areas(c), atol=1e-11)
+
+
+def test_ridge_collinear_with_region_edge():
+    # (2, 4) and (3, 4): their bisector x = 2.5 runs along the L-obstacle's edge x = 2.5
+    lob = Region.from_preset("L-obstacle")
+    p = np.array([[2.0, 4.0], [3.0, 4.0], [6.0, 8.0], [7.0, 2.0]])
+    c = voronoi_cells(p, lob)
+    a = areas(c)
+    np.testing.assert_allclose(a, [g.area for g in c.geometries()], atol=1e-11)
+    assert a.min() >= -1e-12 and a.sum() == pytest.approx(lob.area)
+
+
+def test_cluster_of_nearly_coincident_points():
+    p = np.full((6, 2), 3.0) + np.random.default_rng(0).normal(0, 1e-13, (6, 2))
+    p = np.vstack([p, [[8.0, 8.0]]])
+    c = voronoi_cells(p, Region.from_preset("square"))
+    a = areas(c)
+    assert a.min() >= -1e-12 and a.sum() == pytest.approx(100.0)
+    assert np.count_nonzero(a[:6] > 0) == 1
+
+
+def test_fuzz_partition_and_mass():
+    from orchestrator.density import GaussianMixture, region_cells
+    rng = np.random.default_rng(123)
+    ang = np.sort(rng.uniform(0, 2 * np.pi, 9))
+    regions = REGIONS + [Region.from_vertices(np.c_[5 + 5 * np.cos(ang), 5 + 5 * np.sin(ang)])]
+    for it in range(240):
+        region = regions[it % len(regions)]
+        n = int(rng.integers(1, 30))
+        mode = it % 5
+        if mode == 0:
+            p = rng.uniform(-2, 12, (n, 2))
+        elif mode == 1:
+            p = np.round(rng.uniform(0, 10, (n, 2)))            # duplicates, grid degeneracy
+        elif mode == 2:
+            p = np.c_[rng.uniform(0, 10, n), np.full(n, 5.0)]   # collinear
+        elif mode == 3:                                       # on boundary vertices / edges
+            seg = region.segments[rng.integers(0, len(region.segments), n)]
+            p = seg[:, :2] + rng.choice([0.0, 0.5, 1.0], n)[:, None] * (seg[:, 2:] - seg[:, :2])
+        else:
+            p = rng.uniform(0, 10, (1, 2)) + rng.normal(0, 1e-13, (n, 2))
+        K = int(rng.integers(1, 4))
+        G = GaussianMixture(rng.uniform(0.5, 1, K), rng.uniform(-1, 11, (K, 2)), sigma=rng.uniform(0.3, 3, K))
+        c = voronoi_cells(p, region)
+        a = areas(c)
+        assert abs(a.sum() - region.area) < 1e-9 * region.area and a.min() > -1e-9, (it, mode)
+        m = G.moments(c)
+        tot = G.moments(region_cells(region)).mass[0]
+        assert abs(m.mass.sum() - tot) < 1e-12 and m.mass.min() > -1e-14, (it, mode)

@@ -11,10 +11,9 @@ makes them.
 Each ridge piece is stored once (`segments`, with `left`/`right` owners, `right = -1` on the region
 boundary); `edges`/`owner` list every cell's boundary with the cell interior on the left.
 
-Coincident points: of points with identical coordinates only the lowest index gets the cell; the
-others get an empty cell (mass 0; the outer controller holds them in place). Points that qhull
-drops as numerically coplanar (closer than ~1e-13 of the scene size to another point) likewise
-get an empty cell. Points outside Q are fine; their cell may be empty.
+Coincident points: of points closer than MERGE (1e-8) times the scene size to each other only the
+lowest index gets the cell; the others get an empty cell (mass 0; the outer controller holds them
+in place). Points outside Q are fine; their cell may be empty.
 """
 
 from __future__ import annotations
@@ -26,6 +25,7 @@ import shapely
 from scipy.spatial import Delaunay, Voronoi, cKDTree
 
 _EPS = 1e-12
+MERGE = 1e-8            # generators closer than this (relative to the scene) count as one
 
 
 @dataclass
@@ -58,9 +58,9 @@ class Cells:
                 order = np.argsort(vo, kind="stable")
                 own = gen[vo[order]]
                 if len(own):
-                    hulls = shapely.convex_hull(shapely.multipoints(vc[order] + centre, indices=own))
-                    ids = np.unique(own)
-                    geoms[ids] = shapely.intersection(hulls[ids], self.region.polygon)
+                    ids, idx = np.unique(own, return_inverse=True)
+                    hulls = shapely.convex_hull(shapely.multipoints(vc[order] + centre, indices=idx))
+                    geoms[ids] = shapely.intersection(hulls, self.region.polygon)
                 elif len(gen) == 1:                      # one generator: the whole region
                     geoms[gen[0]] = self.region.polygon
             elif self.n == 1 and self.region is not None and len(self.segments):
@@ -225,8 +225,17 @@ def _clipped(n, pts, region, gen, g):
         centre, scale, ghosts, Q, s = _frame(region, lo, hi)
     local = np.concatenate([g - centre, ghosts])
     ra, rb, P, r, used = _ridges(local, m)
-    vor = (ra, rb, P, r, m)
     real = (ra < m) & (rb < m)
+    # generators closer than MERGE * scale (always Delaunay neighbours) make qhull's bisectors
+    # unreliable: the higher index is dropped (empty cell) and the diagram recomputed
+    dab = local[ra[real]] - local[rb[real]]
+    close = np.einsum("ij,ij->i", dab, dab) < (MERGE * scale) ** 2
+    if close.any():
+        drop = np.zeros(m, dtype=bool)
+        drop[np.maximum(ra[real][close], rb[real][close])] = True
+        keep = ~drop
+        return _clipped(n, pts, region, gen[keep], g[keep])
+    vor = (ra, rb, P, r, m)
     ra, rb, P, r = ra[real], rb[real], P[real], r[real]
 
     # intersections ridge x region boundary
@@ -260,7 +269,10 @@ def _clipped(n, pts, region, gen, g):
     bid, u0, u1 = bid[keep], u0[keep], u1[keep]
     sb_, Qb = s[bid], Q[bid]
     seg_b = np.concatenate([Qb + u0[:, None] * sb_, Qb + u1[:, None] * sb_], axis=1)
-    midb = Qb + (0.5 * (u0 + u1))[:, None] * sb_
+    # probe just inside Q off the piece's midpoint: a piece lying on a ridge (a ridge collinear
+    # with a boundary edge) then goes to the generator on the region's side
+    inward = np.stack([-sb_[:, 1], sb_[:, 0]], axis=1) / slen[bid][:, None]
+    midb = Qb + (0.5 * (u0 + u1))[:, None] * sb_ + (1e-9 * scale) * inward
     alive = np.flatnonzero(used[:m])
     if len(alive) * len(midb) <= 2000:
         d2 = ((midb[:, None, :] - local[alive][None]) ** 2).sum(-1)
