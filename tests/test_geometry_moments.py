@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from scipy.special import erf, ndtr
+from scipy.special import ndtr
 
 from orchestrator.density import GaussianMixture, QuadratureDensity, Uniform, region_cells
 from orchestrator.geometry import quadrature

@@ -14,11 +14,11 @@ Closed forms:
   The angle terms of a cell add up to its winding number about the mean (1 for the cell holding
   the mean, else 0; fractional only with the mean on the boundary), so the winding number is found
   by locating the mean (nearest generator) and only the T parts are summed: what is left is of the
-  size of the cell's own mass, which keeps tail cells accurate. Differences of T far along a line use
-  T(h, a) = Q(h)/2 + Q(ah)/2 - Q(h) Q(ah) - T(ah, 1/a); the relative error of a cell's mass
-  is then about eps * exp(min(h, s)^2 / 2): below 1e-10 for cells within 5 sigma (whitened) of the
-  mean along both the foot direction and the edge; ~1e-5 only at 7 sigma x 7 sigma, where the
-  component's density is below 1e-21 of its peak.
+  size of the cell's own mass, which keeps tail cells accurate. The T differences come from
+  scipy's Owen's T, except far out along a line (h and the nearer |s| both > 4 sigma), where T
+  differences cancel (relative loss ~ exp(min(h, s)^2 / 2) eps) and composite Gauss-Legendre on
+  the smooth integrand is used instead (~1e-13 relative).
+- Segments farther than CUTOFF (13 sigma, whitened) from a mean contribute < 1e-36 and are skipped.
 """
 
 from __future__ import annotations
