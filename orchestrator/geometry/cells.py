@@ -87,7 +87,7 @@ def _circumcentres(p, simp):
     return a + np.stack([ux, uy], axis=1)
 
 
-def _split(starts, vec, ids, params, count):
+def _split(ids, params, count):
     """Pieces of `count` parametrised segments split at (ids, params); returns piece id, t0, t1."""
     all_ids = np.concatenate([np.arange(count), np.arange(count), ids])
     all_t = np.concatenate([np.zeros(count), np.ones(count), params])
@@ -252,7 +252,7 @@ def _clipped(n, pts, region, gen, g):
 
     tol = _EPS * scale
     # ridge pieces inside Q
-    pid, t0, t1 = _split(P, r, hs, ht, S)
+    pid, t0, t1 = _split(hs, ht, S)
     rlen = np.hypot(r[:, 0], r[:, 1])
     keep = (t1 - t0) * rlen[pid] > tol
     pid, t0, t1 = pid[keep], t0[keep], t1[keep]
@@ -263,7 +263,7 @@ def _clipped(n, pts, region, gen, g):
     seg_r = np.concatenate([Pp + t0[:, None] * rp, Pp + t1[:, None] * rp], axis=1)
 
     # region boundary pieces, each owned by the generator nearest to its midpoint
-    bid, u0, u1 = _split(Q, s, hb, hu, B)
+    bid, u0, u1 = _split(hb, hu, B)
     slen = np.hypot(s[:, 0], s[:, 1])
     keep = (u1 - u0) * slen[bid] > tol
     bid, u0, u1 = bid[keep], u0[keep], u1[keep]
