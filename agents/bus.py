@@ -1,0 +1,75 @@
+"""zenoh session configuration for hetcov: loopback, no multicast scouting, explicit endpoints.
+
+User/password authentication and TLS are zenoh's own: pass a zenoh configuration file (JSON5, e.g.
+`transport/auth/usrpwd` with `user`/`password`, or `transport/link/tls` with `root_ca_certificate`
+and a `tls/host:port` endpoint) and hetcov layers only the session mode and the endpoints it was
+given on top of it. Multicast scouting is always off: every session names its peers explicitly.
+"""
+
+import json
+import socket
+from pathlib import Path
+
+import zenoh
+
+from orchestrator.errors import HetcovError
+
+DEFAULT_KEY_PREFIX = "hetcov"
+
+
+def free_endpoint(host="127.0.0.1"):
+    """A tcp endpoint on a port the OS reports free right now."""
+    with socket.socket() as s:
+        s.bind((host, 0))
+        return f"tcp/{host}:{s.getsockname()[1]}"
+
+
+def make_config(mode="peer", listen=(), connect=(), config_file=None, auth_file=None):
+    """A zenoh.Config: the user's file (if any), then mode, scouting off and the given endpoints."""
+    if config_file:
+        path = Path(config_file)
+        if not path.is_file():
+            raise HetcovError(f"zenoh config file {path} not found")
+        try:
+            config = zenoh.Config.from_file(str(path))
+        except Exception as exc:
+            raise HetcovError(f"zenoh config file {path}: {_first_line(exc)}") from None
+    else:
+        config = zenoh.Config()
+    _insert(config, "mode", mode)
+    _insert(config, "scouting/multicast/enabled", False)
+    if listen:
+        _insert(config, "listen/endpoints", list(_as_list(listen)))
+    elif not config_file:
+        _insert(config, "listen/endpoints", [])
+    if connect:
+        _insert(config, "connect/endpoints", list(_as_list(connect)))
+    if auth_file:
+        path = Path(auth_file)
+        if not path.is_file():
+            raise HetcovError(f"credentials file {path} not found")
+        _insert(config, "transport/auth/usrpwd/dictionary_file", str(path.resolve()))
+    return config
+
+
+def open_session(config, what="zenoh session"):
+    try:
+        return zenoh.open(config)
+    except Exception as exc:
+        raise HetcovError(f"{what}: {_first_line(exc)}") from None
+
+
+def _insert(config, key, value):
+    try:
+        config.insert_json5(key, json.dumps(value))
+    except Exception as exc:
+        raise HetcovError(f"zenoh config {key}={value!r}: {_first_line(exc)}") from None
+
+
+def _as_list(value):
+    return [value] if isinstance(value, str) else value
+
+
+def _first_line(exc):
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    return text.split(" at /")[0].strip()
