@@ -38,9 +38,9 @@ def make_config(mode="peer", listen=(), connect=(), config_file=None, auth_file=
         config = zenoh.Config()
     _insert(config, "mode", mode)
     _insert(config, "scouting/multicast/enabled", False)
-    if listen:
+    if listen and mode != "client":
         _insert(config, "listen/endpoints", list(_as_list(listen)))
-    elif not config_file:
+    elif mode == "client" or not config_file:
         _insert(config, "listen/endpoints", [])
     if connect:
         _insert(config, "connect/endpoints", list(_as_list(connect)))

@@ -2,7 +2,7 @@
 
 Scenario `transport` keys (all optional):
     connect        router endpoint (multi-machine); default: listen on loopback, no router
-    listen         endpoint the master listens on; default tcp/127.0.0.1:<free port>
+    listen         endpoint the master listens on without a router; default tcp/127.0.0.1:<free port>
     spawn          start one agent process per agent (default true); false: wait for agents started
                    with `hetcov agent` (they may also join later)
     on_agent_loss  continue (default: the lost agent is marked dead) | stop (RunFault)
@@ -101,7 +101,7 @@ class ZenohTransport(Transport):
     def _open_bus(self):
         if self.connect:
             self.endpoint = self.connect
-            config = bus.make_config("client", listen=self.listen or (), connect=self.connect,
+            config = bus.make_config("client", connect=self.connect,
                                      config_file=self.zenoh_config)
         else:
             self.endpoint = self.listen or bus.free_endpoint()

@@ -1,0 +1,53 @@
+"""`hetcov agent`: host one agent of a scenario in this process, on the zenoh bus of a running master."""
+
+import json
+from pathlib import Path
+
+from orchestrator.errors import HetcovError
+
+
+def register(sub):
+    p = sub.add_parser("agent", help="run one agent of a scenario against a running master (zenoh)")
+    p.add_argument("--scenario", type=Path, required=True)
+    p.add_argument("--id", type=int, required=True, help="agent id (0-based, scenario order)")
+    p.add_argument("--connect", metavar="ENDPOINT", help="the master's or router's endpoint, e.g. tcp/10.0.0.5:7447")
+    p.add_argument("--bus", type=Path, metavar="BUS_JSON",
+                   help="take endpoint, key prefix and run id from a running run's bus.json")
+    p.add_argument("--run", metavar="RUN_ID", help="run id (16 hex digits) when several runs share the bus")
+    p.add_argument("--key-prefix", default=None, help="key prefix (default hetcov)")
+    p.add_argument("--zenoh-config", type=Path, metavar="FILE",
+                   help="zenoh configuration file (JSON5): user/password, TLS, ...")
+    p.add_argument("--wait", type=float, default=30.0, help="seconds to wait for the master (default 30)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE")
+    p.set_defaults(func=main)
+
+
+def main(args):
+    from agents import bus
+    from agents.host import run_agent
+    from orchestrator.scenario import load_scenario
+
+    connect, run, prefix = args.connect, args.run, args.key_prefix
+    if args.bus is not None:
+        try:
+            info = json.loads(Path(args.bus).read_text())
+            connect = connect or info["endpoint"]
+            run = run or info["run_id"]
+            prefix = prefix or info["key_prefix"].rsplit("/", 1)[0]
+        except (OSError, ValueError, KeyError) as exc:
+            raise HetcovError(f"{args.bus}: not a hetcov bus.json ({exc})") from None
+    if not connect:
+        raise HetcovError("hetcov agent: give --connect ENDPOINT or --bus RUN/bus.json")
+    if run is not None:
+        try:
+            int(run, 16)
+        except ValueError:
+            raise HetcovError(f"--run: expected a run id of hex digits, got {run!r}") from None
+    if args.wait <= 0:
+        raise HetcovError("--wait: expected a positive number of seconds")
+    scenario = load_scenario(args.scenario, args.overrides)
+    specs = {spec.id: spec for spec in scenario.agents}
+    if args.id not in specs:
+        raise HetcovError(f"{args.scenario}: has no agent {args.id} (ids 0..{len(specs) - 1})")
+    return run_agent(specs[args.id], connect, run, prefix or bus.DEFAULT_KEY_PREFIX,
+                     args.zenoh_config, args.wait)

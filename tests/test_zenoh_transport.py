@@ -1,0 +1,309 @@
+"""ZenohTransport against InProcessTransport with real agent processes on loopback."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import zenoh
+
+from agents import bus, protocol as P
+from agents.host import spec_to_json
+from orchestrator.errors import RunFault
+from orchestrator.transport.base import AgentSpec
+from orchestrator.transport.inprocess import InProcessTransport
+from orchestrator.transport.zenoh import ZenohTransport
+
+ROOT = Path(__file__).resolve().parents[1]
+H = 0.05
+
+# A stand-in agent FMU (single integrator, contract variables) used while our C FMUs are not built.
+STANDIN = '''
+import math
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+
+class standin(Fmi2Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.x_ref = self.y_ref = 0.0; self.mass = 1.0
+        self.x = self.y = self.heading = self.vx = self.vy = 0.0
+        self.k = 1.0; self.solver_step = 0.01; self.x0 = self.y0 = 0.0
+        for n in ("x_ref", "y_ref", "mass"):
+            self.register_variable(Real(n, causality=Fmi2Causality.input))
+        for n in ("x", "y", "heading", "vx", "vy"):
+            self.register_variable(Real(n, causality=Fmi2Causality.output))
+        for n in ("k", "solver_step", "x0", "y0"):
+            self.register_variable(Real(n, causality=Fmi2Causality.parameter,
+                                        variability=Fmi2Variability.tunable))
+    def exit_initialization_mode(self):
+        self.x, self.y = self.x0, self.y0
+    def do_step(self, t, dt):
+        n = max(1, int(round(dt / self.solver_step))); s = dt / n
+        for _ in range(n):
+            self.vx = self.k * (self.x_ref - self.x); self.vy = self.k * self.mass * (self.y_ref - self.y)
+            self.x += s * self.vx; self.y += s * self.vy
+            self.heading = math.atan2(self.vy, self.vx)
+        return True
+'''
+
+
+def _real_fmus():
+    try:
+        from orchestrator.fmu_build import fmu_path
+        for kind in ("single_integrator", "double_integrator", "unicycle"):
+            fmu_path(kind)
+        return True
+    except Exception:
+        return False
+
+
+@pytest.fixture(scope="module")
+def make_specs(tmp_path_factory):
+    """make_specs(n) -> AgentSpecs: our FMUs (mixed kinds) when they build, else the stand-in."""
+    if _real_fmus():
+        kinds = ("single_integrator", "double_integrator", "unicycle")
+
+        def make(n):
+            return [AgentSpec(i, kinds[i % 3], i % 3, None,
+                              {"x0": 1.0 + 0.7 * i, "y0": 2.0 + 0.3 * i, "heading0": 0.1 * i})
+                    for i in range(n)]
+        return make
+    src = tmp_path_factory.mktemp("standin") / "standin.py"
+    src.write_text(STANDIN)
+    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(src), "-d", str(src.parent)],
+                   check=True, capture_output=True)
+    fmu = src.parent / "standin.fmu"
+
+    def make(n):
+        return [AgentSpec(i, "single_integrator", 0, fmu,
+                          {"k": 1.5 + 0.1 * i, "x0": 1.0 + 0.7 * i, "y0": 2.0 + 0.3 * i}) for i in range(n)]
+    return make
+
+
+def setpoints_for(k, n):
+    """A fixed, pose-independent input sequence, so that survivors can be compared after a loss."""
+    i = np.arange(n)
+    return np.column_stack([5 + 3 * np.cos(0.2 * k + i), 5 + 3 * np.sin(0.3 * k - i)]), 0.5 + 0.1 * i
+
+
+def drive(transport, specs, steps, on_step=None):
+    poses = [transport.start(specs, 0.0)]
+    results = []
+    for k in range(steps):
+        if on_step:
+            on_step(k, transport)
+        sp, m = setpoints_for(k, len(specs))
+        result = transport.step(k, k * H, H, sp, m)
+        results.append(result)
+        poses.append(result.poses)
+    return np.array(poses), results
+
+
+def reference(specs, steps):
+    with InProcessTransport() as tr:
+        return drive(tr, specs, steps)[0]
+
+
+def gone(pid):
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            return any(line.startswith("State:") and "Z" in line.split()[1] for line in f)
+    except FileNotFoundError:
+        return True
+
+
+def test_same_trajectories_as_in_process_and_bus_json(make_specs, tmp_path):
+    specs = make_specs(4)
+    ref = reference(specs, 20)
+    tr = ZenohTransport(run_dir=tmp_path, config={"kind": "zenoh"})
+    seen = {}
+
+    def look(k, transport):
+        if k == 3:
+            seen.update(json.loads((tmp_path / "bus.json").read_text()))
+            seen["pids"] = [p.pid for p in transport._procs.values()]
+
+    try:
+        got, results = drive(tr, specs, 20, look)
+    finally:
+        tr.close()
+    assert np.abs(got - ref).max() < 1e-9
+    assert got.tobytes() == ref.tobytes()                  # bit for bit, in fact
+    assert all(r.alive.all() and r.lost == [] for r in results)
+    assert tr.stats["dropped_messages"] == 0
+    assert seen["endpoint"].startswith("tcp/127.0.0.1:")
+    assert seen["key_prefix"] == f"hetcov/{seen['run_id']}" and seen["protocol"] == P.PROTOCOL_VERSION
+    assert not (tmp_path / "bus.json").exists()            # only while the run is up
+    assert len(seen["pids"]) == 4 and all(gone(pid) for pid in seen["pids"])
+
+
+def test_killed_agent_is_detected_within_a_second_and_the_run_goes_on(make_specs, tmp_path):
+    specs = make_specs(3)
+    ref = reference(specs, 10)
+    tr = ZenohTransport(run_dir=tmp_path, config={"on_agent_loss": "continue"})
+    timing = {}
+    try:
+        poses = [tr.start(specs, 0.0)]
+        for k in range(10):
+            if k == 4:
+                tr._procs[1].kill()
+                killed = time.monotonic()
+            sp, m = setpoints_for(k, 3)
+            result = tr.step(k, k * H, H, sp, m)
+            if result.lost:
+                timing["detect"] = time.monotonic() - killed
+                timing["lost"] = (k, result.lost)
+            poses.append(result.poses)
+    finally:
+        tr.close()
+    poses = np.array(poses)
+    assert timing["lost"][1] == [1] and timing["detect"] < 1.0
+    assert result.alive.tolist() == [True, False, True]
+    assert tr.stats["agents_lost"][0]["id"] == 1
+    survivors = [0, 2]
+    assert np.abs(poses[:, survivors] - ref[:, survivors]).max() < 1e-9
+
+
+def test_silent_agent_times_out_and_stop_policy_raises(make_specs, tmp_path):
+    specs = make_specs(3)
+    tr = ZenohTransport(run_dir=tmp_path, config={"on_agent_loss": "stop", "timeout": 0.4})
+    try:
+        tr.start(specs, 0.0)
+        sp, m = setpoints_for(0, 3)
+        tr.step(0, 0.0, H, sp, m)
+        os.kill(tr._procs[2].pid, signal.SIGSTOP)         # alive for the OS, silent on the bus
+        start = time.monotonic()
+        with pytest.raises(RunFault, match="agent 2 lost"):
+            tr.step(1, H, H, sp, m)
+        assert time.monotonic() - start < 1.0
+        pids = [p.pid for p in tr._procs.values()]
+    finally:
+        tr.close()
+    assert all(gone(pid) for pid in pids)
+
+
+@pytest.mark.slow
+def test_garbage_on_the_run_keys_is_counted_and_changes_nothing(make_specs, tmp_path):
+    specs = make_specs(3)
+    ref = reference(specs, 8)
+    tr = ZenohTransport(run_dir=tmp_path)
+    session = None
+
+    def inject(k, transport):
+        nonlocal session
+        if k != 2:
+            return
+        info = json.loads((tmp_path / "bus.json").read_text())
+        session = bus.open_session(bus.make_config("client", connect=info["endpoint"]))
+        prefix, run = info["key_prefix"], int(info["run_id"], 16)
+        session.put(f"{prefix}/step", b"\x00garbage")                                  # 3 agents x 1
+        session.put(f"{prefix}/step", P.encode_step(run ^ 1, k, 0.0, H, [0, 1, 2],    # foreign: 3 x 1
+                                                    np.zeros((3, 2)), np.ones(3)))
+        session.put(f"{prefix}/init/1", P.encode_init(run, 0, 1, 0.0)[:-3])           # agent 1: 1
+        session.put(f"{prefix}/pose/0", b"hc\x01")                                    # master: 1
+        session.put(f"{prefix}/pose/0", P.encode_pose(run, 1, 0, H, [9.0] * 5))       # stale: 1
+        session.put(f"{prefix}/pose/2", P.encode_pose(run, k + 1, 0, H, [9.0] * 5))   # wrong key: 1
+        session.put(f"{prefix}/pose/7", P.encode_pose(run ^ 5, k + 1, 7, H, [9.0] * 5))  # foreign: 1
+        time.sleep(0.3)
+
+    try:
+        got, _ = drive(tr, specs, 8, inject)
+    finally:
+        tr.close()
+        if session is not None:
+            session.close()
+    assert got.tobytes() == ref.tobytes()
+    assert tr.stats["dropped_messages"] == 3 + 3 + 1 + 4
+
+
+def _host(spec, endpoint, *extra):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.Popen([sys.executable, "-m", "agents.host", "--spec", spec_to_json(spec),
+                             "--connect", endpoint, "--wait", "20", *extra], env=env,
+                            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+
+
+@pytest.mark.slow
+def test_external_agents_and_a_late_joiner(make_specs, tmp_path):
+    specs = make_specs(3)
+    endpoint = bus.free_endpoint()
+    tr = ZenohTransport(run_dir=tmp_path, config={"spawn": False, "listen": endpoint, "start_timeout": 3})
+    import threading
+    box = {}
+    starter = threading.Thread(target=lambda: box.setdefault("poses", tr.start(specs, 0.0)))
+    starter.start()
+    while not (tmp_path / "bus.json").exists():
+        time.sleep(0.02)
+    early = [_host(spec, endpoint) for spec in specs[:2]]  # agents find the run on the bus themselves
+    starter.join(10)
+    late = None
+    try:
+        assert box["poses"].shape == (3, 5)
+        alive_log = []
+        for k in range(30):
+            if k == 3:
+                late = _host(specs[2], endpoint, "--run", f"{tr.run_id:016x}")
+            sp, m = setpoints_for(k, 3)
+            result = tr.step(k, k * H, H, sp, m)
+            alive_log.append(bool(result.alive[2]))
+            if alive_log[-1] and alive_log.count(True) > 2:
+                break
+            time.sleep(0.1)
+    finally:
+        tr.close()
+    procs = early + ([late] if late else [])
+    codes = [p.wait(5) for p in procs]
+    assert codes == [0] * len(procs), [p.stdout.read() for p in procs]
+    assert alive_log[:3] == [False] * 3 and alive_log[-1]
+    assert tr.stats["agents_joined"][0]["id"] == 2
+    assert tr.stats["dropped_messages"] == 0
+
+
+MASTER = textwrap.dedent('''
+    import sys, time, json
+    import numpy as np
+    from orchestrator.transport.base import AgentSpec
+    from orchestrator.transport.zenoh import ZenohTransport
+    specs = [AgentSpec(**s) for s in json.loads(sys.argv[1])]
+    tr = ZenohTransport(run_dir=sys.argv[2])
+    try:
+        tr.start(specs, 0.0)
+        print(json.dumps([p.pid for p in tr._procs.values()]), flush=True)
+        k = 0
+        while True:
+            tr.step(k, k * 0.05, 0.05, np.full((len(specs), 2), 5.0), np.ones(len(specs)))
+            k += 1
+            time.sleep(0.02)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        tr.close()
+''')
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("how", ["SIGKILL", "SIGINT"])
+def test_agents_exit_when_the_master_dies_or_is_interrupted(make_specs, tmp_path, how):
+    specs = [{"id": s.id, "kind": s.kind, "group": s.group, "fmu": None if s.fmu is None else str(s.fmu),
+              "parameters": s.parameters} for s in make_specs(3)]
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    master = subprocess.Popen([sys.executable, "-c", MASTER, json.dumps(specs), str(tmp_path)],
+                              env=env, stdout=subprocess.PIPE, text=True)
+    try:
+        pids = json.loads(master.stdout.readline())
+        time.sleep(0.3)
+        master.send_signal(getattr(signal, how))
+        master.wait(5)
+        deadline = time.monotonic() + 3.0
+        while time.monotonic() < deadline and not all(gone(pid) for pid in pids):
+            time.sleep(0.05)
+        assert all(gone(pid) for pid in pids)
+    finally:
+        if master.poll() is None:
+            master.kill()
