@@ -134,10 +134,10 @@ class AgentHost:
     def _on_step(self, msg):
         if self.k is None:
             return                               # not joined yet
-        if msg.k < self.k:
-            self.dropped += 1                    # stale
-            return
         rows = (msg.entries["id"] == self.id).nonzero()[0]
+        if msg.k < self.k:
+            self.dropped += len(rows) > 0        # stale; one not listing us was for the others
+            return
         if len(rows) == 0:
             self.finish(f"dropped by the master at step {msg.k}", 1)
             return

@@ -1,0 +1,142 @@
+"""`hetcov router` with user/password and TLS: sessions without valid credentials are refused."""
+
+import datetime
+import ipaddress
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from agents import bus
+from orchestrator.errors import HetcovError
+from orchestrator.transport.zenoh import ZenohTransport
+from zenoh_support import drive, make_specs, reference  # noqa: F401 (fixture)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def start_router(*args):
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "router", *args],
+                            env=dict(os.environ, PYTHONPATH=str(ROOT)), stdin=subprocess.DEVNULL,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = proc.stdout.readline()
+    if "listening" not in line:
+        proc.kill()
+        raise AssertionError(f"router did not start: {line} {proc.stderr.read()}")
+    return proc
+
+
+def stop_router(proc):
+    proc.terminate()
+    assert proc.wait(5) == 0
+
+
+def client_config(path, endpoint, **usrpwd):
+    config = {"transport": {"auth": {"usrpwd": usrpwd}}} if usrpwd else {}
+    path.write_text(json.dumps(config))
+    return bus.make_config("client", connect=endpoint, config_file=path)
+
+
+@pytest.fixture
+def auth_router(tmp_path):
+    creds = tmp_path / "credentials.txt"
+    creds.write_text("# user:password\nalice:correct-horse\nbob:battery-staple\n")
+    endpoint = bus.free_endpoint()
+    proc = start_router("--listen", endpoint, "--auth", str(creds))
+    yield endpoint
+    stop_router(proc)
+
+
+def test_wrong_or_missing_password_is_refused(auth_router, tmp_path):
+    with pytest.raises(HetcovError, match="Unable to connect"):
+        bus.open_session(client_config(tmp_path / "bad.json5", auth_router, user="alice", password="wrong"))
+    with pytest.raises(HetcovError, match="Unable to connect"):
+        bus.open_session(client_config(tmp_path / "none.json5", auth_router))
+    bus.open_session(client_config(tmp_path / "good.json5", auth_router,
+                                   user="bob", password="battery-staple")).close()
+
+
+@pytest.mark.slow
+def test_a_run_through_an_authenticating_router(auth_router, tmp_path, make_specs):
+    specs = make_specs(3)
+    ref = reference(specs, 10)
+    conf = tmp_path / "alice.json5"
+    conf.write_text(json.dumps({"transport": {"auth": {"usrpwd": {"user": "alice", "password": "correct-horse"}}}}))
+    tr = ZenohTransport(run_dir=tmp_path / "run", config={"connect": auth_router, "config": str(conf)})
+    try:
+        got, _ = drive(tr, specs, 10)
+    finally:
+        tr.close()
+    assert np.abs(got - ref).max() < 1e-9
+    bad = tmp_path / "mallory.json5"
+    bad.write_text(json.dumps({"transport": {"auth": {"usrpwd": {"user": "alice", "password": "guess"}}}}))
+    with pytest.raises(HetcovError, match="Unable to connect"):
+        ZenohTransport(config={"connect": auth_router, "config": str(bad)}).start(specs, 0.0)
+
+
+def test_bad_credentials_file_is_a_one_line_error(tmp_path):
+    creds = tmp_path / "creds.txt"
+    creds.write_text("alice\n")
+    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "router", "--listen", bus.free_endpoint(),
+                           "--auth", str(creds)], env=dict(os.environ, PYTHONPATH=str(ROOT)),
+                          capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().count("\n") == 0 and "user:password" in proc.stderr
+
+
+def make_certificates(directory):
+    from cryptography import x509
+    from cryptography.hazmat.primitives import hashes, serialization
+    from cryptography.hazmat.primitives.asymmetric import ec
+    from cryptography.x509.oid import NameOID
+
+    def name(cn):
+        return x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, cn)])
+
+    now = datetime.datetime.now(datetime.timezone.utc)
+    valid = dict(not_valid_before=now - datetime.timedelta(minutes=5),
+                 not_valid_after=now + datetime.timedelta(days=1))
+    ca_key, key = ec.generate_private_key(ec.SECP256R1()), ec.generate_private_key(ec.SECP256R1())
+    ca = (x509.CertificateBuilder(subject_name=name("hetcov test CA"), issuer_name=name("hetcov test CA"),
+                                  public_key=ca_key.public_key(), serial_number=x509.random_serial_number(),
+                                  **valid)
+          .add_extension(x509.BasicConstraints(ca=True, path_length=None), critical=True)
+          .sign(ca_key, hashes.SHA256()))
+    cert = (x509.CertificateBuilder(subject_name=name("localhost"), issuer_name=ca.subject,
+                                    public_key=key.public_key(), serial_number=x509.random_serial_number(),
+                                    **valid)
+            .add_extension(x509.SubjectAlternativeName([x509.DNSName("localhost"),
+                                                        x509.IPAddress(ipaddress.ip_address("127.0.0.1"))]),
+                           critical=False)
+            .sign(ca_key, hashes.SHA256()))
+    pem = serialization.Encoding.PEM
+    paths = {n: directory / f"{n}.pem" for n in ("ca", "cert", "key")}
+    paths["ca"].write_bytes(ca.public_bytes(pem))
+    paths["cert"].write_bytes(cert.public_bytes(pem))
+    paths["key"].write_bytes(key.private_bytes(pem, serialization.PrivateFormat.PKCS8,
+                                               serialization.NoEncryption()))
+    return paths
+
+
+def test_tls_router_accepts_only_clients_trusting_its_ca(tmp_path):
+    pytest.importorskip("cryptography")
+    pems = make_certificates(tmp_path)
+    router_conf = tmp_path / "router.json5"
+    router_conf.write_text(json.dumps({"transport": {"link": {"tls": {
+        "listen_certificate": str(pems["cert"]), "listen_private_key": str(pems["key"])}}}}))
+    endpoint = bus.free_endpoint().replace("tcp/", "tls/")
+    proc = start_router("--listen", endpoint, "--zenoh-config", str(router_conf))
+    try:
+        trusting = tmp_path / "client.json5"
+        trusting.write_text(json.dumps({"transport": {"link": {"tls": {"root_ca_certificate": str(pems["ca"])}}}}))
+        bus.open_session(bus.make_config("client", connect=endpoint, config_file=trusting)).close()
+        with pytest.raises(HetcovError):
+            bus.open_session(bus.make_config("client", connect=endpoint))              # unknown CA
+        with pytest.raises(HetcovError):
+            bus.open_session(bus.make_config("client", connect=endpoint.replace("tls/", "tcp/")))  # plain
+    finally:
+        stop_router(proc)
