@@ -1,0 +1,81 @@
+"""Lock-step overhead of the zenoh transport: 15 agent processes on loopback against in-process,
+time per communication step (median over the steps), same inputs, and the largest position
+difference between the two trajectories as `error` (the protocol passes float64 untouched: 0)."""
+
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bench.common import row
+
+CONFIG = Path(__file__).resolve().parent.parent / "configs" / "thesis" / "ch3_uniform_random.yaml"
+FLOOR_MS = 3.0
+
+
+def agents(n=15):
+    """The thesis scenario's agents when it loads, else n agents of mixed kinds on a line."""
+    try:
+        from orchestrator.scenario import load_scenario
+        specs = load_scenario(CONFIG).agents
+        if len(specs) == n:
+            return specs
+    except Exception:
+        pass
+    from orchestrator.transport.base import AgentSpec
+    kinds = ("single_integrator", "double_integrator", "unicycle")
+    return [AgentSpec(i, kinds[i % 3], i % 3, None, {"x0": 0.5 + 0.6 * i, "y0": 1.0 + 0.5 * (i % 4)})
+            for i in range(n)]
+
+
+def inputs(k, n):
+    i = np.arange(n)
+    return np.column_stack([5 + 3 * np.cos(0.02 * k + i), 5 + 3 * np.sin(0.03 * k - i)]), np.ones(n)
+
+
+def drive(transport, specs, steps, h=0.05):
+    """Per-step wall times (ms) and the positions after every step."""
+    n = len(specs)
+    transport.start(specs, 0.0)
+    times, positions = [], []
+    try:
+        for k in range(steps):
+            setpoints, masses = inputs(k, n)
+            tick = time.perf_counter()
+            result = transport.step(k, k * h, h, setpoints, masses)
+            times.append((time.perf_counter() - tick) * 1e3)
+            positions.append(result.poses[:, :2].copy())
+            if not result.alive.all():
+                raise RuntimeError(f"agents {np.flatnonzero(~result.alive).tolist()} lost during the benchmark")
+    finally:
+        transport.close()
+    return np.array(times), np.array(positions)
+
+
+def run(quick=False):
+    from orchestrator.transport.inprocess import InProcessTransport
+    from orchestrator.transport.zenoh import ZenohTransport
+
+    specs = agents()
+    n, steps = len(specs), 100 if quick else 600
+    t_in, p_in = drive(InProcessTransport(), specs, steps)
+    with tempfile.TemporaryDirectory() as run_dir:
+        tick = time.perf_counter()
+        transport = ZenohTransport(run_dir=run_dir)
+        t_z, p_z = drive(transport, specs, steps)
+        total_s = time.perf_counter() - tick
+    error = float(np.abs(p_z - p_in).max())
+    med_in, med_z = float(np.median(t_in)), float(np.median(t_z))
+    return [
+        row("lockstep", n, "in-process per comm step", med_in, steps=steps),
+        row("lockstep", n, "zenoh per comm step", med_z, error, steps=steps,
+            p90_ms=float(np.percentile(t_z, 90)), wall_incl_start_close_s=total_s),
+        row("lockstep", n, f"zenoh overhead per comm step (floor {FLOOR_MS:g})", med_z - med_in,
+            within_floor=bool(med_z - med_in <= FLOOR_MS)),
+    ]
+
+
+if __name__ == "__main__":
+    from bench.runner import table
+    print(table(run(quick=True)))
