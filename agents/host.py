@@ -206,7 +206,8 @@ def run_agent(spec, connect, run=None, key_prefix=bus.DEFAULT_KEY_PREFIX, config
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, on_signal)
     config = bus.make_config(mode="client", connect=connect, config_file=config_file)
-    session = bus.open_session(config, f"agent {spec.id}: cannot reach {connect or 'the bus'}")
+    where = connect if isinstance(connect, str) else ", ".join(connect or ["the bus"])
+    session = bus.open_session(config, f"agent {spec.id}: cannot reach {where}")
     host = None
     try:
         run_id = int(run, 16) if run else find_run(session, key_prefix, wait)
@@ -224,7 +225,7 @@ def run_agent(spec, connect, run=None, key_prefix=bus.DEFAULT_KEY_PREFIX, config
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="agents.host")
     parser.add_argument("--spec", required=True, help="AgentSpec as JSON")
-    parser.add_argument("--connect", required=True)
+    parser.add_argument("--connect", required=True, action="append")
     parser.add_argument("--run")
     parser.add_argument("--key-prefix", default=bus.DEFAULT_KEY_PREFIX)
     parser.add_argument("--zenoh-config")

@@ -38,8 +38,8 @@ class ZenohTransport(Transport):
     def __init__(self, run_dir=None, config=None):
         cfg = dict(config or {})
         self.run_dir = None if run_dir is None else Path(run_dir)
-        self.connect = cfg.get("connect")
-        self.listen = cfg.get("listen")
+        self.connect = _endpoints(cfg, "connect")
+        self.listen = _endpoints(cfg, "listen")
         self.spawn = bool(cfg.get("spawn", True))
         self.on_agent_loss = cfg.get("on_agent_loss") or "continue"
         if self.on_agent_loss not in ("continue", "stop"):
@@ -100,12 +100,12 @@ class ZenohTransport(Transport):
 
     def _open_bus(self):
         if self.connect:
-            self.endpoint = self.connect
-            config = bus.make_config("client", connect=self.connect,
-                                     config_file=self.zenoh_config)
+            self.endpoints = self.connect
+            config = bus.make_config("client", connect=self.connect, config_file=self.zenoh_config)
         else:
-            self.endpoint = self.listen or bus.free_endpoint()
-            config = bus.make_config("peer", listen=self.endpoint, config_file=self.zenoh_config)
+            self.endpoints = self.listen or [bus.free_endpoint()]
+            config = bus.make_config("peer", listen=self.endpoints, config_file=self.zenoh_config)
+        self.endpoint = self.endpoints[0]
         self._session = s = bus.open_session(config, f"zenoh master on {self.endpoint}")
         lv = s.liveliness()
         self._entities += [
@@ -119,7 +119,7 @@ class ZenohTransport(Transport):
             self.run_dir.mkdir(parents=True, exist_ok=True)
             self.bus_file = self.run_dir / "bus.json"
             self.bus_file.write_text(json.dumps({
-                "endpoint": self.endpoint, "key_prefix": self.prefix, "run_id": f"{self.run_id:016x}",
+                "endpoint": self.endpoint, "endpoints": self.endpoints, "key_prefix": self.prefix, "run_id": f"{self.run_id:016x}",
                 "protocol": P.PROTOCOL_VERSION, "keys": self.keys, "agents": len(self.specs),
                 "master_pid": os.getpid()}, indent=2) + "\n")
 
@@ -133,7 +133,7 @@ class ZenohTransport(Transport):
             log_dir.mkdir(parents=True, exist_ok=True)
         for spec in self.specs:
             cmd = [sys.executable, "-m", "agents.host", "--spec", spec_to_json(spec),
-                   "--connect", self.endpoint, "--run", f"{self.run_id:016x}",
+                   *[a for e in self.endpoints for a in ("--connect", e)], "--run", f"{self.run_id:016x}",
                    "--key-prefix", self.key_prefix, "--wait", str(self.start_timeout)]
             if self.zenoh_config:
                 cmd += ["--zenoh-config", str(self.zenoh_config)]
@@ -354,6 +354,17 @@ class ZenohTransport(Transport):
         if self.bus_file is not None:
             self.bus_file.unlink(missing_ok=True)
             self.bus_file = None
+
+
+def _endpoints(cfg, key):
+    value = cfg.get(key)
+    if value is None or value == []:
+        return []
+    values = [value] if isinstance(value, str) else value
+    if not isinstance(values, (list, tuple)) or not all(isinstance(v, str) and "/" in v for v in values):
+        raise HetcovError(f"transport.{key}: expected a zenoh endpoint like tcp/10.0.0.5:7447 or a list of them, "
+                          f"got {value!r}")
+    return list(values)
 
 
 def _positive(cfg, key, default):
