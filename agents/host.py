@@ -207,7 +207,14 @@ def run_agent(spec, connect, run=None, key_prefix=bus.DEFAULT_KEY_PREFIX, config
         signal.signal(signum, on_signal)
     config = bus.make_config(mode="client", connect=connect, config_file=config_file)
     where = connect if isinstance(connect, str) else ", ".join(connect or ["the bus"])
-    session = bus.open_session(config, f"agent {spec.id}: cannot reach {where}")
+    deadline = time.monotonic() + wait
+    while True:                          # the master or router may still be starting
+        try:
+            session = bus.open_session(config, f"agent {spec.id}: cannot reach {where} within {wait:g} s")
+            break
+        except HetcovError:
+            if time.monotonic() >= deadline or stop_signal.wait(0.5):
+                raise
     host = None
     try:
         run_id = int(run, 16) if run else find_run(session, key_prefix, wait)

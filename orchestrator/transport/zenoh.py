@@ -141,8 +141,11 @@ class ZenohTransport(Transport):
             if log_dir is not None:
                 log = open(log_dir / f"agent{spec.id}.log", "wb")
                 self._logs.append(log)
+            # own session: a Ctrl-C in the terminal reaches only the master, which then ends the
+            # agents with BYE instead of seeing them all vanish mid-step
             self._procs[spec.id] = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL,
-                                                    stdout=log or subprocess.DEVNULL, stderr=log)
+                                                    stdout=log or subprocess.DEVNULL, stderr=log,
+                                                    start_new_session=True)
 
     def _wait_for_agents(self):
         deadline = time.monotonic() + self.start_timeout
