@@ -107,6 +107,11 @@ class ZenohTransport(Transport):
             config = bus.make_config("peer", listen=self.endpoints, config_file=self.zenoh_config)
         self.endpoint = self.endpoints[0]
         self._session = s = bus.open_session(config, f"zenoh master on {self.endpoint}")
+        # zenoh runs Python callbacks in non-daemon helper threads; close before the interpreter
+        # waits for them, also when a caller forgets to
+        register = getattr(threading, "_register_atexit", None)
+        if register is not None:
+            register(self.close)
         lv = s.liveliness()
         self._entities += [
             lv.declare_subscriber(self.keys["agent"].format(id="*"), self._on_agent_token, history=True),
