@@ -11,7 +11,6 @@ import argparse
 import json
 import signal
 import sys
-import queue
 import threading
 import time
 from pathlib import Path
@@ -37,8 +36,9 @@ def spec_from_json(text):
 
 
 class AgentHost:
-    """The agent's state machine. zenoh callbacks only queue messages; every FMU call happens in the
-    thread that runs `serve`, one at a time, as FMI expects."""
+    """The agent's state machine. It runs in zenoh's callback threads, one message at a time under a
+    lock (FMU calls never overlap); the main thread only waits for the end and handles signals.
+    Stepping right in the callback saves a thread hop per message (about 50 us of CPU per step)."""
 
     def __init__(self, spec, session, prefix, run_id):
         self.spec, self.session, self.run_id = spec, session, run_id
@@ -48,15 +48,16 @@ class AgentHost:
         self.k = None                   # index of the FMU's current state; None before INIT
         self.dropped = 0
         self.master_seen = threading.Event()
-        self._inbox = queue.SimpleQueue()
+        self._lock = threading.Lock()
+        self.done = threading.Event()
         self._stepped = False
         self.agent = self._open(0.0)
         key = P.keys(prefix)
         self._pub = session.declare_publisher(key["pose"].format(id=self.id), express=True)
         self._subs = [
             session.liveliness().declare_subscriber(key["master"], self._on_master, history=True),
-            session.declare_subscriber(key["init"].format(id=self.id), self._inbox_put),
-            session.declare_subscriber(key["step"], self._inbox_put),
+            session.declare_subscriber(key["init"].format(id=self.id), self._on_message),
+            session.declare_subscriber(key["step"], self._on_message),
         ]
         self._token = session.liveliness().declare_token(key["agent"].format(id=self.id))
 
@@ -64,37 +65,32 @@ class AgentHost:
         from orchestrator.transport.inprocess import open_agent
         return open_agent(self.spec, t0)
 
-    def _inbox_put(self, sample):
-        self._inbox.put(sample.payload.to_bytes())
+    def _on_message(self, sample):
+        with self._lock:
+            if self.exit_code is None:
+                self.handle(sample.payload.to_bytes())
 
     def _on_master(self, sample):
         if sample.kind == zenoh.SampleKind.PUT:
             self.master_seen.set()
         else:
-            self._inbox.put(None)
+            with self._lock:
+                self.finish("master gone")
 
     def finish(self, reason, code=0):
         if self.exit_code is None:
             self.reason, self.exit_code = reason, code
+            self.done.set()
 
     def serve(self, interrupted, wait):
-        """Handle messages until the run ends; `interrupted()` is polled while idle."""
+        """Wait until the run ends; `interrupted()` is polled ten times a second."""
         deadline = time.monotonic() + wait
-        while self.exit_code is None:
-            if interrupted():
-                self.finish("interrupted")
-                break
-            if not self.master_seen.is_set() and time.monotonic() > deadline:
-                self.finish(f"no master within {wait:g} s", 1)
-                break
-            try:
-                payload = self._inbox.get(timeout=0.1)
-            except queue.Empty:
-                continue
-            if payload is None:
-                self.finish("master gone")
-                break
-            self.handle(payload)
+        while not self.done.wait(0.1):
+            with self._lock:
+                if interrupted():
+                    self.finish("interrupted")
+                elif not self.master_seen.is_set() and time.monotonic() > deadline:
+                    self.finish(f"no master within {wait:g} s", 1)
         return self.exit_code
 
     def handle(self, payload):
@@ -159,15 +155,18 @@ class AgentHost:
         self.finish(text, 1)
 
     def close(self):
+        with self._lock:
+            self.finish("closed")
         for obj in [self._token, *self._subs, self._pub]:
             try:
                 obj.undeclare()
             except Exception:
                 pass
-        try:
-            self.agent.close()
-        except Exception:
-            pass
+        with self._lock:
+            try:
+                self.agent.close()
+            except Exception:
+                pass
 
 
 def find_run(session, key_prefix, wait):
