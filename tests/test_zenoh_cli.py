@@ -89,3 +89,68 @@ def test_agent_command_errors_are_one_line(tmp_path):
                   "--wait", "0.5")
     assert proc.returncode == 2 and "cannot reach tcp/127.0.0.1:9" in proc.stderr
     assert proc.stderr.count("\n") == 1
+
+
+def agent_pids(run_id):
+    """{agent id: pid} of the agent processes of one run, from /proc."""
+    pids = {}
+    for entry in Path("/proc").iterdir():
+        try:
+            argv = (entry / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"agents.host" in argv and run_id.encode() in argv and not gone(int(entry.name)):
+            pids[json.loads(argv[argv.index(b"--spec") + 1])["id"]] = int(entry.name)
+    return pids
+
+
+def start_run(out, *sets):
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(CH3), "--transport", "zenoh",
+                             "--out", str(out), "--quiet", *[a for s in sets for a in ("--set", s)]],
+                            env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        if (out / "bus.json").exists():
+            run_id = json.loads((out / "bus.json").read_text())["run_id"]
+            pids = agent_pids(run_id)
+            if len(pids) == 15 and (out / "agents.csv").exists() and (out / "agents.csv").stat().st_size:
+                return proc, pids
+        time.sleep(0.05)
+    proc.kill()
+    raise AssertionError(f"run did not come up: {proc.stderr.read()}")
+
+
+@pytest.mark.slow
+def test_killing_an_agent_mid_run_is_recorded_and_the_run_completes(tmp_path):
+    if not CH3.is_file():
+        pytest.skip("configs/thesis/ch3_uniform_random.yaml not there yet")
+    out = tmp_path / "run"
+    proc, pids = start_run(out, "timing.stop_time=30")
+    os.kill(pids[3], 9)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed"
+    assert [a["id"] for a in summary["agents_lost"]] == [3] and 0 < summary["agents_lost"][0]["time"] < 30
+    assert [a["alive"] for a in summary["agents"]].count(False) == 1
+    events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
+    assert any(e["event"] == "agent_lost" and e["id"] == 3 for e in events)
+    assert all(gone(pid) for pid in pids.values())
+
+
+@pytest.mark.slow
+def test_ctrl_c_ends_the_run_and_every_agent(tmp_path):
+    if not CH3.is_file():
+        pytest.skip("configs/thesis/ch3_uniform_random.yaml not there yet")
+    out = tmp_path / "run"
+    proc, pids = start_run(out, "timing.stop_time=60")
+    proc.send_signal(2)
+    proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["agents_lost"] == []
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and not all(gone(pid) for pid in pids.values()):
+        time.sleep(0.05)
+    assert all(gone(pid) for pid in pids.values())
+    assert not (out / "bus.json").exists()
