@@ -1,0 +1,322 @@
+"""Cell moments as sums over oriented boundary segments (Green / divergence theorem).
+
+Every integral over a cell is a line integral over its boundary, so it is computed per boundary
+segment once (`Cells.segments`) and added to the cell on the segment's left and subtracted from the
+cell on its right: convex, non-convex, multi-part and holed cells are all the same case.
+
+Closed forms:
+- polynomial (uniform) density: Green's theorem, coordinates taken about a reference point;
+- Gaussian component N(mu, Sigma): whiten z = L^-1 (x - mu) (Sigma = L L^T), then for every
+  segment A->B in z with foot point F at distance h from the origin and positions s_A < s_B along it
+    mass   of the signed triangle (0, A, B) = angle/2pi - sign * [T(h, s_B/h) - T(h, s_A/h)]  (Owen's T)
+    int z phi      = - oint phi n ds                       (erf terms)
+    int z_i z_j phi = delta_ij M - oint z_j n_i phi ds      (erf and exp terms)
+  The angle terms of a cell add up to its winding number about the mean (1 for the cell holding
+  the mean, else 0; fractional only with the mean on the boundary), so the winding number is found
+  by locating the mean (nearest generator) and only the T parts are summed: what is left is of the
+  size of the cell's own mass, which keeps tail cells accurate. Differences of T far along a line use
+  T(h, a) = Q(h)/2 + Q(ah)/2 - Q(h) Q(ah) - T(ah, 1/a); the relative error of a cell's mass
+  is then about eps * exp(min(h, s)^2 / 2): below 1e-10 for cells within 5 sigma (whitened) of the
+  mean along both the foot direction and the edge; ~1e-5 only at 7 sigma x 7 sigma, where the
+  component's density is below 1e-21 of its peak.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import ndtr, owens_t
+
+TINY = 1e-15            # centroid is NaN where mass <= TINY * total mass (and where mass <= 0)
+_TWO_PI = 2.0 * np.pi
+
+
+@dataclass
+class Moments:
+    mass: np.ndarray        # (n,)
+    first: np.ndarray       # (n, 2)
+    second: np.ndarray      # (n, 2, 2) about the origin
+
+    @property
+    def centroid(self):
+        m = self.mass
+        total = float(np.sum(np.abs(m)))
+        ok = m > max(TINY * total, 1e-300)
+        out = np.full((len(m), 2), np.nan)
+        out[ok] = self.first[ok] / m[ok, None]
+        return out
+
+    def __add__(self, other):
+        return Moments(self.mass + other.mass, self.first + other.first, self.second + other.second)
+
+    def scaled(self, c):
+        return Moments(c * self.mass, c * self.first, c * self.second)
+
+    @classmethod
+    def zeros(cls, n):
+        return cls(np.zeros(n), np.zeros((n, 2)), np.zeros((n, 2, 2)))
+
+
+def _scatter(cells, values, ncomp=1):
+    """Sum per-segment values (S, ncomp, d) into cells (n, ncomp, d): + left, - right."""
+    S = len(cells.segments)
+    n = cells.n
+    v = values.reshape(S, ncomp, -1)
+    d = v.shape[2]
+    inner = cells.right >= 0
+    if ncomp == 1:
+        idx = np.concatenate([cells.left, cells.right[inner]])
+    else:
+        comp = np.arange(ncomp)
+        idx = np.concatenate([(cells.left[:, None] * ncomp + comp).ravel(),
+                              (cells.right[inner][:, None] * ncomp + comp).ravel()])
+    vv = np.concatenate([v.reshape(S * ncomp, d), -v[inner].reshape(-1, d)])
+    out = np.empty((n * ncomp, d))
+    for j in range(d):
+        out[:, j] = np.bincount(idx, vv[:, j], minlength=n * ncomp)
+    return out.reshape(n, ncomp, d)
+
+
+def polygon_moments(cells, ref=None) -> Moments:
+    """Moments of the density 1 over every cell (area, first, second about the origin)."""
+    seg = cells.segments
+    if ref is None:
+        ref = np.zeros(2) if len(seg) == 0 else 0.5 * (seg[:, :2].min(0) + seg[:, :2].max(0))
+    x0 = seg[:, 0] - ref[0]
+    y0 = seg[:, 1] - ref[1]
+    x1 = seg[:, 2] - ref[0]
+    y1 = seg[:, 3] - ref[1]
+    cr = x0 * y1 - x1 * y0
+    vals = np.stack([
+        cr / 2.0,
+        cr * (x0 + x1) / 6.0,
+        cr * (y0 + y1) / 6.0,
+        cr * (x0 * x0 + x0 * x1 + x1 * x1) / 12.0,
+        cr * (x0 * y1 + 2.0 * x0 * y0 + 2.0 * x1 * y1 + x1 * y0) / 24.0,
+        cr * (y0 * y0 + y0 * y1 + y1 * y1) / 12.0,
+    ], axis=1)
+    acc = _scatter(cells, vals)[:, 0, :]
+    M = acc[:, 0]
+    L = acc[:, 1:3]
+    S2 = np.stack([acc[:, [3, 4]], acc[:, [4, 5]]], axis=1)
+    return _shift(M, L, S2, ref)
+
+
+def _shift(M, L, S2, c):
+    """Moments about c -> about the origin."""
+    first = L + M[:, None] * c
+    second = S2 + c[None, :, None] * L[:, None, :] + L[:, :, None] * c[None, None, :] \
+        + M[:, None, None] * np.outer(c, c)
+    return Moments(M, first, second)
+
+
+def _dPhi(sa, sb):
+    """Phi(sb) - Phi(sa) for sa <= sb without cancellation in the tails."""
+    pos = sa > 0
+    return ndtr(np.where(pos, -sa, sb)) - ndtr(np.where(pos, -sb, sa))
+
+
+_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(8)
+_GL_PANELS = 16
+
+
+def _tdiff_gl(h, sa, sb, panels):
+    """(1/2pi) int_sa^sb h exp(-(h^2+s^2)/2) / (h^2+s^2) ds by composite 8-point Gauss-Legendre."""
+    ell = (sb - sa) / panels
+    k = np.arange(panels)
+    mid = sa[:, None] + ell[:, None] * (k + 0.5)[None]               # (P, panels)
+    s = (mid[:, :, None] + 0.5 * ell[:, None, None] * _GL_NODES).reshape(len(h), -1)
+    h2 = (h * h)[:, None]
+    r2 = h2 + s * s
+    f = np.exp(-0.5 * r2) / r2
+    return (0.5 / _TWO_PI) * h * ell * (f.reshape(len(h), panels, -1) @ _GL_WEIGHTS).sum(1)
+
+
+def _tdiff(h, sa, sb):
+    """T(h, sb/h) - T(h, sa/h) for h >= 0, sa <= sb, accurate relative to the triangle's mass.
+
+    Owen's T differences lose about exp(min(h, |s|)^2 / 2) * eps relative where both h and the
+    nearer |s| are large (the far tail). There the integrand (1/2pi) h exp(-(h^2+s^2)/2)/(h^2+s^2)
+    over [sa, sb], smooth with poles at s = +-ih, is integrated by composite Gauss-Legendre
+    instead (at most 16 panels of length <= h/2 and <= 2/r_max; ~1e-13 relative)."""
+    ell = sb - sa
+    near_s = np.where(sa > 0, sa, np.where(sb < 0, -sb, 0.0))
+    tail = np.minimum(h, near_s) > 4.0
+    if not tail.any():
+        return _tdiff_owens(h, sa, sb)
+    panels = np.zeros_like(h)
+    ht, et = h[tail], ell[tail]
+    rmax = np.sqrt(ht * ht + np.maximum(sa[tail] ** 2, sb[tail] ** 2))
+    need = np.maximum(2.0 * et / ht, 0.5 * et * rmax)
+    panels[tail] = np.where(need <= _GL_PANELS, np.maximum(np.ceil(need), 1.0), 0.0)
+    out = np.empty_like(h)
+    for p in np.unique(panels[panels > 0]):
+        sel = panels == p
+        out[sel] = _tdiff_gl(h[sel], sa[sel], sb[sel], int(p))
+    rest = panels == 0
+    if rest.any():
+        out[rest] = _tdiff_owens(h[rest], sa[rest], sb[rest])
+    return out
+
+
+def _tdiff_owens(h, sa, sb):
+    """T(h, sb/h) - T(h, sa/h) from Owen's T, with the far-tail identity where it cancels less:
+    beyond the foot point (|s| > h on both ends) T(h, s/h) = Q(h)/2 + Q(s)/2 - Q(h)Q(s) - T(s, h/s)."""
+    far = (sa > h) | (sb < -h)
+    pa = np.where(sb < 0, -sb, sa)                     # nearer |s| (far case)
+    pb = np.where(sb < 0, -sa, sb)                     # farther |s|
+    ok = h > 0
+    hs = np.where(ok, h, 1.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = np.concatenate([np.where(far, pb, hs), np.where(far, pa, hs)])
+        a = np.concatenate([np.where(far, h / pb, sb / hs), np.where(far, h / pa, sa / hs)])
+    t = owens_t(x, a)
+    k = len(h)
+    t1, t2 = t[:k], t[k:]
+    farval = (0.5 - ndtr(-h)) * (ndtr(-pb) - ndtr(-pa)) - t1 + t2
+    return np.where(far, farval, np.where(ok, t1 - t2, 0.0))
+
+
+CUTOFF = 13.0           # whitened distance beyond which a segment's Gaussian terms are < 1e-36
+
+
+def _chol(covs):
+    covs = np.asarray(covs, dtype=float).reshape(-1, 2, 2)
+    l00 = np.sqrt(covs[:, 0, 0])
+    l10 = covs[:, 1, 0] / l00
+    l11 = np.sqrt(covs[:, 1, 1] - l10 * l10)
+    return l00, l10, l11
+
+
+def gaussian_segment_terms(segments, means, covs, angles=False):
+    """Per-(segment, component) boundary terms of N(mu_k, Sigma_k) in ORIGINAL coordinates.
+
+    Returns a dict of (S, K) arrays: m (mass, without the winding part), fx, fy (first moment),
+    sxx, sxy, syy (second moment about the origin), and `angle` (winding angle / 2 pi) if asked."""
+    l00, l10, l11 = _chol(covs)
+    mx, my = means[:, 0], means[:, 1]
+    ax = (segments[:, None, 0] - mx) / l00
+    ay = (segments[:, None, 1] - my - l10 * ax) / l11
+    bx = (segments[:, None, 2] - mx) / l00
+    by = (segments[:, None, 3] - my - l10 * bx) / l11
+    dx, dy = bx - ax, by - ay
+    ell = np.sqrt(dx * dx + dy * dy)
+    ux, uy = dx / ell, dy / ell
+    sa = ax * ux + ay * uy
+    sb = sa + ell
+    c = ux * ay - uy * ax
+    h = np.abs(c)
+    a2 = ax * ax + ay * ay
+    b2 = bx * bx + by * by
+    rmin2 = np.where(sa > 0, a2, np.where(sb < 0, b2, h * h))
+    act = rmin2 < CUTOFF * CUTOFF
+    shape = h.shape
+    m = np.zeros(shape)
+    if act.all():
+        m = np.sign(c) * _tdiff(h.ravel(), sa.ravel(), sb.ravel()).reshape(shape)
+    elif act.any():
+        m[act] = np.sign(c[act]) * _tdiff(h[act], sa[act], sb[act])
+    # m = -(sign of triangle) * T-part: the mass of the segment's triangle minus its angle part
+    I0 = np.exp(-0.5 * h * h) * (1.0 / np.sqrt(_TWO_PI)) * _dPhi(sa, sb)
+    I1 = (np.exp(-0.5 * a2) - np.exp(-0.5 * b2)) * (1.0 / _TWO_PI)
+    z1x, z1y = -uy * I0, ux * I0
+    fxw, fyw = ax - sa * ux, ay - sa * uy           # foot point F
+    lx, ly = fxw * I0 + ux * I1, fyw * I0 + uy * I1  # oint z phi ds
+    zaa = -uy * lx + m
+    zab = 0.5 * (-uy * ly + ux * lx)
+    zbb = ux * ly + m
+    gx = l00 * z1x
+    gy = l10 * z1x + l11 * z1y
+    out = {
+        "m": m,
+        "fx": mx * m + gx,
+        "fy": my * m + gy,
+        "sxx": l00 * l00 * zaa + 2.0 * mx * gx + m * mx * mx,
+        "sxy": l00 * (l10 * zaa + l11 * zab) + mx * gy + gx * my + m * mx * my,
+        "syy": l10 * l10 * zaa + 2.0 * l10 * l11 * zab + l11 * l11 * zbb + 2.0 * my * gy + m * my * my,
+    }
+    if angles:
+        cross_ab = ax * by - ay * bx
+        dot_ab = ax * bx + ay * by
+        out["angle"] = np.where(cross_ab == 0.0, 0.0, np.arctan2(cross_ab, dot_ab)) / _TWO_PI
+    return out
+
+
+def winding(cells, means, covs):
+    """(n, K) winding number of every cell about every mean: 1 inside, 0 outside, fractional on
+    the boundary. Voronoi cells locate the mean by its nearest generator; anything ambiguous
+    (on or near a cell boundary, other Cells) uses the segment angle sum."""
+    n, K = cells.n, len(means)
+    W = np.zeros((n, K))
+    amb = np.ones(K, dtype=bool)
+    gens = getattr(cells, "generators", None)
+    region = cells.region
+    if gens is not None and len(gens) and region is not None:
+        gp = cells.points[gens]
+        scale = region.diameter
+        d2 = ((means[:, None, :] - gp[None]) ** 2).sum(-1)          # (K, g)
+        if len(gens) > 1:
+            two = np.partition(d2, 1, axis=1)[:, :2]
+            gap = np.sqrt(two[:, 1]) - np.sqrt(two[:, 0])
+        else:
+            gap = np.full(K, np.inf)
+        near = np.argmin(d2, axis=1)
+        bd = region.boundary_distance(means)
+        clear = bd > 1e-8 * scale
+        inside = region.contains(means) & clear
+        amb = ~clear | (inside & (gap <= 1e-8 * scale))
+        ok = inside & ~amb
+        W[gens[near[ok]], np.flatnonzero(ok)] = 1.0
+    if amb.any():
+        ks = np.flatnonzero(amb)
+        t = gaussian_segment_terms(cells.segments, means[ks], np.asarray(covs)[ks], angles=True)
+        wind = _scatter(cells, t["angle"][..., None], len(ks))[..., 0]
+        r = np.round(wind)
+        W[:, ks] = np.where(np.abs(wind - r) < 1e-9, r, wind)
+    return W
+
+
+def gaussian_component_moments(cells, means, covs, second=True):
+    """Per-cell, per-component moments of N(mu_k, Sigma_k) (each integrating to 1 over the plane).
+
+    Returns mass (n, K), first (n, K, 2), and second (n, K, 2, 2) about the origin (or None)."""
+    means = np.asarray(means, dtype=float).reshape(-1, 2)
+    covs = np.asarray(covs, dtype=float).reshape(-1, 2, 2)
+    K, n = len(means), cells.n
+    if len(cells.segments) == 0 or K == 0:
+        z = np.zeros((n, K))
+        return z, np.zeros((n, K, 2)), (np.zeros((n, K, 2, 2)) if second else None)
+    t = gaussian_segment_terms(cells.segments, means, covs)
+    keys = ("m", "fx", "fy", "sxx", "sxy", "syy") if second else ("m", "fx", "fy")
+    acc = _scatter(cells, np.stack([t[k] for k in keys], axis=-1), K)
+    W = winding(cells, means, covs)
+    M = acc[..., 0] + W
+    first = acc[..., 1:3] + W[..., None] * means[None]
+    if not second:
+        return M, first, None
+    mm = covs + means[:, :, None] * means[:, None, :]
+    sxy = acc[..., 4]
+    sec = np.stack([np.stack([acc[..., 3], sxy], -1), np.stack([sxy, acc[..., 5]], -1)], -2) \
+        + W[..., None, None] * mm[None]
+    return M, first, sec
+
+
+def gaussian_mixture_moments(cells, weights, means, covs) -> Moments:
+    """Moments of sum_k w_k N(mu_k, Sigma_k): components are summed per segment before scattering."""
+    means = np.asarray(means, dtype=float).reshape(-1, 2)
+    covs = np.asarray(covs, dtype=float).reshape(-1, 2, 2)
+    w = np.asarray(weights, dtype=float)
+    n = cells.n
+    if len(cells.segments) == 0 or len(w) == 0:
+        return Moments.zeros(n)
+    t = gaussian_segment_terms(cells.segments, means, covs)
+    vals = np.stack([t[k] @ w for k in ("m", "fx", "fy", "sxx", "sxy", "syy")], axis=-1)
+    acc = _scatter(cells, vals)[:, 0, :]
+    Ww = winding(cells, means, covs) * w[None]                     # (n, K)
+    mm = covs + means[:, :, None] * means[:, None, :]
+    M = acc[:, 0] + Ww.sum(1)
+    first = acc[:, 1:3] + Ww @ means
+    ws = np.tensordot(Ww, mm, axes=(1, 0))
+    sec = np.stack([np.stack([acc[:, 3], acc[:, 4]], -1), np.stack([acc[:, 4], acc[:, 5]], -1)], -2) + ws
+    return Moments(M, first, sec)
