@@ -213,6 +213,8 @@ class ZenohTransport(Transport):
             else:
                 self._join_tries[i] += 1
         self._update_stats()
+        if lost and not self._alive.any():
+            raise RunFault(f"every agent lost by t={t + h:.6g}")
         if lost and self.on_agent_loss == "stop":
             raise RunFault(f"agent{'s' if len(lost) > 1 else ''} {', '.join(map(str, lost))} lost at "
                            f"t={t + h:.6g} (transport.on_agent_loss: stop)")
