@@ -51,7 +51,13 @@ class AgentHost:
         self._lock = threading.Lock()
         self.done = threading.Event()
         self._stepped = False
-        self.agent = self._open(0.0)
+        try:
+            self.agent = self._open(0.0)
+        except HetcovError:
+            raise
+        except Exception as exc:
+            where = spec.fmu if spec.fmu is not None else f"the {spec.kind} FMU"
+            raise HetcovError(f"agent {spec.id}: cannot load {where}: {exc}") from None
         key = P.keys(prefix)
         self._pub = session.declare_publisher(key["pose"].format(id=self.id), express=True)
         self._subs = [

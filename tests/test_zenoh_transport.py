@@ -211,3 +211,14 @@ def test_agents_exit_when_the_master_dies_or_is_interrupted(make_specs, tmp_path
     finally:
         if master.poll() is None:
             master.kill()
+
+
+def test_an_agent_that_cannot_start_is_a_clear_fault(make_specs, tmp_path):
+    specs = make_specs(2)
+    specs[1].fmu = tmp_path / "missing.fmu"
+    tr = ZenohTransport(run_dir=tmp_path)
+    start = time.monotonic()
+    with pytest.raises(RunFault, match="agent 1 process exited with code .* before joining: .*missing.fmu"):
+        tr.start(specs, 0.0)
+    assert time.monotonic() - start < 20
+    assert not (tmp_path / "bus.json").exists() and tr._procs == {}

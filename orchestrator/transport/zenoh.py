@@ -232,9 +232,11 @@ class ZenohTransport(Transport):
             for i in waiting:
                 agent_id = int(self._ids[i])
                 self._session.put(self.keys["init"].format(id=agent_id), P.encode_init(self.run_id, k, agent_id, t))
+            if not waiting:
+                break                          # every agent answered or vanished
             now = time.monotonic()
             answered |= self._collect(min(deadline, now + retry) if retry else deadline, clear=False)
-            if len(answered) == len(indices) or time.monotonic() >= deadline or self._faults:
+            if time.monotonic() >= deadline or self._faults:
                 break
         with self._cond:
             for i in indices:
