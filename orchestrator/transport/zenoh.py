@@ -12,6 +12,7 @@ Scenario `transport` keys (all optional):
     key_prefix     default "hetcov"
 """
 
+import dataclasses
 import json
 import os
 import secrets
@@ -136,7 +137,13 @@ class ZenohTransport(Transport):
         if self.run_dir is not None:
             log_dir = self.run_dir / "logs"
             log_dir.mkdir(parents=True, exist_ok=True)
+        built = {}
         for spec in self.specs:
+            if spec.fmu is None:               # build/look up our FMU once here, not in every agent
+                from orchestrator.fmu_build import fmu_path
+                if spec.kind not in built:
+                    built[spec.kind] = fmu_path(spec.kind)
+                spec = dataclasses.replace(spec, fmu=built[spec.kind])
             cmd = [sys.executable, "-m", "agents.host", "--spec", spec_to_json(spec),
                    *[a for e in self.endpoints for a in ("--connect", e)], "--run", f"{self.run_id:016x}",
                    "--key-prefix", self.key_prefix, "--wait", str(self.start_timeout)]
