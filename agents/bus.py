@@ -56,7 +56,10 @@ def open_session(config, what="zenoh session"):
     try:
         return zenoh.open(config)
     except Exception as exc:
-        raise HetcovError(f"{what}: {_first_line(exc)}") from None
+        text = _first_line(exc)
+        if text.startswith("Unable to connect"):
+            text += " (nothing listening there, or its user/password or TLS check refused this session)"
+        raise HetcovError(f"{what}: {text}") from None
 
 
 def _insert(config, key, value):
