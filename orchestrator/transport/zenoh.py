@@ -10,6 +10,16 @@ Scenario `transport` keys (all optional):
     start_timeout  seconds to wait for the agents at start (default 60 when spawning, else 30)
     config         zenoh configuration file (JSON5) passed through: user/password, TLS, ...
     key_prefix     default "hetcov"
+
+Lock-step: step k publishes one STEP with every live agent's inputs, then waits for each live agent's
+POSE of state k + 1. An agent whose liveliness token disappears (process died, link closed) is lost at
+once; one that stays silent for `timeout` seconds is lost then (its process, if ours, is killed).
+A lost agent keeps its last pose with alive=False. An agent that is not in the run yet (or whose token
+reappears after a loss) joins at the end of the next step: it gets INIT at t + h, initialises its FMU
+there from its scenario start and is alive from then on (stats["agents_joined"]).
+While the run is up, RUN_DIR/bus.json holds the endpoint, key prefix and run id (attach a viewer to
+<prefix>/pose/* or start an agent with `hetcov agent --bus RUN_DIR/bus.json`); spawned agents write
+their stderr to RUN_DIR/logs/agent<id>.log.
 """
 
 import dataclasses
