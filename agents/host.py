@@ -136,19 +136,18 @@ class AgentHost:
     def _on_step(self, msg):
         if self.k is None:
             return                               # not joined yet
-        rows = (msg.entries["id"] == self.id).nonzero()[0]
+        inputs = msg.entry(self.id)
         if msg.k < self.k:
-            self.dropped += len(rows) > 0        # stale; one not listing us was for the others
+            self.dropped += inputs is not None   # stale; one not listing us was for the others
             return
-        if len(rows) == 0:
+        if inputs is None:
             self.finish(f"dropped by the master at step {msg.k}", 1)
             return
         if msg.k > self.k:
             self.finish(f"out of step: at state {self.k}, master at step {msg.k}", 1)
             return
-        e = msg.entries[rows[0]]
         try:
-            pose = self.agent.step(msg.t, msg.h, float(e["x_ref"]), float(e["y_ref"]), float(e["mass"]))
+            pose = self.agent.step(msg.t, msg.h, *inputs)
         except Exception as exc:
             self._fault(msg.k, f"FMU failed at t={msg.t:.6g}: {exc}")
             return

@@ -44,6 +44,8 @@ _INIT = struct.Struct("<Id")
 _STEP = struct.Struct("<ddI")
 _POSE = struct.Struct("<IIdddddd")
 _FAULT = struct.Struct("<I")
+_ENTRY = struct.Struct("<Iddd")
+_ENTRY_ID = struct.Struct("<I")
 STEP_ENTRY = np.dtype([("id", "<u4"), ("x_ref", "<f8"), ("y_ref", "<f8"), ("mass", "<f8")])
 
 
@@ -58,10 +60,24 @@ class Message:
     id: int = -1
     t: float = 0.0
     h: float = 0.0
-    entries: np.ndarray | None = None      # STEP: structured STEP_ENTRY array
     pose: tuple = ()                       # POSE: (x, y, heading, vx, vy)
     dropped: int = 0
     text: str = ""
+    raw: bytes = b""                       # STEP: the packed entries
+    count: int = 0
+
+    @property
+    def entries(self):
+        """STEP entries as a structured STEP_ENTRY array."""
+        return np.frombuffer(self.raw, dtype=STEP_ENTRY, count=self.count)
+
+    def entry(self, agent_id):
+        """(x_ref, y_ref, mass) of one agent in a STEP, or None if it is not listed."""
+        raw, size = self.raw, _ENTRY.size
+        for offset in range(0, self.count * size, size):
+            if _ENTRY_ID.unpack_from(raw, offset)[0] == agent_id:
+                return _ENTRY.unpack_from(raw, offset)[1:]
+        return None
 
 
 def _header(kind, run_id, k):
@@ -75,8 +91,8 @@ def encode_init(run_id, k, agent_id, t):
 def encode_step(run_id, k, t, h, ids, setpoints, masses):
     entries = np.empty(len(ids), dtype=STEP_ENTRY)
     entries["id"] = ids
-    entries["x_ref"] = setpoints[:, 0]
-    entries["y_ref"] = setpoints[:, 1]
+    entries["x_ref"] = np.asarray(setpoints)[:, 0]
+    entries["y_ref"] = np.asarray(setpoints)[:, 1]
     entries["mass"] = masses
     return _header(STEP, run_id, k) + _STEP.pack(t, h, len(ids)) + entries.tobytes()
 
@@ -116,8 +132,7 @@ def decode(buf, run_id):
             raise ProtocolError("short STEP")
         t, h, count = _STEP.unpack_from(body)
         _exact(body, _STEP.size + count * STEP_ENTRY.itemsize)
-        entries = np.frombuffer(body, dtype=STEP_ENTRY, count=count, offset=_STEP.size)
-        return Message(STEP, k, t=t, h=h, entries=entries)
+        return Message(STEP, k, t=t, h=h, raw=bytes(body[_STEP.size:]), count=count)
     if kind == POSE:
         _exact(body, _POSE.size)
         agent_id, dropped, t, *pose = _POSE.unpack(body)

@@ -76,3 +76,11 @@ def test_step_count_must_match_body():
             P.decode(junk, RUN)
         except P.ProtocolError:
             pass
+
+
+def test_step_entry_lookup_matches_the_array_view():
+    setpoints = np.array([[1 / 3, 2.0], [3.0, -0.0], [5e-324, 7.0]])
+    msg = P.decode(P.encode_step(RUN, 1, 0.0, 0.05, [2, 5, 9], setpoints, np.array([0.1, 0.2, 0.3])), RUN)
+    assert bits(msg.entry(5)) == bits([3.0, -0.0, 0.2])
+    assert bits(msg.entry(9)) == bits([5e-324, 7.0, 0.3])
+    assert msg.entry(4) is None
