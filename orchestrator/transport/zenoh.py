@@ -6,7 +6,8 @@ Scenario `transport` keys (all optional):
     spawn          start one agent process per agent (default true); false: wait for agents started
                    with `hetcov agent` (they may also join later)
     on_agent_loss  continue (default: the lost agent is marked dead) | stop (RunFault)
-    timeout        seconds an agent may take to answer one step (default 0.5)
+    timeout        seconds an agent may take to answer one step (default 0.8: a silent agent is
+                   lost within a second, a busy machine does not lose agents by accident)
     start_timeout  seconds to wait for the agents at start (default 60 when spawning, else 30)
     config         zenoh configuration file (JSON5) passed through: user/password, TLS, ...
     key_prefix     default "hetcov"
@@ -55,7 +56,7 @@ class ZenohTransport(Transport):
         self.on_agent_loss = cfg.get("on_agent_loss") or "continue"
         if self.on_agent_loss not in ("continue", "stop"):
             raise HetcovError(f"transport.on_agent_loss: expected continue or stop, got {self.on_agent_loss!r}")
-        self.timeout = _positive(cfg, "timeout", 0.5)
+        self.timeout = _positive(cfg, "timeout", 0.8)
         self.start_timeout = _positive(cfg, "start_timeout", 60.0 if self.spawn else 30.0)
         self.zenoh_config = cfg.get("config")
         self.key_prefix = cfg.get("key_prefix") or bus.DEFAULT_KEY_PREFIX
