@@ -11,7 +11,7 @@ import time
 import numpy as np
 
 from orchestrator.control.factory import make_controller
-from orchestrator.errors import RunFault
+from orchestrator.errors import HetcovError, RunFault
 from orchestrator.results.rundir import RunRecorder
 from orchestrator.transport.factory import make_transport
 
@@ -60,11 +60,11 @@ def run(scenario, out_dir=None, progress=False, transport=None):
     clock = _Clock()
     summary = {"name": scenario.name, "status": "running", "reason": "", "agents_lost": []}
     status, reason = "completed", f"reached stop_time {timing['stop_time']}"
-    first = decision = None
+    first = decision = user_error = None
     poses = np.asarray(scenario.initial_poses, dtype=float).copy()
     masses_in = np.ones(n)
     alive = np.ones(n, dtype=bool)
-    t, done = 0.0, 0
+    t, done, joins_seen = 0.0, 0, 0
     bar = None
     if progress:
         from tqdm import tqdm
@@ -99,12 +99,20 @@ def run(scenario, out_dir=None, progress=False, transport=None):
             for lost in result.lost:
                 summary["agents_lost"].append({"id": int(lost), "time": t})
                 recorder.event(t, "agent_lost", id=int(lost))
+            joined = getattr(transport, "stats", {}).get("agents_joined", ())
+            for entry in joined[joins_seen:]:
+                recorder.event(entry.get("time", t), "agent_joined", id=int(entry["id"]))
+            joins_seen = len(joined)
             controller.observe(t, h, poses, alive)
             tick = clock.add("geometry_s", tick)
             if bar is not None:
                 bar.update(1)
     except KeyboardInterrupt:
         status, reason = "interrupted", f"interrupted by the user (Ctrl-C) at t={t:.6g}"
+    except HetcovError as exc:          # bad set-up found by the transport (credentials, endpoints)
+        status, reason = "fault", str(exc)
+        if first is None:
+            user_error = exc
     except RunFault as exc:
         status, reason = "fault", str(exc)
     except Exception as exc:  # an FMU or transport error mid-run: record it, never lose the run
@@ -148,4 +156,6 @@ def run(scenario, out_dir=None, progress=False, transport=None):
     summary.update(controller.summary())
     recorder.event(t, "fault" if status == "fault" else "stop", status=status, reason=reason)
     recorder.finish(summary, controller.artifacts())
+    if user_error is not None:
+        raise user_error
     return summary

@@ -149,7 +149,12 @@ TRANSPORT = {
     "listen": F("any", nullable=True, doc="zenoh endpoint(s) to listen on"),
     "config": F("str", nullable=True, doc="zenoh JSON5 config file (user/password, TLS)"),
     "on_agent_loss": F("str", "continue", choices=("continue", "stop"), doc="what a lost agent does to the run"),
-    "timeout": F("number", 10.0, positive=True, doc="seconds to wait for an agent's reply"),
+    "timeout": F("number", 0.8, positive=True, doc="seconds an agent may stay silent before it is lost"),
+    "spawn": F("bool", True, doc="start one agent process per agent on this machine (false: wait for "
+               "agents started with `hetcov agent`)"),
+    "start_timeout": F("number", nullable=True, positive=True, doc="seconds to wait for every agent "
+                       "to report at the start (default: generous when spawning, none otherwise)"),
+    "key_prefix": F("str", "hetcov", doc="zenoh key prefix; the run's keys are <prefix>/<run id>/..."),
 }
 
 OUTPUT = {"dir": F("str", doc="run directory (default runs/<name>)")}
