@@ -12,7 +12,7 @@ import yaml
 from PIL import Image
 
 from orchestrator.cli import main as cli
-from orchestrator.viz import fields, load_run
+from orchestrator.viz import animate, fields, load_run
 from orchestrator.viz.export import mat_variables
 from orchestrator.viz.plots import plot_run
 from test_viz_fixture import make_run_dir
@@ -221,7 +221,7 @@ def test_cells_partition_the_region(runs):
         assert np.argmin(((pts - probe) ** 2).sum(-1)) == i
 
 
-@pytest.mark.skipif(shutil.which("ffmpeg") is None, reason="ffmpeg not on PATH")
+@pytest.mark.skipif(animate.find_ffmpeg() is None, reason="no ffmpeg (PATH or imageio-ffmpeg)")
 def test_animate_mp4_beside_gif(runs, tmp_path):
     out = tmp_path / "c.gif"
     assert cli(["animate", str(runs["plain"]), "--frames", "8", "--out", str(out)]) == 0
@@ -231,6 +231,7 @@ def test_animate_mp4_beside_gif(runs, tmp_path):
 
 def test_animate_mp4_without_ffmpeg_is_a_user_error(runs, tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("PATH", str(tmp_path))          # a PATH without ffmpeg
+    monkeypatch.setattr(animate, "find_ffmpeg", lambda: None)
     assert cli(["animate", str(runs["plain"]), "--out", str(tmp_path / "x.mp4")]) == 2
     assert "ffmpeg" in capsys.readouterr().err
 

@@ -32,9 +32,9 @@ def animate_run(run_dir, out=None, fps=10, frames=100, mp4=True, dpi=80) -> list
     out = Path(out) if out is not None else run.path / "plots" / "animation.gif"
     if out.suffix.lower() not in (".gif", ".mp4"):
         raise HetcovError(f"{out}: animation file must end in .gif or .mp4")
-    ffmpeg = shutil.which("ffmpeg")
+    ffmpeg = find_ffmpeg()
     if out.suffix.lower() == ".mp4" and not ffmpeg:
-        raise HetcovError(f"{out}: writing MP4 needs ffmpeg on PATH; write a .gif instead")
+        raise HetcovError(f"{out}: writing MP4 needs ffmpeg (on PATH, or pip install imageio-ffmpeg); write a .gif instead")
     out.parent.mkdir(parents=True, exist_ok=True)
     images = render_frames(run, run.frame_indices(frames), dpi)
     written = []
@@ -123,6 +123,21 @@ def write_gif(images, path, fps):
     frames[0].save(path, save_all=True, append_images=frames[1:], duration=max(1, int(round(1000 / fps))),
                    loop=0, optimize=False)
     return path
+
+
+def find_ffmpeg():
+    """ffmpeg on PATH, else the one the imageio-ffmpeg package ships (`pip install hetcov[video]`)."""
+    found = shutil.which("ffmpeg")
+    if found:
+        return found
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        return None
+    try:
+        return imageio_ffmpeg.get_ffmpeg_exe()
+    except RuntimeError:
+        return None
 
 
 def write_mp4(images, path, fps, ffmpeg):
