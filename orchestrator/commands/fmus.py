@@ -12,7 +12,7 @@ def _build(args):
 
 
 def register(subparsers):
-    parser = subparsers.add_parser("fmus", help="build the agent FMUs from their C sources",
+    parser = subparsers.add_parser("fmus", help="build our agent FMUs from their C sources, or inspect any FMU",
                                    description="Build and inspect the hetcov agent FMUs.")
     actions = parser.add_subparsers(dest="fmus_action", metavar="ACTION")
     build = actions.add_parser("build", help="compile single_integrator.fmu, double_integrator.fmu, unicycle.fmu",
