@@ -137,3 +137,19 @@ def test_thesis_uniform_random_beats_the_thesis_cost(tmp_path):
     summary = run(scenario, out_dir=tmp_path / "run")
     assert summary["converged"], summary["reason"]
     assert summary["cost_centroid_final"] < 0.57348
+
+
+def test_a_diverging_agent_ends_the_run_as_a_fault_with_everything_written(tmp_path):
+    # RK4 at k * solver_step = 5 is unstable: the FMU's state grows by ~13x a step
+    spec = {"agents": [{"kind": "single_integrator", "positions": [[1, 1], [8, 8]], "gains": {"k": 100}}],
+            "timing": {"comm_step": 0.05, "solver_step": 0.05, "stop_time": 60, "tolerance": 0}}
+    out = tmp_path / "run"
+    from orchestrator.cli import main
+    assert main(["run", str(write(tmp_path, spec)), "--out", str(out), "--quiet"]) == 1
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "fault" and "diverged" in summary["reason"]
+    assert 0 < summary["steps"] < 1200
+    data = np.load(out / "timeseries.npz")
+    assert data["positions"].shape[0] == summary["steps"] + 1
+    events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
+    assert events[-1]["event"] == "fault" and events[-1]["reason"] == summary["reason"]

@@ -43,6 +43,29 @@ def converged(decision, poses, alive, tolerance, rest_tolerance):
     return bool(np.all(gap <= tolerance) and np.all(speed <= rest_tolerance))
 
 
+def diverged_agents(poses, alive, region):
+    """Ids (row indices) of live agents whose pose is not finite or absurdly far from the region."""
+    xmin, ymin, xmax, ymax = region.bounds
+    reach = 1e3 * max(xmax - xmin, ymax - ymin)
+    centre = np.array([(xmin + xmax) / 2, (ymin + ymax) / 2])
+    with np.errstate(invalid="ignore", over="ignore"):
+        bad = ~np.isfinite(poses).all(axis=1) | (np.abs(poses[:, :2] - centre).max(axis=1) > reach)
+    return np.flatnonzero(bad & alive)
+
+
+def _outer(controller, t, poses, alive, scenario):
+    try:
+        return controller.step(t, poses, alive)
+    except Exception as exc:
+        bad = diverged_agents(poses, alive, scenario.region)
+        if bad.size:
+            who = ", ".join(f"{scenario.agents[i].id} ({scenario.agents[i].kind}) at "
+                            f"({poses[i, 0]:.3g}, {poses[i, 1]:.3g})" for i in bad[:5])
+            raise RunFault(f"agents diverged by t={t:.6g}: {who}; is solver_step small enough "
+                           f"for the gains?") from exc
+        raise RunFault(f"outer controller failed at t={t:.6g}: {type(exc).__name__}: {exc}") from exc
+
+
 def run(scenario, out_dir=None, progress=False, transport=None):
     """Run a scenario; returns the summary dict (also written to out_dir/summary.json)."""
     wall0 = time.perf_counter()
@@ -77,7 +100,7 @@ def run(scenario, out_dir=None, progress=False, transport=None):
         tick = clock.add("start_s", tick)
         for k in range(n_steps + 1):
             if k % outer_every == 0 or k == n_steps:
-                decision = controller.step(t, poses, alive)
+                decision = _outer(controller, t, poses, alive, scenario)
                 tick = clock.add("geometry_s", tick)
                 first = first or decision
                 recorder.outer_sample(t, decision)
