@@ -69,3 +69,23 @@ def test_example_scenario_runs_through_the_master(example_dir, name, tmp_path):
     summary = run(scenario, out_dir=tmp_path / "run")
     assert summary["status"] in ("completed", "converged"), summary["reason"]
     assert summary["cost_final"] < summary["cost_initial"]
+
+
+@pytest.mark.slow
+def test_external_fmus_run_the_same_through_zenoh(example_dir, tmp_path):
+    # each transport in its own `hetcov run` process, as a user runs them (a pythonfmu3 FMU loaded
+    # into the same process as a later zenoh session corrupts the heap at interpreter exit)
+    import subprocess
+    import sys
+
+    path = example_dir / "external_fmi3.yaml"
+    positions = {}
+    for kind in ("inprocess", "zenoh"):
+        out = tmp_path / kind
+        proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(path), "--quiet",
+                               "--out", str(out), "--transport", kind, "--set", "timing.stop_time=2"],
+                              cwd=ROOT, capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        positions[kind] = np.load(out / "timeseries.npz")["positions"]
+    assert positions["zenoh"].shape == positions["inprocess"].shape
+    assert np.max(np.abs(positions["zenoh"] - positions["inprocess"])) < 1e-9
