@@ -289,8 +289,9 @@ class HeuristicController(OuterController):
         w = self.weight(t)
         m_h, f_h = mass, first
         if w > 0.0:
+            # the D moments enter scaled by w: their error budget grows as w decays
             md, fd = boundary_distance_moments(out.cells.geometries(), self.region,
-                                               self.tol, self.max_level)
+                                               min(1e-3, self.tol / w), self.max_level)
             m_h, f_h = mass + w * md, first + w * fd
         target = pts[idx].copy()
         ok = m_h > 1e-300
