@@ -46,8 +46,8 @@ from shapely.geometry.polygon import orient
 from shapely.ops import nearest_points
 
 from ..errors import HetcovError
-from .base import OuterController, OuterDecision
-from .nonconvex import ExcursionMonitor, final_geodesic_cost
+from .base import OuterDecision
+from .nonconvex import ExcursionMonitor, MonitoredController
 from .outer import outer_step
 
 __all__ = ["GeodesicField", "GeodesicController", "geodesic_cost", "field_for", "InnerModel",
@@ -434,7 +434,7 @@ def geodesic_cost(points, region, density, resolution=0.05):
     return H
 
 
-class GeodesicController(OuterController):
+class GeodesicController(MonitoredController):
     """Geodesic Voronoi cells, setpoints along line-of-sight steps of the geodesic gradient flow.
 
     H / H_centroid in the decision are the Euclidean figures of the same positions (comparable with
@@ -463,14 +463,8 @@ class GeodesicController(OuterController):
                    max_step=nc.get("max_step"), model=model)
 
     def step(self, t, poses, alive):
-        poses = np.asarray(poses, float)
-        n = len(poses)
-        alive = np.ones(n, bool) if alive is None else np.asarray(alive, bool)
-        pts = poses[:, :2]
-        idx = np.flatnonzero(alive)
-        if self.monitor.last_positions is None:
-            self.monitor.observe(t, 0.0, poses, alive)     # the initial sample (t = 0 row)
-        out = outer_step(pts[idx], self.region, self.density)
+        poses, alive, idx, out = self._begin(t, poses, alive)
+        n, pts = len(poses), poses[:, :2]
         exact = bool(self.region.contains(pts[idx]).all()) and star_shaped_cells(
             pts[idx], out.cells.geometries(), self.region.polygon)
         if exact:                       # geodesic cells = Euclidean cells: exact figures
@@ -497,15 +491,7 @@ class GeodesicController(OuterController):
                              H=float(out.H), H_centroid=float(out.H_centroid), cells=None,
                              extras=extras)
 
-    def observe(self, t, h, poses, alive):
-        self.monitor.observe(t, h, poses, alive)
-
     def summary(self):
         """cost_geodesic_final: geodesic_cost of the final positions at `cost_resolution`, the same
         evaluation as for every other method (the per-step extras use the controller's resolution)."""
-        return {**self.monitor.summary(), "cost_geodesic_initial": self.cost_geodesic_initial,
-                "cost_geodesic_final": final_geodesic_cost(self.monitor, self.region, self.density,
-                                                           self.cost_resolution)}
-
-    def artifacts(self):
-        return {"excursions.npz": self.monitor.timeseries()}
+        return {**super().summary(), "cost_geodesic_initial": self.cost_geodesic_initial}

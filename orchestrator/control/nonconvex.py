@@ -245,7 +245,31 @@ def boundary_distance_moments(geoms, region, tol=1e-10, max_level=4):
                             scale=region.diameter, tol=tol, max_level=max_level)
 
 
-class HeuristicController(OuterController):
+class MonitoredController(OuterController):
+    """Shared part of the non-convex controllers: excursion monitoring and the Euclidean outer step
+    of the live agents. Subclasses set `region`, `density`, `monitor` and `cost_resolution`."""
+
+    def _begin(self, t, poses, alive):
+        poses = np.asarray(poses, float)
+        alive = np.ones(len(poses), bool) if alive is None else np.asarray(alive, bool)
+        idx = np.flatnonzero(alive)
+        if self.monitor.last_positions is None:
+            self.monitor.observe(t, 0.0, poses, alive)     # the initial sample (t = 0 row)
+        return poses, alive, idx, outer_step(poses[idx, :2], self.region, self.density)
+
+    def observe(self, t, h, poses, alive):
+        self.monitor.observe(t, h, poses, alive)
+
+    def summary(self):
+        return {**self.monitor.summary(),
+                "cost_geodesic_final": final_geodesic_cost(self.monitor, self.region, self.density,
+                                                           self.cost_resolution)}
+
+    def artifacts(self):
+        return {"excursions.npz": self.monitor.timeseries()}
+
+
+class HeuristicController(MonitoredController):
     """Euclidean cells clipped to Q, setpoints = centroids under phi' = phi + d exp(-c tau) D.
 
     d = 0 is plain clipping (plain Lloyd on the clipped cells), with the same excursion metrics."""
@@ -276,14 +300,8 @@ class HeuristicController(OuterController):
         return heuristic_weight(tau, self.d, self.c)
 
     def step(self, t, poses, alive):
-        poses = np.asarray(poses, float)
-        n = len(poses)
-        alive = np.ones(n, bool) if alive is None else np.asarray(alive, bool)
+        poses, alive, idx, out = self._begin(t, poses, alive)
         pts = poses[:, :2]
-        idx = np.flatnonzero(alive)
-        if self.monitor.last_positions is None:
-            self.monitor.observe(t, 0.0, poses, alive)     # the initial sample (t = 0 row)
-        out = outer_step(pts[idx], self.region, self.density)
         mass = np.asarray(out.mass, float)
         first = np.where(mass[:, None] > 0, np.nan_to_num(out.centroid) * mass[:, None], 0.0)
         w = self.weight(t)
@@ -303,17 +321,6 @@ class HeuristicController(OuterController):
         return OuterDecision(setpoints=setpoints, masses=masses, centroids=setpoints.copy(),
                              H=float(out.H), H_centroid=float(out.H_centroid), cells=out.cells,
                              extras=extras)
-
-    def observe(self, t, h, poses, alive):
-        self.monitor.observe(t, h, poses, alive)
-
-    def summary(self):
-        return {**self.monitor.summary(),
-                "cost_geodesic_final": final_geodesic_cost(self.monitor, self.region, self.density,
-                                                           self.cost_resolution)}
-
-    def artifacts(self):
-        return {"excursions.npz": self.monitor.timeseries()}
 
 
 def final_geodesic_cost(monitor, region, density, resolution):
