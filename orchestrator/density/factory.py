@@ -18,7 +18,7 @@ from .gaussian import GaussianMixture
 from .uniform import Uniform
 
 KINDS = ("uniform", "gaussian_mixture", "basis")
-_KEYS = {
+KIND_KEYS = {   # the keys each kind reads; the scenario schema uses the same table
     "uniform": {"kind", "normalise", "value"},
     "gaussian_mixture": {"kind", "normalise", "components"},
     "basis": {"kind", "normalise", "centers", "sigma", "weights", "constant"},
@@ -60,9 +60,9 @@ def make_density(spec, region):
     if kind not in KINDS:
         raise DensitySpecError("density.kind", f"unknown kind {kind!r}; expected one of {', '.join(KINDS)}")
     for key in spec:
-        if key not in _KEYS[kind]:
+        if key not in KIND_KEYS[kind]:
             raise DensitySpecError(f"density.{key}", f"unknown key for kind {kind!r}; "
-                                   f"allowed: {', '.join(sorted(_KEYS[kind]))}")
+                                   f"allowed: {', '.join(sorted(KIND_KEYS[kind]))}")
     normalise = spec.get("normalise", True)
     if not isinstance(normalise, bool):
         raise DensitySpecError("density.normalise", f"expected true or false, got {normalise!r}")

@@ -363,9 +363,8 @@ def build_region(spec, err):
 
 def build_density(spec, region, err):
     from orchestrator.density import make_density
-    from orchestrator.density.factory import _KEYS, DensitySpecError
-    used = _KEYS.get(spec.get("kind", "uniform"), ())
-    spec = {k: v for k, v in spec.items() if v is not None and k in used}
+    from orchestrator.density.factory import DensitySpecError
+    spec = {k: v for k, v in spec.items() if v is not None}        # null = not given
     if isinstance(spec.get("components"), list):
         spec["components"] = [{k: v for k, v in c.items() if v is not None} if isinstance(c, dict) else c
                               for c in spec["components"]]

@@ -9,6 +9,8 @@ import difflib
 import math
 from dataclasses import dataclass
 
+from orchestrator.density.factory import KIND_KEYS
+
 REQUIRED = object()
 
 # Thesis Table 3.1 and the FMU contract (SPEC section 3).
@@ -67,8 +69,7 @@ DENSITY = {
 }
 
 # the density keys each kind uses (the rest must be absent)
-DENSITY_KIND_KEYS = {"uniform": ("value",), "gaussian_mixture": ("components",),
-                     "basis": ("centers", "sigma", "weights", "constant")}
+DENSITY_KIND_KEYS = {kind: tuple(sorted(keys - {"kind", "normalise"})) for kind, keys in KIND_KEYS.items()}
 
 RANDOM_PLACEMENT = {
     "seed": F("int", 0, doc="random seed (same seed, same starts)"),
