@@ -125,7 +125,7 @@ def test_killing_an_agent_mid_run_is_recorded_and_the_run_completes(tmp_path):
     if not CH3.is_file():
         pytest.skip("configs/thesis/ch3_uniform_random.yaml not there yet")
     out = tmp_path / "run"
-    proc, pids = start_run(out, "timing.stop_time=30")
+    proc, pids = start_run(out, "timing.stop_time=30", "timing.tolerance=0")   # run to stop_time
     os.kill(pids[3], 9)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
