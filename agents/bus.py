@@ -12,7 +12,7 @@ from pathlib import Path
 
 import zenoh
 
-from orchestrator.errors import HetcovError
+from hetcov.errors import HetcovError
 
 DEFAULT_KEY_PREFIX = "hetcov"
 

@@ -19,7 +19,7 @@ import numpy as np
 from fmpy import extract
 from fmpy.fmi1 import FMICallException
 
-from agents.mapping import INPUTS, OUTPUTS, MappingError, read_description, resolve
+from hetcov.agents.mapping import INPUTS, OUTPUTS, MappingError, read_description, resolve
 
 _unzipped: dict = {}
 _private: list = []

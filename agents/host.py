@@ -17,9 +17,9 @@ from pathlib import Path
 
 import zenoh
 
-from agents import bus, protocol as P
-from orchestrator.errors import HetcovError
-from orchestrator.transport.base import AgentSpec
+from hetcov.agents import bus, protocol as P
+from hetcov.errors import HetcovError
+from hetcov.transport.base import AgentSpec
 
 
 def spec_to_json(spec):
@@ -68,7 +68,7 @@ class AgentHost:
         self._token = session.liveliness().declare_token(key["agent"].format(id=self.id))
 
     def _open(self, t0):
-        from orchestrator.transport.inprocess import open_agent
+        from hetcov.transport.inprocess import open_agent
         return open_agent(self.spec, t0)
 
     def _on_message(self, sample):
@@ -234,7 +234,7 @@ def run_agent(spec, connect, run=None, key_prefix=bus.DEFAULT_KEY_PREFIX, config
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="agents.host")
+    parser = argparse.ArgumentParser(prog="hetcov.agents.host")
     parser.add_argument("--spec", required=True, help="AgentSpec as JSON")
     parser.add_argument("--connect", required=True, action="append")
     parser.add_argument("--run")

@@ -7,7 +7,7 @@ import re
 import zipfile
 from pathlib import Path
 
-from agents.mapping import (INPUTS, MappingError, _is_real, _settable_start, binary_name,
+from hetcov.agents.mapping import (INPUTS, MappingError, _is_real, _settable_start, binary_name,
                             read_description)
 
 _NULL = {"mass": "null: not sent", "heading": "null: held at heading0",
@@ -163,9 +163,9 @@ def main(args):
         else:
             print(describe(path), end="")
     except MappingError as exc:
-        from orchestrator.errors import HetcovError
+        from hetcov.errors import HetcovError
         raise HetcovError(exc.message if exc.field == str(path) else str(exc)) from None
     except zipfile.BadZipFile:
-        from orchestrator.errors import HetcovError
+        from hetcov.errors import HetcovError
         raise HetcovError(f"{path}: not an FMU (not a zip file)") from None
     return 0

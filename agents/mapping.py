@@ -30,7 +30,7 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from orchestrator.errors import HetcovError, ScenarioError
+from hetcov.errors import HetcovError, ScenarioError
 
 INPUTS = ("x_ref", "y_ref", "mass")
 OUTPUTS = ("x", "y", "heading", "vx", "vy")
@@ -401,7 +401,7 @@ def check_agent(spec, source=None, instantiate=True):
         binding = resolve(spec.mapping, md, spec.parameters)
         check_binary(path, binding)
         if instantiate:
-            from agents.fmu_agent import FmuAgent
+            from hetcov.agents.fmu_agent import FmuAgent
             agent = FmuAgent(path, f"check{spec.id}", spec.parameters, mapping=spec.mapping)
             try:
                 agent.initialize()

@@ -6,15 +6,15 @@ import tempfile
 import time
 from pathlib import Path
 
-from bench.common import row
+from hetcov.bench.common import row
 
 CONFIG = Path(__file__).resolve().parent.parent / "configs" / "thesis" / "ch3_uniform_random.yaml"
 NO_STOP = ["timing.comm_step=0.05", "timing.outer_period=0.05", "timing.tolerance=0"]
 
 
 def thesis_cosim(stop_time=60.0):
-    from orchestrator.cosim.master import run
-    from orchestrator.scenario import load_scenario
+    from hetcov.cosim.master import run
+    from hetcov.scenario import load_scenario
 
     scenario = load_scenario(CONFIG, NO_STOP + [f"timing.stop_time={stop_time}"])
     with tempfile.TemporaryDirectory() as out:
@@ -36,8 +36,8 @@ def thesis_cosim(stop_time=60.0):
 def scale(n, steps):
     import yaml
 
-    from orchestrator.cosim.master import run
-    from orchestrator.scenario import load_scenario
+    from hetcov.cosim.master import run
+    from hetcov.scenario import load_scenario
 
     third = n // 3
     groups = [("single_integrator", n - 2 * third), ("double_integrator", third),

@@ -10,7 +10,7 @@ import tempfile
 
 import numpy as np
 
-from bench.common import median_ms, row
+from hetcov.bench.common import median_ms, row
 
 KINDS = ("single_integrator", "double_integrator", "unicycle")
 COMM_STEP = 0.05
@@ -115,7 +115,7 @@ def _trajectory_difference(path, steps=200):
 
 
 def run(quick=False):
-    from orchestrator.fmu_build import fmu_path
+    from hetcov.fmus.build import fmu_path
 
     repeat, min_time = (3, 0.02) if quick else (7, 0.1)
     rows = []

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.common import row
+from hetcov.bench.common import row
 
 CONFIG = Path(__file__).resolve().parent.parent / "configs" / "thesis" / "ch3_uniform_random.yaml"
 FLOOR_MS = 3.0
@@ -17,13 +17,13 @@ FLOOR_MS = 3.0
 def agents(n=15):
     """The thesis scenario's agents when it loads, else n agents of mixed kinds on a line."""
     try:
-        from orchestrator.scenario import load_scenario
+        from hetcov.scenario import load_scenario
         specs = load_scenario(CONFIG).agents
         if len(specs) == n:
             return specs
     except Exception:
         pass
-    from orchestrator.transport.base import AgentSpec
+    from hetcov.transport.base import AgentSpec
     kinds = ("single_integrator", "double_integrator", "unicycle")
     return [AgentSpec(i, kinds[i % 3], i % 3, None, {"x0": 0.5 + 0.6 * i, "y0": 1.0 + 0.5 * (i % 4)})
             for i in range(n)]
@@ -54,8 +54,8 @@ def drive(transport, specs, steps, h=0.05):
 
 
 def run(quick=False):
-    from orchestrator.transport.inprocess import InProcessTransport
-    from orchestrator.transport.zenoh import ZenohTransport
+    from hetcov.transport.inprocess import InProcessTransport
+    from hetcov.transport.zenoh import ZenohTransport
 
     specs = agents()
     n, steps = len(specs), 100 if quick else 600
@@ -77,5 +77,5 @@ def run(quick=False):
 
 
 if __name__ == "__main__":
-    from bench.runner import table
+    from hetcov.bench.runner import table
     print(table(run(quick=True)))

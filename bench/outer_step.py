@@ -8,15 +8,15 @@ quadrature of the mixture (order 14 collapsed Gauss-Legendre on every fan triang
 import numpy as np
 from scipy.spatial import cKDTree
 
-from bench.common import median_ms, row
+from hetcov.bench.common import median_ms, row
 
 SIZES = (15, 32, 128, 512, 2000)
 GRID = 1024
 
 
 def scene(seed=11):
-    from orchestrator.density import GaussianMixture, Uniform
-    from orchestrator.geometry.region import Region
+    from hetcov.density import GaussianMixture, Uniform
+    from hetcov.geometry.region import Region
 
     region = Region.from_preset("square")
     rng = np.random.default_rng(seed)
@@ -28,7 +28,7 @@ def scene(seed=11):
 def reference_centroids(cells, kind, density):
     import shapely
 
-    from orchestrator.geometry import quadrature
+    from hetcov.geometry import quadrature
     if kind == "uniform":
         geoms = cells.geometries()
         c = shapely.get_coordinates(shapely.centroid(np.array(geoms, dtype=object)))
@@ -66,7 +66,7 @@ class Raster:
 
 
 def run(quick=False):
-    from orchestrator.control.outer import outer_step
+    from hetcov.control.outer import outer_step
 
     region, dens = scene()
     sizes = (15, 128, 2000) if quick else SIZES
@@ -92,5 +92,5 @@ def run(quick=False):
 
 
 if __name__ == "__main__":
-    from bench.runner import table
+    from hetcov.bench.runner import table
     print(table(run()))

@@ -3,7 +3,7 @@
 import importlib
 import platform
 
-SUITES = ["bench.outer_step", "bench.fmu_step", "bench.cosim", "bench.lockstep"]
+SUITES = ["hetcov.bench.outer_step", "hetcov.bench.fmu_step", "hetcov.bench.cosim", "hetcov.bench.lockstep"]
 
 
 def machine():

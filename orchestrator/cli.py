@@ -18,9 +18,9 @@ def build_parser():
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         try:
-            module = importlib.import_module(f"orchestrator.commands.{name}")
+            module = importlib.import_module(f"hetcov.commands.{name}")
         except ModuleNotFoundError as exc:
-            if exc.name == f"orchestrator.commands.{name}":
+            if exc.name == f"hetcov.commands.{name}":
                 continue
             raise
         module.register(sub)

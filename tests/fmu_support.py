@@ -7,7 +7,7 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2LastSuccessfulTime
 
-from orchestrator.fmu_build import fmu_path
+from hetcov.fmus.build import fmu_path
 
 OUTPUTS = ("x", "y", "heading", "vx", "vy")
 _TMP = tempfile.TemporaryDirectory(prefix="hetcov-test-fmus-")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.optimize import lsq_linear
 
-from orchestrator.control.estimator import AdaptiveEstimator, Weighting
+from hetcov.control.estimator import AdaptiveEstimator, Weighting
 
 CENTERS = np.array([[2.5, 2.5], [7.5, 2.5], [2.5, 7.5], [7.5, 7.5]])
 SIGMA = 2.0

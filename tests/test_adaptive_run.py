@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "orchestrator.cli", *args], cwd=ROOT,
+    return subprocess.run([sys.executable, "-m", "hetcov.cli", *args], cwd=ROOT,
                           capture_output=True, text=True, timeout=600)
 
 

@@ -1,11 +1,11 @@
 import numpy as np
 import pytest
 
-from orchestrator.density import (Basis, DensitySpecError, GaussianMixture, QuadratureDensity, Sum,
+from hetcov.density import (Basis, DensitySpecError, GaussianMixture, QuadratureDensity, Sum,
                                   Uniform, make_density)
-from orchestrator.geometry import quadrature
-from orchestrator.geometry.cells import voronoi_cells
-from orchestrator.geometry.region import Region
+from hetcov.geometry import quadrature
+from hetcov.geometry.cells import voronoi_cells
+from hetcov.geometry.region import Region
 
 SQ = Region.from_preset("square")
 NOTCH = Region.from_preset("notch")

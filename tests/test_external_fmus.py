@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents.fmu_agent import FmuAgent
-from orchestrator.transport.base import AgentSpec
-from orchestrator.transport.inprocess import InProcessTransport
+from hetcov.agents.fmu_agent import FmuAgent
+from hetcov.transport.base import AgentSpec
+from hetcov.transport.inprocess import InProcessTransport
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -93,7 +93,7 @@ def test_pythonfmu_single_integrator_mapped_matches_closed_form(fmus):
 
 
 def test_pythonfmu_single_integrator_matches_our_fmu(fmus):
-    fmu_build = pytest.importorskip("orchestrator.fmu_build")
+    from hetcov.fmus import build as fmu_build
     sp = setpoint_schedule(STEPS)
     ours = run_agent(FmuAgent(fmu_build.fmu_path("single_integrator"), "own", params()), sp, H)
     ext = run_agent(FmuAgent(fmus["ExtSingleIntegrator.fmu"], "ext", params(), mapping=SI_MAP), sp, H)
@@ -181,7 +181,7 @@ OWN_PARAMS = {"single_integrator": {"k": 6.0},
 def test_our_fmus_through_model_exchange_match_their_cosimulation(kind):
     """FMI 2.0 Model Exchange path: hetcov's RK4 over our FMU's ME interface reproduces the FMU's own
     RK4 inside doStep (same solver_step), for every kind, with a varying cell mass."""
-    fmu_build = pytest.importorskip("orchestrator.fmu_build")
+    from hetcov.fmus import build as fmu_build
     path = fmu_build.fmu_path(kind)
     p = dict(OWN_PARAMS[kind], x0=1.0, y0=8.0, heading0=0.3, solver_step=0.01)
     sp = setpoint_schedule(80)

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 import yaml
 
-from agents.fmu_agent import FmuAgent
-from agents.inspect import add_inspect_parser, describe, propose_mapping
-from agents.mapping import MappingError, check_agent, check_agents, parse_mapping, read_description
-from orchestrator.errors import HetcovError, ScenarioError
-from orchestrator.transport.base import AgentSpec
+from hetcov.agents.fmu_agent import FmuAgent
+from hetcov.agents.inspect import add_inspect_parser, describe, propose_mapping
+from hetcov.agents.mapping import MappingError, check_agent, check_agents, parse_mapping, read_description
+from hetcov.errors import HetcovError, ScenarioError
+from hetcov.transport.base import AgentSpec
 from tests.test_external_fmus import FMI3_MAP, ME_MAP, SI_MAP, fmus, params  # noqa: F401 (fixture)
 
 

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import yaml
 
-from agents.mapping import check_agents
-from orchestrator.transport.base import AgentSpec
-from orchestrator.transport.inprocess import InProcessTransport
+from hetcov.agents.mapping import check_agents
+from hetcov.transport.base import AgentSpec
+from hetcov.transport.inprocess import InProcessTransport
 from tests.test_external_fmus import _load_builder
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -61,9 +61,9 @@ def test_example_mappings_check_and_run(example_dir, name):
 
 @pytest.mark.parametrize("name", EXAMPLES)
 def test_example_scenario_runs_through_the_master(example_dir, name, tmp_path):
-    scenario_mod = pytest.importorskip("orchestrator.scenario")
-    pytest.importorskip("orchestrator.geometry")
-    from orchestrator.cosim.master import run
+    scenario_mod = pytest.importorskip("hetcov.scenario")
+    pytest.importorskip("hetcov.geometry")
+    from hetcov.cosim.master import run
     scenario = scenario_mod.load_scenario(example_dir / name, ["timing.stop_time=3"])
     check_agents(scenario.agents, source=scenario.source)
     summary = run(scenario, out_dir=tmp_path / "run")
@@ -82,7 +82,7 @@ def test_external_fmus_run_the_same_through_zenoh(example_dir, tmp_path):
     positions = {}
     for kind in ("inprocess", "zenoh"):
         out = tmp_path / kind
-        proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(path), "--quiet",
+        proc = subprocess.run([sys.executable, "-m", "hetcov.cli", "run", str(path), "--quiet",
                                "--out", str(out), "--transport", kind, "--set", "timing.stop_time=2"],
                               cwd=ROOT, capture_output=True, text=True, timeout=120)
         assert proc.returncode == 0, proc.stderr

@@ -16,8 +16,8 @@ from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
 from fmu_support import Slave, fmu
-from orchestrator import fmu_build
-from orchestrator.errors import HetcovError
+from hetcov.fmus import build as fmu_build
+from hetcov.errors import HetcovError
 
 KINDS = fmu_build.KINDS
 ROOT = Path(__file__).resolve().parent.parent
@@ -175,7 +175,7 @@ def test_unknown_kind_is_a_clear_error():
 @pytest.mark.slow
 def test_cli_fmus_build(tmp_path):
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "fmus", "build", "--out", str(out)],
+    proc = subprocess.run([sys.executable, "-m", "hetcov.cli", "fmus", "build", "--out", str(out)],
                           cwd=ROOT, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in out.iterdir()) == sorted(f"{k}.fmu" for k in KINDS)
@@ -230,7 +230,7 @@ def test_reset_gives_the_same_run_again():
 def test_cli_unwritable_output_is_a_one_line_error(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("")
-    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "fmus", "build", "--out", str(blocker / "x")],
+    proc = subprocess.run([sys.executable, "-m", "hetcov.cli", "fmus", "build", "--out", str(blocker / "x")],
                           cwd=ROOT, capture_output=True, text=True)
     assert proc.returncode == 2
     assert proc.stderr.startswith("hetcov: error: cannot create the FMU directory") and "Traceback" not in proc.stderr

@@ -4,9 +4,9 @@ clipping drives one into it from the same start."""
 import numpy as np
 import pytest
 
-from orchestrator.control.geodesic import GeodesicController, InnerModel
-from orchestrator.control.nonconvex import ExcursionMonitor, HeuristicController
-from orchestrator.geometry.region import Region
+from hetcov.control.geodesic import GeodesicController, InnerModel
+from hetcov.control.nonconvex import ExcursionMonitor, HeuristicController
+from hetcov.geometry.region import Region
 
 from _nonconvex_sim import simulate_single
 
@@ -15,7 +15,7 @@ HOLE = [(3.0, 3.0), (7.0, 3.0), (7.0, 7.0), (3.0, 7.0)]
 
 
 def _setup():
-    from orchestrator.density import make_density
+    from hetcov.density import make_density
     region = Region.from_vertices(SQUARE, holes=[HOLE])
     return region, make_density({"kind": "uniform", "normalise": True}, region)
 

@@ -3,16 +3,16 @@
 import numpy as np
 import pytest
 
-from orchestrator.control.geodesic import GeodesicField, geodesic_cost
-from orchestrator.control.outer import outer_step
-from orchestrator.geometry.region import Region
+from hetcov.control.geodesic import GeodesicField, geodesic_cost
+from hetcov.control.outer import outer_step
+from hetcov.geometry.region import Region
 
 SQUARE = [(0, 0), (10, 0), (10, 10), (0, 10)]
 HOLE = [(3.0, 3.0), (7.0, 3.0), (7.0, 7.0), (3.0, 7.0)]
 
 
 def _uniform(region):
-    from orchestrator.density import make_density
+    from hetcov.density import make_density
     return make_density({"kind": "uniform", "normalise": True}, region)
 
 

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from orchestrator.geometry.cells import voronoi_cells
-from orchestrator.geometry.region import Region
+from hetcov.geometry.cells import voronoi_cells
+from hetcov.geometry.region import Region
 
 HOLED = Region.from_vertices([[0, 0], [10, 0], [10, 10], [0, 10]], [[[4, 4], [6, 4], [6, 6], [4, 6]]])
 REGIONS = [Region.from_preset("square"), Region.from_preset("notch"), Region.from_preset("L-obstacle"), HOLED]
@@ -15,7 +15,7 @@ def areas(c):
 
 @pytest.fixture(params=["voronoi", "delaunay"])
 def qhull_path(request, monkeypatch):
-    import orchestrator.geometry.cells as cells_mod
+    import hetcov.geometry.cells as cells_mod
     monkeypatch.setattr(cells_mod, "VORONOI_MAX", 10 ** 9 if request.param == "voronoi" else 0)
     return request.param
 
@@ -150,7 +150,7 @@ def test_cluster_of_nearly_coincident_points():
 
 
 def test_fuzz_partition_and_mass():
-    from orchestrator.density import GaussianMixture, region_cells
+    from hetcov.density import GaussianMixture, region_cells
     rng = np.random.default_rng(123)
     ang = np.sort(rng.uniform(0, 2 * np.pi, 9))
     regions = REGIONS + [Region.from_vertices(np.c_[5 + 5 * np.cos(ang), 5 + 5 * np.sin(ang)])]

@@ -2,11 +2,11 @@ import numpy as np
 import pytest
 from scipy.special import ndtr
 
-from orchestrator.density import GaussianMixture, QuadratureDensity, Uniform, region_cells
-from orchestrator.geometry import quadrature
-from orchestrator.geometry.cells import voronoi_cells
-from orchestrator.geometry.moments import _tdiff, gaussian_component_moments, polygon_moments
-from orchestrator.geometry.region import Region
+from hetcov.density import GaussianMixture, QuadratureDensity, Uniform, region_cells
+from hetcov.geometry import quadrature
+from hetcov.geometry.cells import voronoi_cells
+from hetcov.geometry.moments import _tdiff, gaussian_component_moments, polygon_moments
+from hetcov.geometry.region import Region
 
 
 def rect(x0, y0, x1, y1):

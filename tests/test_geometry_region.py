@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import shapely
 
-from orchestrator.geometry.region import Region
+from hetcov.geometry.region import Region
 
 
 def test_presets_area_and_orientation():

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 import yaml
 
-from orchestrator.cosim.master import run
-from orchestrator.scenario import load_scenario
+from hetcov.cosim.master import run
+from hetcov.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -114,7 +114,7 @@ def test_ctrl_c_leaves_a_complete_run_directory(tmp_path):
     spec = mixed_team(stop_time=100000.0)
     path = write(tmp_path, spec)
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(path),
+    proc = subprocess.Popen([sys.executable, "-m", "hetcov.cli", "run", str(path),
                              "--out", str(out), "--quiet"], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 60
@@ -144,7 +144,7 @@ def test_a_diverging_agent_ends_the_run_as_a_fault_with_everything_written(tmp_p
     spec = {"agents": [{"kind": "single_integrator", "positions": [[1, 1], [8, 8]], "gains": {"k": 100}}],
             "timing": {"comm_step": 0.05, "solver_step": 0.05, "stop_time": 60, "tolerance": 0}}
     out = tmp_path / "run"
-    from orchestrator.cli import main
+    from hetcov.cli import main
     assert main(["run", str(write(tmp_path, spec)), "--out", str(out), "--quiet"]) == 1
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "fault" and "diverged" in summary["reason"]

@@ -5,10 +5,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.control.factory import make_controller
-from orchestrator.control.geodesic import GeodesicController
-from orchestrator.control.nonconvex import HeuristicController
-from orchestrator.scenario.load import load_scenario
+from hetcov.control.factory import make_controller
+from hetcov.control.geodesic import GeodesicController
+from hetcov.control.nonconvex import HeuristicController
+from hetcov.scenario.load import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 

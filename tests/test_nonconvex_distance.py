@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from orchestrator.control.nonconvex import region_edges, segment_distance
-from orchestrator.geometry.region import Region
+from hetcov.control.nonconvex import region_edges, segment_distance
+from hetcov.geometry.region import Region
 
 NOTCH_POINTS = [
     ((5.0, 2.5), 2.5),                                  # bottom and notch floor equally near

@@ -6,16 +6,16 @@ import math
 import numpy as np
 import pytest
 
-from orchestrator.control.nonconvex import HeuristicController, heuristic_weight
-from orchestrator.control.outer import outer_step
-from orchestrator.errors import HetcovError
-from orchestrator.geometry.region import Region
+from hetcov.control.nonconvex import HeuristicController, heuristic_weight
+from hetcov.control.outer import outer_step
+from hetcov.errors import HetcovError
+from hetcov.geometry.region import Region
 
 from _nonconvex_sim import simulate_single, unit_square_start
 
 
 def _notch():
-    from orchestrator.density import make_density
+    from hetcov.density import make_density
     region = Region.from_preset("notch")
     return region, make_density({"kind": "uniform", "normalise": True}, region)
 

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 import shapely
 
-from orchestrator.control.nonconvex import boundary_distance_moments
-from orchestrator.geometry.cells import voronoi_cells
-from orchestrator.geometry.region import Region
+from hetcov.control.nonconvex import boundary_distance_moments
+from hetcov.geometry.cells import voronoi_cells
+from hetcov.geometry.region import Region
 
 L_SHAPE = [(0, 0), (6, 0), (6, 2), (2, 2), (2, 6), (0, 6)]
 L_SPLIT = [[(0, 0), (6, 0), (6, 2), (0, 2)], [(0, 2), (2, 2), (2, 6), (0, 6)]]
@@ -15,7 +15,7 @@ L_POINTS = np.array([[1.0, 1.0], [4.5, 0.7], [0.8, 4.5], [1.9, 1.9]])
 
 
 def _densities(region):
-    from orchestrator.density import make_density
+    from hetcov.density import make_density
     uniform = make_density({"kind": "uniform", "normalise": False}, region)
     mixture = make_density({"kind": "gaussian_mixture", "normalise": False,
                             "components": [{"weight": 1.0, "mean": [1.5, 1.5], "sigma": 1.2},

@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from orchestrator.control.outer import outer_step
-from orchestrator.density import GaussianMixture, Uniform, make_density
-from orchestrator.geometry import quadrature
-from orchestrator.geometry.region import Region
+from hetcov.control.outer import outer_step
+from hetcov.density import GaussianMixture, Uniform, make_density
+from hetcov.geometry import quadrature
+from hetcov.geometry.region import Region
 
 SQ = Region.from_preset("square")
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.reproduce import thesis_grid as tg
+from hetcov.reproduce import thesis_grid as tg
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -66,10 +66,10 @@ def test_two_agents_closed_form():
 
 @pytest.mark.slow
 def test_grid_controller_through_master_matches_thesis_grid():
-    master = pytest.importorskip("orchestrator.cosim.master")
-    pytest.importorskip("orchestrator.geometry.region")
-    pytest.importorskip("orchestrator.density")
-    from orchestrator.scenario import load_scenario
+    master = pytest.importorskip("hetcov.cosim.master")
+    pytest.importorskip("hetcov.geometry.region")
+    pytest.importorskip("hetcov.density")
+    from hetcov.scenario import load_scenario
     for case in (tg.CASES[0], tg.CASES[3]):
         s = load_scenario(ROOT / "configs" / "thesis" / f"{case.scenario}.yaml",
                           ["control.integration=thesis-grid", "control.move=jump", "timing.stop_time=20",
@@ -82,7 +82,7 @@ def test_grid_controller_through_master_matches_thesis_grid():
 
 
 def test_reproduce_cli_json(tmp_path, capsys):
-    from orchestrator.cli import main
+    from hetcov.cli import main
     out = tmp_path / "r.json"
     assert main(["reproduce", "--no-exact", "--json", str(out)]) == 0
     stdout = capsys.readouterr().out
@@ -98,8 +98,8 @@ def test_reproduce_cli_json(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_exact_cosimulation_beats_thesis():
-    pytest.importorskip("orchestrator.fmu_build")
-    from orchestrator.commands.reproduce import exact_costs
+    pytest.importorskip("hetcov.fmus.build")
+    from hetcov.commands.reproduce import exact_costs
     for case in (tg.CASES[0], tg.CASES[2]):
         initial, final, summary = exact_costs(ROOT / "configs" / "thesis" / f"{case.scenario}.yaml")
         assert summary["status"] == "converged", summary["reason"]
@@ -107,8 +107,8 @@ def test_exact_cosimulation_beats_thesis():
 
 
 def test_grid_controller_region_nodes_and_lost_agents():
-    region_mod = pytest.importorskip("orchestrator.geometry.region")
-    density_mod = pytest.importorskip("orchestrator.density")
+    region_mod = pytest.importorskip("hetcov.geometry.region")
+    density_mod = pytest.importorskip("hetcov.density")
     region = region_mod.Region.from_preset("notch")
     density = density_mod.make_density({"kind": "uniform", "normalise": True}, region)
     ctl = tg.GridController(region, density, spacing=0.1)

@@ -10,9 +10,9 @@ import pytest
 import shapely
 import yaml
 
-from orchestrator.errors import ScenarioError
-from orchestrator.scenario import load_scenario
-from orchestrator.scenario.schema import GAIN_DEFAULTS
+from hetcov.errors import ScenarioError
+from hetcov.scenario import load_scenario
+from hetcov.scenario.schema import GAIN_DEFAULTS
 
 ROOT = Path(__file__).resolve().parents[1]
 THESIS = ROOT / "configs" / "thesis"
@@ -145,7 +145,7 @@ def test_thesis_configs():
 def test_cli_bad_scenario_one_line_exit_2(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("agents:\n  - kind: single_integrator\n    count: 3\n    positions: [[1, 1], [2, 2]]\n")
-    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(bad)], cwd=ROOT,
+    proc = subprocess.run([sys.executable, "-m", "hetcov.cli", "run", str(bad)], cwd=ROOT,
                           capture_output=True, text=True, timeout=60)
     if "invalid choice: 'run'" in proc.stderr:
         pytest.skip("the run command is not there yet")
@@ -156,7 +156,7 @@ def test_cli_bad_scenario_one_line_exit_2(tmp_path):
 
 
 def test_reference_page_is_current():
-    from orchestrator.scenario.schema import reference_page
+    from hetcov.scenario.schema import reference_page
     assert (ROOT / "docs" / "scenario.md").read_text() == reference_page(), \
         "regenerate: python -c 'from orchestrator.scenario.schema import reference_page as r; " \
         "open(\"docs/scenario.md\", \"w\").write(r())'"

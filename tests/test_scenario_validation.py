@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import yaml
 
-from orchestrator.errors import ScenarioError
-from orchestrator.scenario import load_scenario
+from hetcov.errors import ScenarioError
+from hetcov.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 

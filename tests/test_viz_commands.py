@@ -11,10 +11,10 @@ import scipy.io
 import yaml
 from PIL import Image
 
-from orchestrator.cli import main as cli
-from orchestrator.viz import animate, fields, load_run
-from orchestrator.viz.export import mat_variables
-from orchestrator.viz.plots import plot_run
+from hetcov.cli import main as cli
+from hetcov.viz import animate, fields, load_run
+from hetcov.viz.export import mat_variables
+from hetcov.viz.plots import plot_run
 from test_viz_fixture import make_run_dir
 
 FIG_SIZES = {"density": (11, 4.6), "positions": (11, 5.4), "cost_map": (11, 4.8), "cost_vs_time": (7, 4.4),
@@ -189,8 +189,8 @@ def test_bad_run_dir_is_one_line_exit_2(tmp_path, capsys, setup, message, comman
 
 def test_raster_cost_matches_closed_form():
     """One agent at the centre of [0,10]^2, uniform phi = 1/100: H = 1/2 * (2 * 10 * 250/3) / 100."""
-    from orchestrator.density import make_density
-    from orchestrator.geometry.region import Region
+    from hetcov.density import make_density
+    from hetcov.geometry.region import Region
 
     region = Region.from_preset("square")
     density = make_density({"kind": "uniform"}, region)
@@ -270,7 +270,7 @@ def test_outside_data_prefers_the_controllers_monitor(runs, tmp_path):
     distances recomputed from the sampled positions."""
     import json
 
-    from orchestrator.viz.plots import outside_data
+    from hetcov.viz.plots import outside_data
 
     run_dir = shutil.copytree(runs["nonconvex"], tmp_path / "mon")
     z = np.load(run_dir / "timeseries.npz")

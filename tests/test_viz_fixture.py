@@ -39,8 +39,8 @@ def _scenario(n, adaptive, nonconvex):
 
 
 def make_run_dir(path, n=8, steps=60, adaptive=False, nonconvex=False, write_npz=True, truncate_csv=False):
-    from orchestrator.scenario.load import region_and_density
-    from orchestrator.viz.fields import raster, outside_distance
+    from hetcov.scenario.load import region_and_density
+    from hetcov.viz.fields import raster, outside_distance
 
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)

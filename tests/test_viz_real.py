@@ -10,10 +10,10 @@ import scipy.io
 import yaml
 from PIL import Image
 
-pytest.importorskip("orchestrator.scenario")
-pytest.importorskip("orchestrator.geometry.cells")
+pytest.importorskip("hetcov.scenario")
+pytest.importorskip("hetcov.geometry.cells")
 
-from orchestrator.cli import main as cli  # noqa: E402
+from hetcov.cli import main as cli  # noqa: E402
 
 TEAM = [
     {"kind": "single_integrator", "positions": [[1.0, 1.0], [2.0, 8.5]]},
@@ -70,7 +70,7 @@ def test_real_run_animate_report_export_compare(real_runs, tmp_path):
 @pytest.mark.slow
 def test_real_run_raster_cost_agrees_with_exact_cost(real_runs):
     """The cost map's raster integral equals the run's exact H (the picture shows the right thing)."""
-    from orchestrator.viz import fields, load_run
+    from hetcov.viz import fields, load_run
 
     run = load_run(real_runs["square"])
     for k, j in ((0, 0), (-1, -1)):

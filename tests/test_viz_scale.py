@@ -8,8 +8,8 @@ import pytest
 import yaml
 from PIL import Image
 
-from orchestrator.viz.animate import animate_run
-from orchestrator.viz.plots import plot_run
+from hetcov.viz.animate import animate_run
+from hetcov.viz.plots import plot_run
 
 
 def big_run(path, n=200, K=1201):

@@ -11,17 +11,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents import bus
-from orchestrator.errors import HetcovError
-from orchestrator.transport.zenoh import ZenohTransport
+from hetcov.agents import bus
+from hetcov.errors import HetcovError
+from hetcov.transport.zenoh import ZenohTransport
 from zenoh_support import drive, make_specs, reference  # noqa: F401 (fixture)
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def start_router(*args):
-    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "router", *args],
-                            env=dict(os.environ, PYTHONPATH=str(ROOT)), stdin=subprocess.DEVNULL,
+    proc = subprocess.Popen([sys.executable, "-m", "hetcov.cli", "router", *args],
+                            stdin=subprocess.DEVNULL,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = proc.stdout.readline()
     if "listening" not in line:
@@ -81,8 +81,8 @@ def test_a_run_through_an_authenticating_router(auth_router, tmp_path, make_spec
 def test_bad_credentials_file_is_a_one_line_error(tmp_path):
     creds = tmp_path / "creds.txt"
     creds.write_text("alice\n")
-    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "router", "--listen", bus.free_endpoint(),
-                           "--auth", str(creds)], env=dict(os.environ, PYTHONPATH=str(ROOT)),
+    proc = subprocess.run([sys.executable, "-m", "hetcov.cli", "router", "--listen", bus.free_endpoint(),
+                           "--auth", str(creds)],
                           capture_output=True, text=True, timeout=30)
     assert proc.returncode == 2
     assert proc.stderr.strip().count("\n") == 0 and "user:password" in proc.stderr

@@ -11,18 +11,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.transport.inprocess import InProcessTransport
-from orchestrator.transport.zenoh import ZenohTransport
+from hetcov.transport.inprocess import InProcessTransport
+from hetcov.transport.zenoh import ZenohTransport
 from zenoh_support import drive, gone
 
-scenario_mod = pytest.importorskip("orchestrator.scenario")
+scenario_mod = pytest.importorskip("hetcov.scenario")
 ROOT = Path(__file__).resolve().parents[1]
 CH3 = ROOT / "configs" / "thesis" / "ch3_uniform_random.yaml"
-ENV = dict(os.environ, PYTHONPATH=str(ROOT))
+ENV = dict(os.environ)
 
 
 def hetcov(*args, timeout=180):
-    return subprocess.run([sys.executable, "-m", "orchestrator.cli", *args], env=ENV, capture_output=True,
+    return subprocess.run([sys.executable, "-m", "hetcov.cli", *args], env=ENV, capture_output=True,
                           text=True, timeout=timeout)
 
 
@@ -62,7 +62,7 @@ def test_hetcov_agent_processes_join_a_master_through_bus_json(tmp_path):
     deadline = time.monotonic() + 20
     while not (run_dir / "bus.json").exists() and time.monotonic() < deadline:
         time.sleep(0.02)
-    agents = [subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "agent", "--scenario", str(scenario),
+    agents = [subprocess.Popen([sys.executable, "-m", "hetcov.cli", "agent", "--scenario", str(scenario),
                                 "--id", str(spec.id), "--bus", str(run_dir / "bus.json")], env=ENV,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) for spec in specs]
     starter.join(30)
@@ -99,13 +99,13 @@ def agent_pids(run_id):
             argv = (entry / "cmdline").read_bytes().split(b"\0")
         except OSError:
             continue
-        if b"agents.host" in argv and run_id.encode() in argv and not gone(int(entry.name)):
+        if b"hetcov.agents.host" in argv and run_id.encode() in argv and not gone(int(entry.name)):
             pids[json.loads(argv[argv.index(b"--spec") + 1])["id"]] = int(entry.name)
     return pids
 
 
 def start_run(out, *sets):
-    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(CH3), "--transport", "zenoh",
+    proc = subprocess.Popen([sys.executable, "-m", "hetcov.cli", "run", str(CH3), "--transport", "zenoh",
                              "--out", str(out), "--quiet", *[a for s in sets for a in ("--set", s)]],
                             env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60

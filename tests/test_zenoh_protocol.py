@@ -4,7 +4,7 @@ import struct
 import numpy as np
 import pytest
 
-from agents import protocol as P
+from hetcov.agents import protocol as P
 
 RUN = 0x1234_5678_9ABC_DEF0
 SPECIAL = [0.1, -0.0, 5e-324, 1.7976931348623157e308, math.inf, -math.inf, 1 / 3]

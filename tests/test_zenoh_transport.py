@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 import zenoh
 
-from agents import bus, protocol as P
-from agents.host import spec_to_json
-from orchestrator.errors import RunFault
-from orchestrator.transport.zenoh import ZenohTransport
+from hetcov.agents import bus, protocol as P
+from hetcov.agents.host import spec_to_json
+from hetcov.errors import RunFault
+from hetcov.transport.zenoh import ZenohTransport
 from zenoh_support import drive, gone, make_specs, reference, setpoints_for  # noqa: F401 (fixture)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -127,8 +127,8 @@ def test_garbage_on_the_run_keys_is_counted_and_changes_nothing(make_specs, tmp_
 
 
 def _host(spec, endpoint, *extra):
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.Popen([sys.executable, "-m", "agents.host", "--spec", spec_to_json(spec),
+    env = dict(os.environ)
+    return subprocess.Popen([sys.executable, "-m", "hetcov.agents.host", "--spec", spec_to_json(spec),
                              "--connect", endpoint, "--wait", "20", *extra], env=env,
                             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
 
@@ -172,8 +172,8 @@ def test_external_agents_and_a_late_joiner(make_specs, tmp_path):
 MASTER = textwrap.dedent('''
     import sys, time, json
     import numpy as np
-    from orchestrator.transport.base import AgentSpec
-    from orchestrator.transport.zenoh import ZenohTransport
+    from hetcov.transport.base import AgentSpec
+    from hetcov.transport.zenoh import ZenohTransport
     specs = [AgentSpec(**s) for s in json.loads(sys.argv[1])]
     tr = ZenohTransport(run_dir=sys.argv[2])
     try:
@@ -196,7 +196,7 @@ MASTER = textwrap.dedent('''
 def test_agents_exit_when_the_master_dies_or_is_interrupted(make_specs, tmp_path, how):
     specs = [{"id": s.id, "kind": s.kind, "group": s.group, "fmu": None if s.fmu is None else str(s.fmu),
               "parameters": s.parameters} for s in make_specs(3)]
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    env = dict(os.environ)
     master = subprocess.Popen([sys.executable, "-c", MASTER, json.dumps(specs), str(tmp_path)],
                               env=env, stdout=subprocess.PIPE, text=True)
     try:

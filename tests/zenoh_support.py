@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.transport.base import AgentSpec
-from orchestrator.transport.inprocess import InProcessTransport
+from hetcov.transport.base import AgentSpec
+from hetcov.transport.inprocess import InProcessTransport
 
 ROOT = Path(__file__).resolve().parents[1]
 H = 0.05
@@ -45,7 +45,7 @@ class standin(Fmi2Slave):
 
 def _real_fmus():
     try:
-        from orchestrator.fmu_build import fmu_path
+        from hetcov.fmus.build import fmu_path
         for kind in ("single_integrator", "double_integrator", "unicycle"):
             fmu_path(kind)
         return True

@@ -3,7 +3,7 @@
 import json
 from pathlib import Path
 
-from orchestrator.errors import HetcovError
+from hetcov.errors import HetcovError
 
 
 def register(sub):
@@ -23,9 +23,9 @@ def register(sub):
 
 
 def main(args):
-    from agents import bus
-    from agents.host import run_agent
-    from orchestrator.scenario import load_scenario
+    from hetcov.agents import bus
+    from hetcov.agents.host import run_agent
+    from hetcov.scenario import load_scenario
 
     connect, run, prefix = args.connect, args.run, args.key_prefix
     if args.bus is not None:

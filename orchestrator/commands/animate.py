@@ -12,7 +12,7 @@ def register(sub):
 
 
 def main(args):
-    from orchestrator.viz.animate import animate_run
+    from hetcov.viz.animate import animate_run
 
     for path in animate_run(args.run_dir, args.out, fps=args.fps, frames=args.frames, mp4=not args.no_mp4):
         print(path)

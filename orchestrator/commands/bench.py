@@ -14,7 +14,7 @@ def register(sub):
 
 
 def main(args):
-    from bench.runner import machine, run_all, table
+    from hetcov.bench.runner import machine, run_all, table
 
     rows = run_all(quick=args.quick, only=args.only,
                    progress=lambda msg: print(msg, file=sys.stderr))

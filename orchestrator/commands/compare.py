@@ -9,7 +9,7 @@ def register(sub):
 
 
 def main(args):
-    from orchestrator.viz.compare import compare_runs
+    from hetcov.viz.compare import compare_runs
 
     text, paths = compare_runs(args.run_dirs, args.out)
     print(text)

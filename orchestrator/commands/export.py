@@ -10,7 +10,7 @@ def register(sub):
 
 
 def main(args):
-    from orchestrator.viz.export import export_run
+    from hetcov.viz.export import export_run
 
     for path in export_run(args.run_dir, args.format, args.out):
         print(path)

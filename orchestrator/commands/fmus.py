@@ -4,7 +4,7 @@ from pathlib import Path
 
 
 def _build(args):
-    from ..fmu_build import build_fmus
+    from ..fmus.build import build_fmus
 
     for kind, path in build_fmus(args.out).items():
         print(f"{kind:18s} {path}")
@@ -21,7 +21,7 @@ def register(subparsers):
     build.add_argument("--out", type=Path, default=Path("build/fmus"), metavar="DIR",
                        help="output directory (default: build/fmus)")
     build.set_defaults(func=_build)
-    from agents.inspect import add_inspect_parser
+    from hetcov.agents.inspect import add_inspect_parser
     add_inspect_parser(actions)
 
     def _help(args):

@@ -13,7 +13,7 @@ def register(sub):
 
 
 def main(args):
-    from orchestrator.viz.plots import plot_run
+    from hetcov.viz.plots import plot_run
 
     for path in plot_run(args.run_dir, args.out, args.format):
         print(path)

@@ -10,8 +10,8 @@ def register(sub):
 
 
 def main(args):
-    from orchestrator.viz.rundata import load_run
-    from orchestrator.viz.report import write_report
+    from hetcov.viz.rundata import load_run
+    from hetcov.viz.report import write_report
 
     run = load_run(args.run_dir)
     if not args.animation:
@@ -20,7 +20,7 @@ def main(args):
     import tempfile
     from pathlib import Path
 
-    from orchestrator.viz.animate import animate_run
+    from hetcov.viz.animate import animate_run
 
     with tempfile.TemporaryDirectory() as tmp:
         gif = animate_run(run, Path(tmp) / "animation.gif", fps=8, frames=60, mp4=False)[0]

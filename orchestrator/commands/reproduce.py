@@ -4,7 +4,9 @@ import json
 import sys
 from pathlib import Path
 
-CONFIGS = Path(__file__).resolve().parents[2] / "configs" / "thesis"
+from ..configs import CONFIGS_DIR
+
+CONFIGS = CONFIGS_DIR / "thesis"
 
 
 def register(sub):
@@ -18,7 +20,7 @@ def register(sub):
 
 
 def grid_rows():
-    from orchestrator.reproduce.thesis_grid import CASES, run_case
+    from hetcov.reproduce.thesis_grid import CASES, run_case
     rows = []
     for case in CASES:
         result = run_case(case)
@@ -31,8 +33,8 @@ def grid_rows():
 
 def exact_costs(scenario_path):
     """H_centroid before and after the exact co-simulation of one thesis scenario."""
-    from orchestrator.cosim.master import run
-    from orchestrator.scenario import load_scenario
+    from hetcov.cosim.master import run
+    from hetcov.scenario import load_scenario
     summary = run(load_scenario(scenario_path), out_dir=None, progress=False)
     return summary["cost_centroid_initial"], summary["cost_centroid_final"], summary
 
@@ -63,7 +65,7 @@ def format_table(rows):
 
 
 def main(args):
-    from orchestrator.errors import HetcovError
+    from hetcov.errors import HetcovError
     rows = grid_rows()
     if not args.no_exact:
         for row in rows:

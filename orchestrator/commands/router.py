@@ -5,7 +5,7 @@ import sys
 import threading
 from pathlib import Path
 
-from orchestrator.errors import HetcovError
+from hetcov.errors import HetcovError
 
 
 def register(sub):
@@ -33,7 +33,7 @@ def check_credentials(path):
 
 
 def main(args):
-    from agents import bus
+    from hetcov.agents import bus
 
     if args.auth is not None:
         check_credentials(args.auth)

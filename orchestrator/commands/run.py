@@ -19,15 +19,15 @@ def register(sub):
 
 
 def main(args):
-    from orchestrator.cosim.master import run
-    from orchestrator.scenario import load_scenario
+    from hetcov.cosim.master import run
+    from hetcov.scenario import load_scenario
 
     overrides = list(args.overrides)
     if args.transport:
         overrides.append(f"transport.kind={args.transport}")
     scenario = load_scenario(args.scenario, overrides)
     if scenario.control["move"] != "jump":
-        from agents.mapping import check_agents
+        from hetcov.agents.mapping import check_agents
         local = (scenario.transport or {}).get("kind", "inprocess") == "inprocess"
         check_agents(scenario.agents, scenario.source, instantiate=local)
     out = args.out or scenario.output_dir
@@ -35,7 +35,7 @@ def main(args):
     if not args.quiet:
         print_summary(summary, out)
     if args.plot and summary["status"] in ("completed", "converged", "interrupted"):
-        from orchestrator.viz.plots import plot_run
+        from hetcov.viz.plots import plot_run
         for path in plot_run(out):
             if not args.quiet:
                 print(f"  figure  {path}")

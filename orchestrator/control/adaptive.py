@@ -66,7 +66,7 @@ class AdaptiveController(OuterController):
 
     @classmethod
     def from_scenario(cls, scenario):
-        from orchestrator.errors import ScenarioError
+        from hetcov.errors import ScenarioError
 
         cfg = scenario.adaptive or {}
         density = scenario.density

@@ -10,10 +10,10 @@ import time
 
 import numpy as np
 
-from orchestrator.control.factory import make_controller
-from orchestrator.errors import HetcovError, RunFault
-from orchestrator.results.rundir import RunRecorder
-from orchestrator.transport.factory import make_transport
+from hetcov.control.factory import make_controller
+from hetcov.errors import HetcovError, RunFault
+from hetcov.results.rundir import RunRecorder
+from hetcov.transport.factory import make_transport
 
 
 def _steps(total, step):

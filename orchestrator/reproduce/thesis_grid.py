@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from orchestrator.control.base import OuterController, OuterDecision, scatter_alive
+from hetcov.control.base import OuterController, OuterDecision, scatter_alive
 
 RANDOM_X = (0.3, 9.2, 7.0, 1.9, 8.7, 4.2, 2.3, 1.6, 7.4, 0.7, 3.8, 9.4, 2.9, 4.4, 3.2)
 RANDOM_Y = (8.6, 8.9, 0.2, 0.6, 1.5, 7.2, 6.7, 3.5, 1.7, 7.9, 6.1, 0.2, 4.7, 8.7, 4.5)

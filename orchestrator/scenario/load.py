@@ -13,8 +13,8 @@ import numpy as np
 import shapely
 import yaml
 
-from orchestrator.errors import ScenarioError
-from orchestrator.transport.base import AgentSpec
+from hetcov.errors import ScenarioError
+from hetcov.transport.base import AgentSpec
 
 from . import schema
 from .placement import random_positions
@@ -350,7 +350,7 @@ def _check_inside(groups, polygon, err):
 
 # ---- build ---------------------------------------------------------------------------------------
 def build_region(spec, err):
-    from orchestrator.geometry.region import Region
+    from hetcov.geometry.region import Region
     try:
         if spec.get("preset") is not None or spec.get("exterior") is None:
             return Region.from_preset(spec.get("preset") or "square")
@@ -362,8 +362,8 @@ def build_region(spec, err):
 
 
 def build_density(spec, region, err):
-    from orchestrator.density import make_density
-    from orchestrator.density.factory import DensitySpecError
+    from hetcov.density import make_density
+    from hetcov.density.factory import DensitySpecError
     spec = {k: v for k, v in spec.items() if v is not None}        # null = not given
     if isinstance(spec.get("components"), list):
         spec["components"] = [{k: v for k, v in c.items() if v is not None} if isinstance(c, dict) else c

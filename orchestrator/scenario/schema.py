@@ -9,7 +9,7 @@ import difflib
 import math
 from dataclasses import dataclass
 
-from orchestrator.density.factory import KIND_KEYS
+from hetcov.density.factory import KIND_KEYS
 
 REQUIRED = object()
 

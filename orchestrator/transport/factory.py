@@ -1,6 +1,6 @@
 """Choose the transport a scenario asks for."""
 
-from orchestrator.errors import HetcovError
+from hetcov.errors import HetcovError
 
 
 def make_transport(scenario, run_dir=None):

@@ -3,8 +3,8 @@
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
-from agents.fmu_agent import FmuAgent
-from orchestrator.errors import RunFault
+from hetcov.agents.fmu_agent import FmuAgent
+from hetcov.errors import RunFault
 
 from .base import StepResult, Transport
 
@@ -12,7 +12,7 @@ from .base import StepResult, Transport
 def open_agent(spec, t0):
     """The FmuAgent for a spec: our own FMU of its kind, or the user's FMU through its mapping."""
     if spec.fmu is None:
-        from orchestrator.fmu_build import fmu_path
+        from hetcov.fmus.build import fmu_path
         return FmuAgent(fmu_path(spec.kind), f"agent{spec.id}", spec.parameters, t0)
     return FmuAgent(spec.fmu, f"agent{spec.id}", spec.parameters, t0, mapping=spec.mapping)
 

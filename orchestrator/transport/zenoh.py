@@ -36,12 +36,11 @@ from pathlib import Path
 import numpy as np
 import zenoh
 
-from agents import bus, protocol as P
-from orchestrator.errors import HetcovError, RunFault
+from hetcov.agents import bus, protocol as P
+from hetcov.errors import HetcovError, RunFault
 
 from .base import StepResult, Transport
 
-_REPO_ROOT = Path(__file__).resolve().parents[2]
 _POSE_PARAMS = ("x0", "y0", "heading0", "vx0", "vy0")
 _JOIN_ATTEMPTS = 3
 
@@ -141,9 +140,7 @@ class ZenohTransport(Transport):
                 "master_pid": os.getpid()}, indent=2) + "\n")
 
     def _spawn_agents(self):
-        from agents.host import spec_to_json
-        env = dict(os.environ)
-        env["PYTHONPATH"] = os.pathsep.join([str(_REPO_ROOT)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+        from hetcov.agents.host import spec_to_json
         log_dir = None
         if self.run_dir is not None:
             log_dir = self.run_dir / "logs"
@@ -151,11 +148,11 @@ class ZenohTransport(Transport):
         built = {}
         for spec in self.specs:
             if spec.fmu is None:               # build/look up our FMU once here, not in every agent
-                from orchestrator.fmu_build import fmu_path
+                from hetcov.fmus.build import fmu_path
                 if spec.kind not in built:
                     built[spec.kind] = fmu_path(spec.kind)
                 spec = dataclasses.replace(spec, fmu=built[spec.kind])
-            cmd = [sys.executable, "-m", "agents.host", "--spec", spec_to_json(spec),
+            cmd = [sys.executable, "-m", "hetcov.agents.host", "--spec", spec_to_json(spec),
                    *[a for e in self.endpoints for a in ("--connect", e)], "--run", f"{self.run_id:016x}",
                    "--key-prefix", self.key_prefix, "--wait", str(self.start_timeout)]
             if self.zenoh_config:
@@ -166,7 +163,7 @@ class ZenohTransport(Transport):
                 self._logs.append(log)
             # own session: a Ctrl-C in the terminal reaches only the master, which then ends the
             # agents with BYE instead of seeing them all vanish mid-step
-            self._procs[spec.id] = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL,
+            self._procs[spec.id] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL,
                                                     stdout=log or subprocess.DEVNULL, stderr=log,
                                                     start_new_session=True)
 

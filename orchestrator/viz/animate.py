@@ -15,7 +15,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from PIL import Image  # noqa: E402
 
-from orchestrator.errors import HetcovError  # noqa: E402
+from hetcov.errors import HetcovError  # noqa: E402
 
 from . import style  # noqa: E402
 from .rundata import RunData, load_run  # noqa: E402

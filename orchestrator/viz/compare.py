@@ -9,7 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from orchestrator.errors import HetcovError  # noqa: E402
+from hetcov.errors import HetcovError  # noqa: E402
 
 from . import style  # noqa: E402
 from .rundata import load_run  # noqa: E402

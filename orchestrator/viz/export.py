@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import scipy.io
 
-from orchestrator.errors import HetcovError
+from hetcov.errors import HetcovError
 
 from . import style
 from .rundata import RunData, load_run

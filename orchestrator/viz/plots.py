@@ -25,7 +25,7 @@ FORMATS = ("png", "pdf", "svg")
 def plot_run(run_dir, out_dir=None, fmt="png") -> list[Path]:
     """Write the figures to `out_dir` (default RUN/plots) as png (or pdf / svg for papers)."""
     if fmt not in FORMATS:
-        from orchestrator.errors import HetcovError
+        from hetcov.errors import HetcovError
 
         raise HetcovError(f"plot: unknown format {fmt!r} (expected one of {', '.join(FORMATS)})")
     run = run_dir if isinstance(run_dir, RunData) else load_run(run_dir)

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from orchestrator.errors import HetcovError
+from hetcov.errors import HetcovError
 
 
 AGENT_COLUMNS = ("t", "id", "kind", "x", "y", "heading", "vx", "vy", "x_ref", "y_ref", "mass")
@@ -66,7 +66,7 @@ class RunData:
     @cached_property
     def _scenario_obj(self):
         """The Scenario from orchestrator.scenario, or None where it cannot be rebuilt here."""
-        from orchestrator.scenario import load_scenario
+        from hetcov.scenario import load_scenario
         try:
             return load_scenario(self.path / "scenario.yaml")
         except (HetcovError, OSError, ValueError, KeyError, TypeError):
@@ -77,7 +77,7 @@ class RunData:
         sc = self._scenario_obj
         if sc is not None:
             return sc.region, sc.density
-        from orchestrator.scenario.load import region_and_density
+        from hetcov.scenario.load import region_and_density
         return region_and_density(self.scenario, self.path / "scenario.yaml")
 
     @property
@@ -100,7 +100,7 @@ class RunData:
         points = np.asarray(points, float)
         ok = np.isfinite(points).all(axis=1)
         index = np.flatnonzero(ok)
-        from orchestrator.geometry.cells import voronoi_cells
+        from hetcov.geometry.cells import voronoi_cells
         c = voronoi_cells(points[ok], self._region_obj)
         edges, owner = np.asarray(c.edges, float).reshape(-1, 4), np.asarray(c.owner, int)
         return edges, index[owner] if len(owner) else owner

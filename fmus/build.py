@@ -18,11 +18,11 @@ import uuid
 import zipfile
 from pathlib import Path
 
-from .errors import HetcovError
+from ..errors import HetcovError
 
 KINDS = ("single_integrator", "double_integrator", "unicycle")
 
-FMUS_DIR = Path(__file__).resolve().parent.parent / "fmus"
+FMUS_DIR = Path(__file__).resolve().parent
 COMMON = ("common/fmi2_wrapper.c", "common/fmi2_wrapper.h")
 DESCRIBE = "common/describe.c"
 CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra"]
@@ -62,7 +62,7 @@ def _inputs(kind: str) -> list[tuple[str, Path]]:
     files = [(rel, FMUS_DIR / rel) for rel in (*COMMON, DESCRIBE, f"{kind}/model.c")]
     include = fmi_include_dir()
     files += [(f"fmpy/{name}", include / name) for name in FMI_HEADERS]
-    files.append(("orchestrator/fmu_build.py", Path(__file__).resolve()))
+    files.append(("fmus/build.py", Path(__file__).resolve()))
     return files
 
 
