@@ -19,7 +19,9 @@ import numpy as np
 from fmpy import extract
 from fmpy.fmi1 import FMICallException
 
-from hetcov.agents.mapping import INPUTS, OUTPUTS, MappingError, read_description, resolve
+from hetcov.agents.mapping import MappingError, read_description, resolve
+from hetcov.contracts import INPUTS
+from hetcov.fmus.build import fmu_path
 
 _unzipped: dict = {}
 _private: list = []
@@ -380,3 +382,10 @@ class FmuAgent:
             tc = target
         if nx:
             self._deriv(end, self._xn.copy())    # outputs computed from the derivatives are current
+
+
+def open_agent(spec, t0=0.0):
+    """The FmuAgent of an AgentSpec: our own FMU of its kind, or the user's FMU through its mapping."""
+    if spec.fmu is None:
+        return FmuAgent(fmu_path(spec.kind), f"agent{spec.id}", spec.parameters, t0)
+    return FmuAgent(spec.fmu, f"agent{spec.id}", spec.parameters, t0, mapping=spec.mapping)

@@ -18,21 +18,17 @@ from pathlib import Path
 import zenoh
 
 from hetcov.agents import bus, protocol as P
+from hetcov.agents.fmu_agent import open_agent
+from hetcov.contracts import AgentSpec
 from hetcov.errors import HetcovError
-from hetcov.transport.base import AgentSpec
 
 
 def spec_to_json(spec):
-    return json.dumps({"id": spec.id, "kind": spec.kind, "group": spec.group,
-                       "fmu": None if spec.fmu is None else str(spec.fmu),
-                       "parameters": spec.parameters, "mapping": spec.mapping})
+    return json.dumps(spec.to_dict())
 
 
 def spec_from_json(text):
-    d = json.loads(text)
-    return AgentSpec(int(d["id"]), d["kind"], int(d.get("group", 0)),
-                     None if d.get("fmu") is None else Path(d["fmu"]), dict(d.get("parameters", {})),
-                     d.get("mapping"))
+    return AgentSpec.from_dict(json.loads(text))
 
 
 class AgentHost:
@@ -68,7 +64,6 @@ class AgentHost:
         self._token = session.liveliness().declare_token(key["agent"].format(id=self.id))
 
     def _open(self, t0):
-        from hetcov.transport.inprocess import open_agent
         return open_agent(self.spec, t0)
 
     def _on_message(self, sample):

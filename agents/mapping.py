@@ -30,14 +30,11 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hetcov.contracts import GAINS as STRICT_GAINS      # a gain the group sets must land
+from hetcov.contracts import INITIAL, INPUTS, OUTPUTS, PARAMETERS as GAINS
 from hetcov.errors import HetcovError, ScenarioError
 
-INPUTS = ("x_ref", "y_ref", "mass")
-OUTPUTS = ("x", "y", "heading", "vx", "vy")
-GAINS = ("k", "k1", "k2", "k3", "gamma", "h", "omega_max", "v_max", "controller", "solver_step")
-INITIAL = ("x0", "y0", "heading0", "vx0", "vy0")
 REQUIRED = ("x_ref", "y_ref", "x", "y")
-STRICT_GAINS = ("k", "k1", "k2", "k3", "gamma", "h", "omega_max", "v_max")   # given -> must land
 SECTIONS = ("interface", "solver_step", "inputs", "outputs", "parameters", "initial", "set")
 INTERFACES = {"co-simulation": "cs", "cosimulation": "cs", "cs": "cs",
               "model-exchange": "me", "modelexchange": "me", "me": "me"}

@@ -23,7 +23,7 @@ def agents(n=15):
             return specs
     except Exception:
         pass
-    from hetcov.transport.base import AgentSpec
+    from hetcov.contracts import AgentSpec
     kinds = ("single_integrator", "double_integrator", "unicycle")
     return [AgentSpec(i, kinds[i % 3], i % 3, None, {"x0": 0.5 + 0.6 * i, "y0": 1.0 + 0.5 * (i % 4)})
             for i in range(n)]

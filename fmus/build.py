@@ -18,9 +18,8 @@ import uuid
 import zipfile
 from pathlib import Path
 
+from ..contracts import KINDS
 from ..errors import HetcovError
-
-KINDS = ("single_integrator", "double_integrator", "unicycle")
 
 FMUS_DIR = Path(__file__).resolve().parent
 COMMON = ("common/fmi2_wrapper.c", "common/fmi2_wrapper.h")

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from hetcov.agents.fmu_agent import FmuAgent
-from hetcov.transport.base import AgentSpec
+from hetcov.contracts import AgentSpec
 from hetcov.transport.inprocess import InProcessTransport
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from hetcov.agents.mapping import check_agents
-from hetcov.transport.base import AgentSpec
+from hetcov.contracts import AgentSpec
 from hetcov.transport.inprocess import InProcessTransport
 from tests.test_external_fmus import _load_builder
 

@@ -1,5 +1,6 @@
 """ZenohTransport against InProcessTransport with real agent processes on loopback."""
 
+import dataclasses
 import json
 import os
 import signal
@@ -172,7 +173,7 @@ def test_external_agents_and_a_late_joiner(make_specs, tmp_path):
 MASTER = textwrap.dedent('''
     import sys, time, json
     import numpy as np
-    from hetcov.transport.base import AgentSpec
+    from hetcov.contracts import AgentSpec
     from hetcov.transport.zenoh import ZenohTransport
     specs = [AgentSpec(**s) for s in json.loads(sys.argv[1])]
     tr = ZenohTransport(run_dir=sys.argv[2])
@@ -215,7 +216,7 @@ def test_agents_exit_when_the_master_dies_or_is_interrupted(make_specs, tmp_path
 
 def test_an_agent_that_cannot_start_is_a_clear_fault(make_specs, tmp_path):
     specs = make_specs(2)
-    specs[1].fmu = tmp_path / "missing.fmu"
+    specs[1] = dataclasses.replace(specs[1], fmu=tmp_path / "missing.fmu")
     tr = ZenohTransport(run_dir=tmp_path)
     start = time.monotonic()
     with pytest.raises(RunFault, match="agent 1 process exited with code .* before joining: .*missing.fmu"):

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hetcov.transport.base import AgentSpec
+from hetcov.contracts import AgentSpec
 from hetcov.transport.inprocess import InProcessTransport
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -14,7 +14,7 @@ import shapely
 import yaml
 
 from hetcov.errors import ScenarioError
-from hetcov.transport.base import AgentSpec
+from hetcov.contracts import AgentSpec
 
 from . import schema
 from .placement import random_positions

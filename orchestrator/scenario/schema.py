@@ -13,16 +13,7 @@ from hetcov.density.factory import KIND_KEYS
 
 REQUIRED = object()
 
-# Thesis Table 3.1 and the FMU contract (SPEC section 3).
-GAIN_DEFAULTS = {"k": 6.0, "k1": 3.0, "k2": 2.0, "k3": 1.0, "gamma": 3.0, "h": 1.0,
-                 "omega_max": math.pi, "v_max": 0.0}
-KIND_GAINS = {
-    "single_integrator": ("k",),
-    "double_integrator": ("k1", "k2"),
-    "unicycle": ("k3", "gamma", "h", "omega_max", "v_max"),
-}
-KINDS = tuple(KIND_GAINS)
-CONTROLLERS = {"polar": 0, "projection": 1}
+from hetcov.contracts import CONTROLLERS, GAIN_DEFAULTS, KIND_GAINS, KINDS  # noqa: F401
 PRESETS = ("square", "notch", "L-obstacle")
 
 

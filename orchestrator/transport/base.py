@@ -1,19 +1,8 @@
-"""The transport interface the master steps, and the agent description it carries."""
+"""The transport interface the master steps."""
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
-
-
-@dataclass
-class AgentSpec:
-    id: int
-    kind: str
-    group: int
-    fmu: Path | None
-    parameters: dict
-    mapping: dict | None = None
 
 
 @dataclass

@@ -3,18 +3,10 @@
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
-from hetcov.agents.fmu_agent import FmuAgent
+from hetcov.agents.fmu_agent import open_agent
 from hetcov.errors import RunFault
 
 from .base import StepResult, Transport
-
-
-def open_agent(spec, t0):
-    """The FmuAgent for a spec: our own FMU of its kind, or the user's FMU through its mapping."""
-    if spec.fmu is None:
-        from hetcov.fmus.build import fmu_path
-        return FmuAgent(fmu_path(spec.kind), f"agent{spec.id}", spec.parameters, t0)
-    return FmuAgent(spec.fmu, f"agent{spec.id}", spec.parameters, t0, mapping=spec.mapping)
 
 
 class InProcessTransport(Transport):

@@ -41,7 +41,6 @@ from hetcov.errors import HetcovError, RunFault
 
 from .base import StepResult, Transport
 
-_POSE_PARAMS = ("x0", "y0", "heading0", "vx0", "vy0")
 _JOIN_ATTEMPTS = 3
 
 
@@ -75,7 +74,7 @@ class ZenohTransport(Transport):
         n = len(self.specs)
         self._index = {spec.id: i for i, spec in enumerate(self.specs)}
         self._ids = np.array([spec.id for spec in self.specs], dtype=np.uint32)
-        self._poses = np.array([[float(s.parameters.get(p, 0.0)) for p in _POSE_PARAMS] for s in self.specs],
+        self._poses = np.array([s.start_pose() for s in self.specs],
                                dtype=float).reshape(n, 5)
         self._alive = np.zeros(n, dtype=bool)
         self._present = np.zeros(n, dtype=bool)

@@ -1,0 +1,95 @@
+"""The contracts between hetcov's parts, in one place. This module imports nothing of hetcov's.
+
+- the agent kinds, their gains and the gains' defaults (thesis Table 3.1); the C models' start values
+  are checked against these by a test;
+- the FMU variable contract every agent model meets (our FMUs directly, a user's FMU through its
+  mapping): inputs, outputs (= the pose layout), parameters, initial state;
+- `AgentSpec`, the description of one agent that the scenario produces and every transport and agent
+  host consumes;
+- the run directory: its files, the CSV columns, the time-series arrays, run statuses and exit codes.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+# ---- agent kinds and gains -----------------------------------------------------------------------
+SINGLE_INTEGRATOR, DOUBLE_INTEGRATOR, UNICYCLE = "single_integrator", "double_integrator", "unicycle"
+KINDS = (SINGLE_INTEGRATOR, DOUBLE_INTEGRATOR, UNICYCLE)
+
+# Thesis Table 3.1. v_max = 0 means unlimited.
+GAIN_DEFAULTS = {"k": 6.0, "k1": 3.0, "k2": 2.0, "k3": 1.0, "gamma": 3.0, "h": 1.0,
+                 "omega_max": 3.141592653589793, "v_max": 0.0}
+KIND_GAINS = {
+    SINGLE_INTEGRATOR: ("k",),
+    DOUBLE_INTEGRATOR: ("k1", "k2"),
+    UNICYCLE: ("k3", "gamma", "h", "omega_max", "v_max"),
+}
+POSITIVE_GAINS = ("k", "k1", "gamma", "omega_max")     # the others may be 0
+CONTROLLERS = {"polar": 0, "projection": 1}             # the unicycle's `controller` parameter
+DEFAULT_CONTROLLER = "polar"
+
+# ---- the FMU variable contract -------------------------------------------------------------------
+INPUTS = ("x_ref", "y_ref", "mass")
+OUTPUTS = ("x", "y", "heading", "vx", "vy")             # also the pose layout: one row (n, 5)
+POSE = {name: i for i, name in enumerate(OUTPUTS)}
+INITIAL = ("x0", "y0", "heading0", "vx0", "vy0")        # one per pose column
+GAINS = tuple(GAIN_DEFAULTS)
+PARAMETERS = GAINS + ("controller", "solver_step")
+
+
+def kind_gains(kind):
+    """The default gains of an agent kind: {name: value}."""
+    return {name: GAIN_DEFAULTS[name] for name in KIND_GAINS[kind]}
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """One agent: its id (0..n-1 in scenario order), kind, group index in the scenario, FMU (None:
+    ours of its kind), FMU parameters by contract name (gains, controller, initial state,
+    solver_step), and the variable mapping of a user's FMU."""
+    id: int
+    kind: str
+    group: int
+    fmu: Path | None
+    parameters: dict
+    mapping: dict | None = None
+
+    def to_dict(self):
+        return {"id": self.id, "kind": self.kind, "group": self.group,
+                "fmu": None if self.fmu is None else str(self.fmu),
+                "parameters": dict(self.parameters), "mapping": self.mapping}
+
+    @classmethod
+    def from_dict(cls, d):
+        return cls(int(d["id"]), str(d["kind"]), int(d.get("group", 0)),
+                   None if d.get("fmu") is None else Path(d["fmu"]), dict(d.get("parameters") or {}),
+                   d.get("mapping"))
+
+    def start_pose(self):
+        """[x, y, heading, vx, vy] from the initial-state parameters."""
+        return [float(self.parameters.get(name, 0.0)) for name in INITIAL]
+
+
+# ---- the run directory ---------------------------------------------------------------------------
+SCENARIO_FILE = "scenario.yaml"            # the resolved scenario, every default filled in
+SUMMARY_FILE = "summary.json"
+EVENTS_FILE = "events.jsonl"
+AGENTS_CSV = "agents.csv"                  # every communication step, one row per agent
+OUTER_CSV = "outer.csv"                    # every outer step
+TIMESERIES_FILE = "timeseries.npz"         # all arrays, written at the end (also after faults)
+FINAL_ESTIMATES_FILE = "final_estimates.npz"
+EXCURSIONS_FILE = "excursions.npz"
+BUS_FILE = "bus.json"                      # zenoh runs, while the run is up
+LOGS_DIR = "logs"                          # zenoh runs: agent<id>.log
+PLOTS_DIR = "plots"
+RUN_MARKER = SUMMARY_FILE                  # a directory holding it or SCENARIO_FILE is a run
+
+AGENT_COLUMNS = ("t", "id", "kind", "x", "y", "heading", "vx", "vy", "x_ref", "y_ref", "mass")
+OUTER_COLUMNS = ("t", "H", "H_centroid")   # followed by the outer controller's scalar extras
+
+SERIES = ("t", "positions", "headings", "velocities", "setpoints", "masses")     # (K, ...) per step
+OUTER_SERIES = ("outer_t", "H", "H_centroid", "centroids")                      # (Ko, ...) per outer step
+RUN_ARRAYS = SERIES + OUTER_SERIES + ("ids", "kinds")
+
+EVENTS = ("start", "agent_joined", "agent_lost", "fault", "stop")
+STATUS_EXIT = {"completed": 0, "converged": 0, "interrupted": 130, "fault": 1}
