@@ -84,7 +84,8 @@ LOGS_DIR = "logs"                          # zenoh runs: agent<id>.log
 PLOTS_DIR = "plots"
 RUN_MARKER = SUMMARY_FILE                  # a directory holding it or SCENARIO_FILE is a run
 
-AGENT_COLUMNS = ("t", "id", "kind", "x", "y", "heading", "vx", "vy", "x_ref", "y_ref", "mass")
+AGENT_COLUMNS = ("t", "id", "kind", "x", "y", "heading", "vx", "vy", "x_ref", "y_ref", "mass",
+                 "alive")                  # alive: 1, or 0 from the step the agent was lost
 OUTER_COLUMNS = ("t", "H", "H_centroid")   # followed by the outer controller's scalar extras
 
 SERIES = ("t", "positions", "headings", "velocities", "setpoints", "masses")     # (K, ...) per step

@@ -155,7 +155,8 @@ def test_export_csv_round_trip(runs, tmp_path):
     table = np.loadtxt(out, delimiter=",", skiprows=1, usecols=cols)
     assert table.shape == (K * n, len(header) - 1)
     np.testing.assert_allclose(table[:, 2:4].reshape(K, n, 2), z["positions"], rtol=1e-9)
-    np.testing.assert_allclose(table[:, -1].reshape(K, n), z["outside_distance"], rtol=1e-9, atol=1e-12)
+    excursions = np.load(runs["nonconvex"] / "excursions.npz")
+    np.testing.assert_allclose(table[:, -1].reshape(K, n), excursions["outside_distance"], rtol=1e-9, atol=1e-12)
     outer = np.loadtxt(tmp_path / "traj_outer.csv", delimiter=",", skiprows=1)
     np.testing.assert_allclose(outer[:, 1], z["H"], rtol=1e-11)
 

@@ -1,12 +1,13 @@
-"""A small synthetic run directory in the DESIGN.md format, made with numpy alone (raster Lloyd
-dynamics), so the viz tests do not depend on the co-simulation. Tests on real runs are in
-test_viz_real.py."""
+"""A small synthetic run directory: raster Lloyd dynamics made with numpy alone, written by the
+real run-directory writer, so the viz tests do not depend on the co-simulation. Tests on real runs
+are in test_viz_real.py and test_rundir.py."""
 
-import json
 from pathlib import Path
 
 import numpy as np
-import yaml
+
+from hetcov.control.base import OuterDecision
+from hetcov.results.rundir import RunRecorder
 
 KINDS = ["single_integrator", "double_integrator", "unicycle"]
 CENTERS = [[x, y] for y in (1.667, 5.0, 8.333) for x in (1.667, 5.0, 8.333)]
@@ -45,7 +46,6 @@ def make_run_dir(path, n=8, steps=60, adaptive=False, nonconvex=False, write_npz
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)
     sc, p, kinds = _scenario(n, adaptive, nonconvex)
-    (path / "scenario.yaml").write_text(yaml.safe_dump(sc, sort_keys=False))
     region_obj, density = region_and_density(sc, path / "scenario.yaml")
     region = region_obj.polygon
     X, Y, inside, area = raster(region, 60)
@@ -68,9 +68,8 @@ def make_run_dir(path, n=8, steps=60, adaptive=False, nonconvex=False, write_npz
         p = p + h * v
     P, HD, V, S, M, C = map(np.asarray, (P, HD, V, S, M, C))
     ids = np.arange(n)
-    arrays = dict(t=t, positions=P, headings=HD, velocities=V, setpoints=S, masses=M, outer_t=t.copy(),
-                  H=np.asarray(Hs), H_centroid=np.asarray(Hc), centroids=C, ids=ids, kinds=kinds.astype("U"))
-    outer_cols = ["t", "H", "H_centroid"]
+    extras = [{} for _ in t]
+    artifacts = {}
     summary = {"name": sc["name"], "status": "completed", "reason": "stop_time",
                "cost_initial": float(Hs[0]), "cost_final": float(Hs[-1]), "cost_centroid_initial": float(Hc[0]),
                "cost_centroid_final": float(Hc[-1]), "converged": False, "sim_time": float(t[-1]),
@@ -84,32 +83,33 @@ def make_run_dir(path, n=8, steps=60, adaptive=False, nonconvex=False, write_npz
         frac = np.exp(-t / 2.0)[:, None, None]
         a_hat = a_true[None, None] * (1 - frac) + a0[None] * frac
         err = np.linalg.norm(a_hat - a_true, axis=2).mean(axis=1)
-        arrays.update(a_hat=a_hat, a_true=a_true, param_error=err)
-        outer_cols.append("param_error")
+        for k in range(len(t)):
+            extras[k] = {"param_error": err[k], "a_hat": a_hat[k]}
         summary.update(parameter_error_initial=float(err[0]), parameter_error_final=float(err[-1]))
-        np.savez(path / "final_estimates.npz", a_hat=a_hat[-1], centers=np.asarray(CENTERS), sigma=1.8)
+        artifacts["final_estimates.npz"] = {"a_hat": a_hat[-1], "a_true": a_true,
+                                            "centers": np.asarray(CENTERS), "sigma": np.asarray(1.8)}
     if nonconvex:
         d = outside_distance(P, region)
-        arrays["outside_distance"] = d
+        for k in range(len(t)):
+            extras[k] = {"time_outside": float((d[:k] > 0).sum() * h)}
+        artifacts["excursions.npz"] = {"t": t, "outside_distance": d}
         summary.update(time_outside=float((d[:-1] > 0).sum() * h), max_excursion=float(d.max()))
-    with open(path / "agents.csv", "w") as f:
-        f.write("t,id,kind,x,y,heading,vx,vy,x_ref,y_ref,mass\n")
-        for k in range(steps + 1):
-            for i in ids:
-                f.write(f"{t[k]:.6g},{i},{kinds[i]},{P[k,i,0]:.9g},{P[k,i,1]:.9g},{HD[k,i]:.9g},"
-                        f"{V[k,i,0]:.9g},{V[k,i,1]:.9g},{S[k,i,0]:.9g},{S[k,i,1]:.9g},{M[k,i]:.9g}\n")
-        if truncate_csv:
-            f.write(f"{t[-1] + h:.6g},0,{kinds[0]},1.0,2.")       # a row cut off mid-write
-    with open(path / "outer.csv", "w") as f:
-        f.write(",".join(outer_cols) + "\n")
-        for k in range(steps + 1):
-            f.write(",".join(f"{arrays[c][k]:.12g}" for c in outer_cols) + "\n")
-    with open(path / "events.jsonl", "w") as f:
-        f.write(json.dumps({"t": 0.0, "event": "start", "agents": n}) + "\n")
-        f.write(json.dumps({"t": float(t[-1]), "event": "stop", "reason": "stop_time"}) + "\n")
+    # the real writer, fed as the master feeds it
+    recorder = RunRecorder(path, sc, ids.tolist(), kinds.tolist())
+    recorder.event(0.0, "start", agents=n)
+    for k in range(steps + 1):
+        recorder.outer_sample(t[k], OuterDecision(setpoints=S[k], masses=M[k], centroids=C[k], H=Hs[k],
+                                                  H_centroid=Hc[k], extras=extras[k]))
+        poses = np.column_stack([P[k], HD[k], V[k]])
+        recorder.agents_sample(t[k], poses, S[k], M[k])
     if write_npz:
-        np.savez(path / "timeseries.npz", **arrays)
-        (path / "summary.json").write_text(json.dumps(summary, indent=2))
+        recorder.event(float(t[-1]), "stop", status="completed", reason="stop_time")
+        recorder.finish(summary, artifacts)
+    else:
+        recorder.flush()            # killed: the CSV files up to the last flush, nothing else
+    if truncate_csv:
+        with open(path / "agents.csv", "a") as f:
+            f.write(f"{t[-1] + h:.6g},0,{kinds[0]},1.0,2.")       # a row cut off mid-write
     return path
 
 

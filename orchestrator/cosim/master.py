@@ -108,10 +108,10 @@ def run(scenario, out_dir=None, progress=False, transport=None):
                 masses_in = decision.masses if control["mass_input"] == "cell" else np.ones(n)
                 if converged(decision, poses, alive, timing["tolerance"], timing["rest_tolerance"]):
                     status, reason = "converged", f"every agent within {timing['tolerance']} of its centroid and at rest"
-                    recorder.agents_sample(t, poses, decision.setpoints, masses_in)
+                    recorder.agents_sample(t, poses, decision.setpoints, masses_in, alive)
                     break
             tick = clock.add("bookkeeping_s", tick)
-            recorder.agents_sample(t, poses, decision.setpoints, masses_in)
+            recorder.agents_sample(t, poses, decision.setpoints, masses_in, alive)
             tick = clock.add("output_s", tick)
             if k == n_steps:
                 break
@@ -148,8 +148,8 @@ def run(scenario, out_dir=None, progress=False, transport=None):
         except Exception:
             pass
     last = decision
-    if decision is not None and len(recorder.series["t"].rows) < done + 1:
-        recorder.agents_sample(t, poses, decision.setpoints, masses_in)
+    if decision is not None and recorder.steps_recorded < done + 1:
+        recorder.agents_sample(t, poses, decision.setpoints, masses_in, alive)
     if status in ("interrupted", "fault") and first is not None:
         try:
             last = controller.step(t, poses, alive)
@@ -165,7 +165,7 @@ def run(scenario, out_dir=None, progress=False, transport=None):
         "cost_centroid_final": last.H_centroid if last else None,
         "sim_time": t,
         "steps": done,
-        "outer_steps": len(recorder.outer["H"].rows),
+        "outer_steps": recorder.outer_steps_recorded,
         "wall_time_s": time.perf_counter() - wall0,
         "timing_breakdown_s": clock.parts,
         "agents": [{"id": int(i), "kind": kind, "final_position": poses[j, :2].tolist(),

@@ -1,8 +1,10 @@
-"""The run directory: written as the run goes, complete up to any interruption.
+"""The run directory's writer: written as the run goes, complete up to any interruption.
 
-Layout (docs/DESIGN.md, "Run directory"): scenario.yaml, summary.json, events.jsonl, agents.csv
-(every communication step, long format), outer.csv (every outer step), timeseries.npz (all arrays,
-written at the end and after faults), extra artifacts of the outer controller.
+Files and columns are named in hetcov.contracts (the reader, results/reader.py, uses the same names):
+scenario.yaml, events.jsonl and the CSV files are written from the start, the CSV files appended at
+least once a second; timeseries.npz, the outer controller's artifacts and summary.json at the end,
+also after a fault or an interruption. A run killed outright keeps scenario.yaml, events.jsonl and
+the CSV files up to its last flush.
 """
 
 import io
@@ -14,7 +16,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-AGENT_COLUMNS = ("t", "id", "x", "y", "heading", "vx", "vy", "x_ref", "y_ref", "mass")
+from hetcov import contracts as C
+
 FLUSH_SECONDS = 1.0
 
 
@@ -37,14 +40,16 @@ def _jsonable(value):
     return value
 
 
-def _csv_rows(samples, ids):
-    """CSV text of buffered (t, poses, setpoints, masses) samples; floats in shortest round-trip form.
-    One repr of a list of tuples keeps the formatting in C (per-row Python costs 3x more)."""
+def _csv_rows(samples, ids, kinds):
+    """agents.csv rows (AGENT_COLUMNS) of buffered (t, poses, setpoints, masses, alive) samples;
+    floats in shortest round-trip form. One repr of a list of tuples keeps the formatting in C
+    (per-row Python costs 3x more); kinds are plain identifiers, so their quotes are dropped."""
     n = len(ids)
     t = np.repeat([s[0] for s in samples], n).tolist()
-    block = np.concatenate([np.column_stack([p, sp, m]) for _, p, sp, m in samples])
-    rows = list(zip(t, ids * len(samples), *block.T.tolist()))
-    return repr(rows)[2:-2].replace("), (", "\n").replace(", ", ",") + "\n"
+    block = np.concatenate([np.column_stack([p, sp, m]) for _, p, sp, m, _ in samples])
+    alive = np.concatenate([a for *_, a in samples]).astype(int).tolist()
+    rows = list(zip(t, ids * len(samples), kinds * len(samples), *block.T.tolist(), alive))
+    return repr(rows)[2:-2].replace("), (", "\n").replace(", ", ",").replace("'", "") + "\n"
 
 
 class _Series:
@@ -67,21 +72,19 @@ class RunRecorder:
         self.dir = Path(run_dir) if run_dir is not None else None
         self.ids = np.asarray(ids, dtype=int)
         self.kinds = np.asarray(kinds, dtype=str)
-        self.series = {name: _Series() for name in
-                       ("t", "positions", "headings", "velocities", "setpoints", "masses")}
-        self.outer = {"outer_t": _Series(), "H": _Series(), "H_centroid": _Series(),
-                      "centroids": _Series()}
+        self.series = {name: _Series() for name in C.SERIES + ("alive",)}
+        self.outer = {name: _Series() for name in C.OUTER_SERIES}
         self.outer_scalar_names = None
         self._agent_buffer = []
         self._outer_buffer = []
         self._last_flush = time.monotonic()
         if self.dir is not None:
             self.dir.mkdir(parents=True, exist_ok=True)
-            with open(self.dir / "scenario.yaml", "w") as f:
+            with open(self.dir / C.SCENARIO_FILE, "w") as f:
                 yaml.safe_dump(_jsonable(resolved_scenario), f, sort_keys=False)
-            self._events = open(self.dir / "events.jsonl", "w")
-            self._agents_csv = open(self.dir / "agents.csv", "w")
-            self._agents_csv.write(",".join(AGENT_COLUMNS) + "\n")
+            self._events = open(self.dir / C.EVENTS_FILE, "w")
+            self._agents_csv = open(self.dir / C.AGENTS_CSV, "w")
+            self._agents_csv.write(",".join(C.AGENT_COLUMNS) + "\n")
             self._outer_csv = None
 
     def event(self, t, name, **fields):
@@ -89,7 +92,9 @@ class RunRecorder:
             self._events.write(json.dumps(_jsonable({"t": t, "event": name, **fields})) + "\n")
             self._events.flush()
 
-    def agents_sample(self, t, poses, setpoints, masses):
+    def agents_sample(self, t, poses, setpoints, masses, alive=None):
+        """One communication step: poses (n, 5), setpoints (n, 2), masses (n,), alive (n,) bool."""
+        alive = np.ones(len(poses), bool) if alive is None else np.asarray(alive, bool)
         s = self.series
         s["t"].append(t)
         s["positions"].append(poses[:, :2])
@@ -97,9 +102,19 @@ class RunRecorder:
         s["velocities"].append(poses[:, 3:5])
         s["setpoints"].append(setpoints)
         s["masses"].append(masses)
+        s["alive"].append(alive)
         if self.dir is not None:
-            self._agent_buffer.append((t, poses.copy(), np.array(setpoints), np.array(masses)))
+            self._agent_buffer.append((t, poses.copy(), np.array(setpoints), np.array(masses),
+                                       alive.copy()))
             self._maybe_flush()
+
+    @property
+    def steps_recorded(self):
+        return len(self.series["t"].rows)
+
+    @property
+    def outer_steps_recorded(self):
+        return len(self.outer["H"].rows)
 
     def outer_sample(self, t, decision):
         o = self.outer
@@ -115,13 +130,18 @@ class RunRecorder:
         if self.dir is not None:
             if self.outer_scalar_names is None:
                 self.outer_scalar_names = list(scalars)
-                self._outer_csv = open(self.dir / "outer.csv", "w")
-                self._outer_csv.write(",".join(["t", "H", "H_centroid"] + self.outer_scalar_names)
+                self._outer_csv = open(self.dir / C.OUTER_CSV, "w")
+                self._outer_csv.write(",".join(list(C.OUTER_COLUMNS) + self.outer_scalar_names)
                                       + "\n")
             row = [t, decision.H, decision.H_centroid] + [scalars.get(k, math.nan)
                                                           for k in self.outer_scalar_names]
             self._outer_buffer.append(",".join(repr(float(v)) for v in row))
             self._maybe_flush()
+
+    def flush(self):
+        """Write what is buffered to the CSV files now."""
+        if self.dir is not None:
+            self._maybe_flush(force=True)
 
     def _maybe_flush(self, force=False):
         now = time.monotonic()
@@ -129,7 +149,7 @@ class RunRecorder:
             return
         self._last_flush = now
         if self._agent_buffer:
-            self._agents_csv.write(_csv_rows(self._agent_buffer, self.ids.tolist()))
+            self._agents_csv.write(_csv_rows(self._agent_buffer, self.ids.tolist(), self.kinds.tolist()))
             self._agents_csv.flush()
             self._agent_buffer.clear()
         if self._outer_buffer and self._outer_csv is not None:
@@ -148,10 +168,10 @@ class RunRecorder:
         if self.dir is None:
             return
         self._maybe_flush(force=True)
-        np.savez_compressed(self.dir / "timeseries.npz", **self.arrays())
+        np.savez_compressed(self.dir / C.TIMESERIES_FILE, **self.arrays())
         for name, content in (artifacts or {}).items():
             np.savez_compressed(self.dir / name, **content)
-        with open(self.dir / "summary.json", "w") as f:
+        with open(self.dir / C.SUMMARY_FILE, "w") as f:
             json.dump(_jsonable(summary), f, indent=2)
             f.write("\n")
         for handle in (self._agents_csv, self._outer_csv, self._events):

@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import scipy.io
 
+from hetcov.contracts import AGENT_COLUMNS
 from hetcov.errors import HetcovError
 
 from . import style
@@ -28,6 +29,7 @@ def mat_variables(run: RunData) -> dict:
     char and one flat `summary` struct (no nested objects MATLAB cannot read)."""
     v = {"name": run.name, "t": run.t, "positions": run.positions, "headings": run.headings,
          "velocities": run.velocities, "setpoints": run.setpoints, "masses": run.masses,
+         "alive": run.alive.astype(float),
          "ids": np.asarray(run.ids, float), "kinds": np.array(list(run.kinds), dtype=object),
          "outer_t": run.outer_t, "H": run.H, "H_centroid": run.H_centroid}
     if run.centroids is not None:
@@ -88,9 +90,10 @@ def _write_csv(run, out):
     cols = [np.repeat(run.t, n), np.tile(np.asarray(run.ids, float), K),
             run.positions[..., 0].ravel(), run.positions[..., 1].ravel(), run.headings.ravel(),
             run.velocities[..., 0].ravel(), run.velocities[..., 1].ravel(),
-            run.setpoints[..., 0].ravel(), run.setpoints[..., 1].ravel(), run.masses.ravel()]
-    header = ["t", "id", "kind", "x", "y", "heading", "vx", "vy", "x_ref", "y_ref", "mass"]
-    d = run.extras.get("outside_distance")
+            run.setpoints[..., 0].ravel(), run.setpoints[..., 1].ravel(), run.masses.ravel(),
+            run.alive.ravel().astype(float)]
+    header = list(AGENT_COLUMNS)
+    d = run.artifacts.get("excursions", {}).get("outside_distance")
     if d is not None and np.shape(d) == (K, n):
         cols.append(np.asarray(d, float).ravel())
         header.append("outside_distance")

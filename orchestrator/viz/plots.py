@@ -230,7 +230,7 @@ def fig_estimates(run, res=60):
     q = np.column_stack([X[inside], Y[inside]])
     F = features(q)
     fe = run.final_estimates or {}
-    a_true = run.extras.get("a_true", fe.get("a_true"))
+    a_true = fe.get("a_true")
     constant = float(np.asarray(fe.get("constant", 0.0)).ravel()[0])
     if a_true is not None:
         true_vals = F @ np.asarray(a_true, float).reshape(-1, F.shape[1])[-1] + constant
@@ -275,8 +275,6 @@ def outside_data(run):
     ex = run.artifacts.get("excursions", {})
     if "outside_distance" in ex and np.shape(ex["outside_distance"])[1:] == (run.n,) and len(ex["t"]) > 1:
         t, d = np.asarray(ex["t"], float), np.asarray(ex["outside_distance"], float)
-    elif np.shape(run.extras.get("outside_distance")) == run.positions.shape[:2]:
-        t, d = run.t, np.asarray(run.extras["outside_distance"], float)
     else:
         t, d = run.t, fields.outside_distance(run.positions, run.region)
     tout = run.summary.get("time_outside_per_agent")

@@ -1,22 +1,14 @@
-"""Read a run directory (docs/DESIGN.md, "Run directory") into one `RunData` object.
+"""A run directory as one `RunData` object for the figures: the arrays of results.reader, with
+region, density and cells rebuilt from scenario.yaml through the scenario and geometry modules."""
 
-The arrays come from timeseries.npz; an interrupted run without it falls back to agents.csv and
-outer.csv (incomplete trailing lines and time steps are dropped). Region, density and cells are
-rebuilt from scenario.yaml through the scenario and geometry modules."""
-
-import json
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from hetcov.errors import HetcovError
-
-
-AGENT_COLUMNS = ("t", "id", "kind", "x", "y", "heading", "vx", "vy", "x_ref", "y_ref", "mass")
-KIND_ORDER = ("single_integrator", "double_integrator", "unicycle")
+from hetcov.results.reader import read_run
 
 
 @dataclass
@@ -31,13 +23,14 @@ class RunData:
     velocities: np.ndarray             # (K, n, 2)
     setpoints: np.ndarray              # (K, n, 2)
     masses: np.ndarray                 # (K, n)
+    alive: np.ndarray                  # (K, n) bool: False from the step an agent was lost
     ids: np.ndarray                    # (n,)
     kinds: np.ndarray                  # (n,) str
     outer_t: np.ndarray                # (Ko,)
     H: np.ndarray                      # (Ko,)
     H_centroid: np.ndarray             # (Ko,)
     centroids: np.ndarray | None       # (Ko, n, 2) or None (csv fallback)
-    extras: dict = field(default_factory=dict)   # param_error, a_hat, a_true, outside_distance, ...
+    extras: dict = field(default_factory=dict)   # the outer controller's series: param_error, a_hat, ...
     final_estimates: dict | None = None
     artifacts: dict = field(default_factory=dict)  # other *.npz of the outer controller, e.g. excursions
     source: str = "npz"                # "npz" | "csv"
@@ -60,7 +53,7 @@ class RunData:
 
     @property
     def is_nonconvex(self):
-        return "outside_distance" in self.extras or "excursions" in self.artifacts or bool(self.scenario.get("nonconvex")) \
+        return "excursions" in self.artifacts or bool(self.scenario.get("nonconvex")) \
             or len(getattr(self.region, "interiors", [])) > 0 or not _is_convex(self.region)
 
     @cached_property
@@ -132,143 +125,4 @@ def _is_convex(polygon):
 
 
 def load_run(run_dir) -> RunData:
-    path = Path(run_dir)
-    if not path.is_dir():
-        raise HetcovError(f"{path}: not a run directory (no such directory)")
-    if not (path / "scenario.yaml").is_file():
-        raise HetcovError(f"{path}: not a hetcov run directory (no scenario.yaml)")
-    try:
-        scenario = yaml.safe_load((path / "scenario.yaml").read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise HetcovError(f"{path / 'scenario.yaml'}: not valid YAML ({str(exc).splitlines()[0]})") from None
-    if not isinstance(scenario, dict):
-        raise HetcovError(f"{path / 'scenario.yaml'}: expected a mapping")
-    summary = _read_json(path / "summary.json")
-    events = _read_events(path / "events.jsonl")
-    final_estimates = _read_npz(path / "final_estimates.npz")
-    artifacts = {p.stem: a for p in sorted(path.glob("*.npz"))
-                 if p.name not in ("timeseries.npz", "final_estimates.npz") and (a := _read_npz(p)) is not None}
-    arrays = _read_npz(path / "timeseries.npz")
-    if arrays is not None and "positions" in arrays:
-        data = _from_npz(arrays)
-        source = "npz"
-    elif (path / "agents.csv").is_file():
-        data = _from_csv(path / "agents.csv", path / "outer.csv")
-        source = "csv"
-    else:
-        raise HetcovError(f"{path}: run directory has no trajectories (neither timeseries.npz nor agents.csv)")
-    if len(data["t"]) == 0:
-        raise HetcovError(f"{path}: run directory holds no time steps yet")
-    return RunData(path=path, summary=summary, scenario=scenario, events=events,
-                   final_estimates=final_estimates, artifacts=artifacts, source=source, **data)
-
-
-def _read_json(p):
-    if not p.is_file():
-        return {}
-    try:
-        return json.loads(p.read_text())
-    except ValueError:
-        raise HetcovError(f"{p}: not valid JSON") from None
-
-
-def _read_events(p):
-    events = []
-    if p.is_file():
-        for line in p.read_text().splitlines():
-            try:
-                events.append(json.loads(line))
-            except ValueError:
-                continue      # a line cut off by an interruption
-    return events
-
-
-def _read_npz(p):
-    if not p.is_file():
-        return None
-    try:
-        with np.load(p, allow_pickle=False) as z:
-            return {k: z[k] for k in z.files}
-    except (OSError, ValueError, EOFError):
-        return None           # truncated by a fault: fall back to the CSV files
-
-
-_NPZ_MAIN = ("t", "positions", "headings", "velocities", "setpoints", "masses", "ids", "kinds",
-             "outer_t", "H", "H_centroid", "centroids")
-
-
-def _from_npz(z):
-    K, n = z["positions"].shape[:2]
-    d = {
-        "t": np.asarray(z["t"], float),
-        "positions": np.asarray(z["positions"], float),
-        "headings": np.asarray(z.get("headings", np.zeros((K, n))), float),
-        "velocities": np.asarray(z.get("velocities", np.zeros((K, n, 2))), float),
-        "setpoints": np.asarray(z.get("setpoints", np.full((K, n, 2), np.nan)), float),
-        "masses": np.asarray(z.get("masses", np.full((K, n), np.nan)), float),
-        "ids": np.asarray(z.get("ids", np.arange(n))),
-        "kinds": np.asarray(z.get("kinds", np.array(["single_integrator"] * n))).astype(str),
-        "outer_t": np.asarray(z.get("outer_t", np.zeros(0)), float),
-        "H": np.asarray(z.get("H", np.zeros(0)), float),
-        "H_centroid": np.asarray(z.get("H_centroid", np.zeros(0)), float),
-        "centroids": np.asarray(z["centroids"], float) if "centroids" in z else None,
-    }
-    d["extras"] = {k: v for k, v in z.items() if k not in _NPZ_MAIN}
-    return d
-
-
-def _read_table(p):
-    """A CSV written incrementally: header + rows; rows with the wrong field count are dropped."""
-    lines = p.read_text().splitlines() if p.is_file() else []
-    if not lines:
-        return [], []
-    header = lines[0].strip().split(",")
-    rows = [r.split(",") for r in lines[1:]]
-    return header, [r for r in rows if len(r) == len(header)]
-
-
-def _from_csv(agents_csv, outer_csv):
-    header, rows = _read_table(agents_csv)
-    missing = [c for c in AGENT_COLUMNS if c not in header]
-    if missing:
-        raise HetcovError(f"{agents_csv}: missing columns {', '.join(missing)}")
-    col = {c: header.index(c) for c in header}
-    numeric = [c for c in AGENT_COLUMNS if c != "kind"]
-    try:
-        table = np.array([[float(r[col[c]]) for c in numeric] for r in rows], float).reshape(-1, len(numeric))
-    except ValueError:
-        raise HetcovError(f"{agents_csv}: non-numeric values") from None
-    num = {c: table[:, i] for i, c in enumerate(numeric)}
-    ids = np.unique(num["id"].astype(int))
-    t_all, t_index = np.unique(num["t"], return_inverse=True)
-    counts = np.bincount(t_index, minlength=len(t_all))
-    complete = counts == len(ids)
-    keep_steps = np.flatnonzero(complete)           # drop a last step cut off mid-write
-    remap = np.full(len(t_all), -1)
-    remap[keep_steps] = np.arange(len(keep_steps))
-    k = remap[t_index]
-    sel = k >= 0
-    a = np.searchsorted(ids, num["id"].astype(int))
-    K, n = len(keep_steps), len(ids)
-
-    def grid(*cols):
-        out = np.full((K, n, len(cols)), np.nan)
-        out[k[sel], a[sel]] = np.column_stack([num[c][sel] for c in cols])
-        return out if len(cols) > 1 else out[..., 0]
-
-    kinds = np.array(["single_integrator"] * n, dtype=object)
-    kinds[a] = [r[col["kind"]] for r in rows]
-    d = {"t": t_all[keep_steps], "positions": grid("x", "y"), "headings": grid("heading"),
-         "velocities": grid("vx", "vy"), "setpoints": grid("x_ref", "y_ref"), "masses": grid("mass"),
-         "ids": ids, "kinds": kinds.astype(str), "centroids": None}
-    oh, orows = _read_table(outer_csv)
-    try:
-        otab = np.array([[float(v) for v in r] for r in orows], float).reshape(len(orows), len(oh))
-    except ValueError:
-        raise HetcovError(f"{outer_csv}: non-numeric values") from None
-    ocols = {c: otab[:, i] for i, c in enumerate(oh)}
-    d["outer_t"] = ocols.pop("t", np.zeros(0))
-    d["H"] = ocols.pop("H", np.full(len(d["outer_t"]), np.nan))
-    d["H_centroid"] = ocols.pop("H_centroid", np.full(len(d["outer_t"]), np.nan))
-    d["extras"] = ocols
-    return d
+    return RunData(**read_run(run_dir))

@@ -1,0 +1,159 @@
+"""The run directory's reader: every file the writer (results/rundir.py) makes, by the names in
+hetcov.contracts, into plain arrays.
+
+The arrays come from timeseries.npz; a run without it (killed, or interrupted before the end) falls
+back to agents.csv and outer.csv, dropping a trailing line or time step cut off mid-write."""
+
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from hetcov import contracts as C
+from hetcov.errors import HetcovError
+
+
+def read_run(run_dir) -> dict:
+    """The fields of a run directory (the keyword arguments of viz.rundata.RunData)."""
+    path = Path(run_dir)
+    if not path.is_dir():
+        raise HetcovError(f"{path}: not a run directory (no such directory)")
+    scenario_file = path / C.SCENARIO_FILE
+    if not scenario_file.is_file():
+        raise HetcovError(f"{path}: not a hetcov run directory (no {C.SCENARIO_FILE})")
+    try:
+        scenario = yaml.safe_load(scenario_file.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise HetcovError(f"{scenario_file}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(scenario, dict):
+        raise HetcovError(f"{scenario_file}: expected a mapping")
+    summary = _read_json(path / C.SUMMARY_FILE)
+    events = _read_events(path / C.EVENTS_FILE)
+    final_estimates = _read_npz(path / C.FINAL_ESTIMATES_FILE)
+    artifacts = {p.stem: a for p in sorted(path.glob("*.npz"))
+                 if p.name not in (C.TIMESERIES_FILE, C.FINAL_ESTIMATES_FILE)
+                 and (a := _read_npz(p)) is not None}
+    arrays = _read_npz(path / C.TIMESERIES_FILE)
+    if arrays is not None and "positions" in arrays:
+        data, source = _from_npz(arrays), "npz"
+    elif (path / C.AGENTS_CSV).is_file():
+        data, source = _from_csv(path / C.AGENTS_CSV, path / C.OUTER_CSV), "csv"
+    else:
+        raise HetcovError(f"{path}: run directory has no trajectories (neither {C.TIMESERIES_FILE} "
+                          f"nor {C.AGENTS_CSV})")
+    if len(data["t"]) == 0:
+        raise HetcovError(f"{path}: run directory holds no time steps yet")
+    return dict(path=path, summary=summary, scenario=scenario, events=events,
+                final_estimates=final_estimates, artifacts=artifacts, source=source, **data)
+
+
+def _read_json(p):
+    if not p.is_file():
+        return {}
+    try:
+        return json.loads(p.read_text())
+    except ValueError:
+        raise HetcovError(f"{p}: not valid JSON") from None
+
+
+def _read_events(p):
+    events = []
+    if p.is_file():
+        for line in p.read_text().splitlines():
+            try:
+                events.append(json.loads(line))
+            except ValueError:
+                continue      # a line cut off by an interruption
+    return events
+
+
+def _read_npz(p):
+    if not p.is_file():
+        return None
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+        return None           # truncated by a fault: fall back to the CSV files
+
+
+_MAIN = C.RUN_ARRAYS + ("alive",)
+
+
+def _from_npz(z):
+    K, n = z["positions"].shape[:2]
+    d = {
+        "t": np.asarray(z["t"], float),
+        "positions": np.asarray(z["positions"], float),
+        "headings": np.asarray(z.get("headings", np.zeros((K, n))), float),
+        "velocities": np.asarray(z.get("velocities", np.zeros((K, n, 2))), float),
+        "setpoints": np.asarray(z.get("setpoints", np.full((K, n, 2), np.nan)), float),
+        "masses": np.asarray(z.get("masses", np.full((K, n), np.nan)), float),
+        "alive": np.asarray(z.get("alive", np.ones((K, n))), bool),
+        "ids": np.asarray(z.get("ids", np.arange(n))),
+        "kinds": np.asarray(z.get("kinds", np.array([C.SINGLE_INTEGRATOR] * n))).astype(str),
+        "outer_t": np.asarray(z.get("outer_t", np.zeros(0)), float),
+        "H": np.asarray(z.get("H", np.zeros(0)), float),
+        "H_centroid": np.asarray(z.get("H_centroid", np.zeros(0)), float),
+        "centroids": np.asarray(z["centroids"], float) if "centroids" in z else None,
+    }
+    d["extras"] = {k: v for k, v in z.items() if k not in _MAIN}
+    return d
+
+
+def _read_table(p):
+    """A CSV written incrementally: header + rows; rows with the wrong field count are dropped."""
+    lines = p.read_text().splitlines() if p.is_file() else []
+    if not lines:
+        return [], []
+    header = lines[0].strip().split(",")
+    rows = [r.split(",") for r in lines[1:]]
+    return header, [r for r in rows if len(r) == len(header)]
+
+
+def _from_csv(agents_csv, outer_csv):
+    header, rows = _read_table(agents_csv)
+    missing = [c for c in C.AGENT_COLUMNS if c not in header and c != "alive"]   # runs of 0.1 lack alive
+    if missing:
+        raise HetcovError(f"{agents_csv}: missing columns {', '.join(missing)}")
+    col = {c: header.index(c) for c in header}
+    numeric = [c for c in C.AGENT_COLUMNS if c != "kind" and c in header]
+    try:
+        table = np.array([[float(r[col[c]]) for c in numeric] for r in rows], float).reshape(-1, len(numeric))
+    except ValueError:
+        raise HetcovError(f"{agents_csv}: non-numeric values") from None
+    num = {c: table[:, i] for i, c in enumerate(numeric)}
+    ids = np.unique(num["id"].astype(int))
+    t_all, t_index = np.unique(num["t"], return_inverse=True)
+    counts = np.bincount(t_index, minlength=len(t_all))
+    keep_steps = np.flatnonzero(counts == len(ids))       # drop a last step cut off mid-write
+    remap = np.full(len(t_all), -1)
+    remap[keep_steps] = np.arange(len(keep_steps))
+    k = remap[t_index]
+    sel = k >= 0
+    a = np.searchsorted(ids, num["id"].astype(int))
+    K, n = len(keep_steps), len(ids)
+
+    def grid(*cols):
+        out = np.full((K, n, len(cols)), np.nan)
+        out[k[sel], a[sel]] = np.column_stack([num[c][sel] for c in cols])
+        return out if len(cols) > 1 else out[..., 0]
+
+    kinds = np.array([C.SINGLE_INTEGRATOR] * n, dtype=object)
+    kinds[a] = [r[col["kind"]] for r in rows]
+    d = {"t": t_all[keep_steps], "positions": grid("x", "y"), "headings": grid("heading"),
+         "velocities": grid("vx", "vy"), "setpoints": grid("x_ref", "y_ref"), "masses": grid("mass"),
+         "alive": grid("alive") > 0.5 if "alive" in num else np.ones((K, n), bool), "ids": ids, "kinds": kinds.astype(str), "centroids": None}
+    oh, orows = _read_table(outer_csv)
+    try:
+        otab = np.array([[float(v) for v in r] for r in orows], float).reshape(len(orows), len(oh))
+    except ValueError:
+        raise HetcovError(f"{outer_csv}: non-numeric values") from None
+    ocols = {c: otab[:, i] for i, c in enumerate(oh)}
+    d["outer_t"] = ocols.pop("t", np.zeros(0))
+    d["H"] = ocols.pop("H", np.full(len(d["outer_t"]), np.nan))
+    d["H_centroid"] = ocols.pop("H_centroid", np.full(len(d["outer_t"]), np.nan))
+    d["extras"] = ocols
+    return d
