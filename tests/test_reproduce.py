@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hetcov.control import grid
 from hetcov.reproduce import thesis_grid as tg
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -22,7 +23,7 @@ def test_thesis_numbers(case):
 
 
 def test_conventions():
-    nodes = tg.grid_nodes()
+    nodes = grid.grid_nodes()
     assert nodes.shape == (10201, 2) and nodes.min() == 0 and np.isclose(nodes.max(), 10)
     u = tg.unit_square_start()
     assert u[0].tolist() == [0.1, 0.0] and np.allclose(u[3], [0.0, 0.1]) and np.allclose(u[14], [0.3, 0.3])
@@ -34,11 +35,11 @@ def test_conventions():
 
 def test_partition_against_naive_loop():
     rng = np.random.default_rng(3)
-    nodes = tg.grid_nodes((0, 0, 2, 1), 0.1)
+    nodes = grid.grid_nodes((0, 0, 2, 1), 0.1)
     masses = rng.uniform(0.5, 1.5, len(nodes))
     masses /= masses.sum()
     points = rng.uniform((0, 0), (2, 1), (4, 2))
-    part = tg.partition(points, nodes, masses)
+    part = grid.partition(points, nodes, masses)
     mass, first, H = np.zeros(4), np.zeros((4, 2)), 0.0
     owner = []
     for q, m in zip(nodes, masses):
@@ -57,9 +58,9 @@ def test_partition_against_naive_loop():
 
 def test_two_agents_closed_form():
     # uniform grid on [0,10]^2, agents symmetric about x = 5; ties at x = 5 go to agent 0
-    nodes = tg.grid_nodes()
+    nodes = grid.grid_nodes()
     masses = np.full(len(nodes), 1 / len(nodes))
-    part = tg.partition([[2.5, 5.0], [7.5, 5.0]], nodes, masses)
+    part = grid.partition([[2.5, 5.0], [7.5, 5.0]], nodes, masses)
     assert part.mass[0] == pytest.approx(51 / 101) and part.mass[1] == pytest.approx(50 / 101)
     assert part.centroid[0] == pytest.approx([2.5, 5.0]) and part.centroid[1] == pytest.approx([7.55, 5.0])
 
@@ -111,7 +112,7 @@ def test_grid_controller_region_nodes_and_lost_agents():
     density_mod = pytest.importorskip("hetcov.density")
     region = region_mod.Region.from_preset("notch")
     density = density_mod.make_density({"kind": "uniform", "normalise": True}, region)
-    ctl = tg.GridController(region, density, spacing=0.1)
+    ctl = grid.GridController(region, density, spacing=0.1)
     assert np.asarray(region.contains(ctl.nodes)).all()
     # the notch removes (3.33, 6.67) x (5, 10]: 33 columns x 50 rows of the 101 x 101 nodes
     assert len(ctl.nodes) == 10201 - 33 * 50 and ctl.masses.sum() == pytest.approx(1.0)
@@ -119,7 +120,7 @@ def test_grid_controller_region_nodes_and_lost_agents():
     poses[:, :2] = [[1, 1], [9, 9], [5, 2], [1, 9]]
     alive = np.array([True, True, False, True])
     d = ctl.step(0.0, poses, alive)
-    ref = tg.partition(poses[alive, :2], ctl.nodes, ctl.masses)
+    ref = grid.partition(poses[alive, :2], ctl.nodes, ctl.masses)
     assert np.allclose(d.centroids[alive], ref.centroid) and np.isnan(d.centroids[2]).all()
     assert d.masses[2] == 0 and d.masses.sum() == pytest.approx(1.0)
     assert np.allclose(d.setpoints[2], [5, 2]) and d.H == pytest.approx(ref.H)

@@ -8,7 +8,7 @@ def make_controller(scenario):
     adaptive = scenario.adaptive or {}
     nonconvex = scenario.nonconvex or {}
     if control.get("integration") == "thesis-grid":
-        from hetcov.reproduce.thesis_grid import GridController
+        from .grid import GridController
         return GridController.from_scenario(scenario)
     if adaptive.get("enabled", bool(adaptive)):
         from .adaptive import AdaptiveController

@@ -1,4 +1,4 @@
-"""The thesis' discrete grid Lloyd iteration (SPEC section 7), and the `thesis-grid` outer controller.
+"""The thesis' discrete grid Lloyd iteration: its cases, starts and densities, run as its script ran them.
 
 The thesis' reported costs come from its MATLAB script (`lloyd_wtd_heterogeneous.m` in the thesis
 repository, Appendix B.1), not from the agent dynamics. What it takes to reproduce them:
@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hetcov.control.base import OuterController, OuterDecision, scatter_alive
+from hetcov.control.grid import grid_nodes, partition
 
 RANDOM_X = (0.3, 9.2, 7.0, 1.9, 8.7, 4.2, 2.3, 1.6, 7.4, 0.7, 3.8, 9.4, 2.9, 4.4, 3.2)
 RANDOM_Y = (8.6, 8.9, 0.2, 0.6, 1.5, 7.2, 6.7, 3.5, 1.7, 7.9, 6.1, 0.2, 4.7, 8.7, 4.5)
@@ -63,15 +63,6 @@ CASES = (
 )
 
 
-def grid_nodes(bounds=(0.0, 0.0, 10.0, 10.0), spacing=0.1):
-    """Nodes of a grid anchored at (xmin, ymin), boundary included: (N, 2), x fastest."""
-    xmin, ymin, xmax, ymax = bounds
-    nx = int(np.floor((xmax - xmin) / spacing + 1e-9)) + 1
-    ny = int(np.floor((ymax - ymin) / spacing + 1e-9)) + 1
-    X, Y = np.meshgrid(xmin + spacing * np.arange(nx), ymin + spacing * np.arange(ny))
-    return np.column_stack([X.ravel(), Y.ravel()])
-
-
 def thesis_masses(kind, nodes):
     """The thesis script's density per node, normalised to sum 1."""
     if kind == "uniform":
@@ -92,38 +83,6 @@ def random_start():
 def unit_square_start(n=15):
     i = np.arange(1, n + 1)
     return np.column_stack([0.1 * (i % int(np.ceil(np.sqrt(n)))), 0.1 * np.floor(i / np.sqrt(n))])
-
-
-@dataclass
-class GridPartition:
-    labels: np.ndarray      # (N,) owner of every node
-    mass: np.ndarray        # (n,)
-    centroid: np.ndarray    # (n, 2); NaN for an empty cell
-    H: float                # 1/2 sum ||q - p_i||^2 M(q)
-    H_centroid: float       # 1/2 sum ||q - C_i||^2 M(q)
-
-
-def partition(points, nodes, masses):
-    """Nearest-agent labelling of the nodes and each cell's mass, centroid and the two costs."""
-    points = np.asarray(points, float)
-    n = len(points)
-    d2 = np.subtract.outer(nodes[:, 0], points[:, 0])
-    d2 *= d2
-    dy = np.subtract.outer(nodes[:, 1], points[:, 1])
-    dy *= dy
-    d2 += dy
-    labels = d2.argmin(axis=1)
-    mass = np.bincount(labels, masses, n)
-    first = np.column_stack([np.bincount(labels, masses * nodes[:, 0], n),
-                             np.bincount(labels, masses * nodes[:, 1], n)])
-    with np.errstate(invalid="ignore", divide="ignore"):
-        centroid = np.where(mass[:, None] > 0, first / mass[:, None], np.nan)
-    H = 0.5 * float(np.dot(np.take_along_axis(d2, labels[:, None], 1)[:, 0], masses))
-    # sum m |q - C|^2 = sum m |q - p|^2 - M |p - C|^2 per cell (parallel axis about the centroid)
-    c = np.where(np.isfinite(centroid), centroid, points)
-    shift = np.einsum("ij,ij->i", points - c, points - c)
-    H_centroid = H - 0.5 * float(np.dot(mass, shift))
-    return GridPartition(labels, mass, centroid, H, H_centroid)
 
 
 @dataclass
@@ -168,30 +127,3 @@ def _run_case(name):
 def run_case(case):
     """One thesis case by the script's conventions -> LloydResult."""
     return _run_case(case.name if isinstance(case, ThesisCase) else case)   # cached: pure and fixed
-
-
-class GridController(OuterController):
-    """`control.integration: thesis-grid`: cells, masses and centroids on a node grid over the
-    region (spacing `control.grid_spacing`, nodes inside the region, boundary included), with the
-    scenario's density sampled at the nodes and normalised to sum 1. With `control.move: jump` and
-    outer_period = comm_step every outer step is one thesis iteration."""
-
-    def __init__(self, region, density, spacing=0.1):
-        nodes = grid_nodes(region.bounds, spacing)
-        self.nodes = nodes[np.asarray(region.contains(nodes), bool)]
-        m = np.asarray(density(self.nodes), float)
-        if not np.all(np.isfinite(m)) or m.sum() <= 0:
-            raise ValueError("the density is not positive on the grid nodes")
-        self.masses = m / m.sum()
-
-    @classmethod
-    def from_scenario(cls, scenario):
-        return cls(scenario.region, scenario.density, float(scenario.control.get("grid_spacing", 0.1)))
-
-    def step(self, t, poses, alive):
-        alive = np.asarray(alive, bool)
-        part = partition(poses[alive, :2], self.nodes, self.masses)
-        centroids = scatter_alive(alive, part.centroid, np.nan)
-        setpoints = np.where(np.isfinite(centroids), centroids, poses[:, :2])
-        return OuterDecision(setpoints=setpoints, masses=scatter_alive(alive, part.mass, 0.0),
-                             centroids=centroids, H=part.H, H_centroid=part.H_centroid, cells=None)
