@@ -14,8 +14,6 @@ import zenoh
 
 from hetcov.errors import HetcovError
 
-DEFAULT_KEY_PREFIX = "hetcov"
-
 
 def free_endpoint(host="127.0.0.1"):
     """A tcp endpoint on a port the OS reports free right now."""
@@ -50,6 +48,13 @@ def make_config(mode="peer", listen=(), connect=(), config_file=None, auth_file=
             raise HetcovError(f"credentials file {path} not found")
         _insert(config, "transport/auth/usrpwd/dictionary_file", str(path.resolve()))
     return config
+
+
+def callback(function):
+    """A zenoh subscriber handler that runs `function` directly on zenoh's receiving thread. (zenoh's
+    default runs Python callbacks on a helper thread of its own, which is not a daemon thread: a
+    process whose session was not closed would then never exit.) Keep such functions short."""
+    return zenoh.handlers.Callback(function, indirect=False)
 
 
 def open_session(config, what="zenoh session"):

@@ -19,7 +19,7 @@ import zenoh
 
 from hetcov.agents import bus, protocol as P
 from hetcov.agents.fmu_agent import open_agent
-from hetcov.contracts import AgentSpec
+from hetcov.contracts import KEY_PREFIX, AgentSpec
 from hetcov.errors import HetcovError
 
 
@@ -195,7 +195,7 @@ def find_run(session, key_prefix, wait):
         sub.undeclare()
 
 
-def run_agent(spec, connect, run=None, key_prefix=bus.DEFAULT_KEY_PREFIX, config_file=None, wait=30.0):
+def run_agent(spec, connect, run, key_prefix, config_file=None, wait=30.0):
     """Host one agent until the run ends; returns the process exit code."""
     stop_signal = threading.Event()
 
@@ -233,7 +233,7 @@ def main(argv=None):
     parser.add_argument("--spec", required=True, help="AgentSpec as JSON")
     parser.add_argument("--connect", required=True, action="append")
     parser.add_argument("--run")
-    parser.add_argument("--key-prefix", default=bus.DEFAULT_KEY_PREFIX)
+    parser.add_argument("--key-prefix", default=KEY_PREFIX)
     parser.add_argument("--zenoh-config")
     parser.add_argument("--wait", type=float, default=30.0)
     args = parser.parse_args(argv)

@@ -55,6 +55,7 @@ def drive(transport, specs, steps, h=0.05):
 
 def run(quick=False):
     from hetcov.transport.inprocess import InProcessTransport
+    from hetcov.scenario.schema import Transport
     from hetcov.transport.zenoh import ZenohTransport
 
     specs = agents()
@@ -62,7 +63,7 @@ def run(quick=False):
     t_in, p_in = drive(InProcessTransport(), specs, steps)
     with tempfile.TemporaryDirectory() as run_dir:
         tick = time.perf_counter()
-        transport = ZenohTransport(run_dir=run_dir)
+        transport = ZenohTransport(Transport(), run_dir=run_dir)
         t_z, p_z = drive(transport, specs, steps)
         total_s = time.perf_counter() - tick
     error = float(np.abs(p_z - p_in).max())

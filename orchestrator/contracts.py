@@ -70,6 +70,9 @@ class AgentSpec:
         return [float(self.parameters.get(name, 0.0)) for name in INITIAL]
 
 
+# ---- the zenoh bus: a run's keys are <KEY_PREFIX>/<run id>/... (agents/protocol.py) ----------------
+KEY_PREFIX = "hetcov"
+
 # ---- the run directory ---------------------------------------------------------------------------
 SCENARIO_FILE = "scenario.yaml"            # the resolved scenario, every default filled in
 SUMMARY_FILE = "summary.json"

@@ -6,6 +6,7 @@ import pytest
 pytest.importorskip("hetcov.density")
 pytest.importorskip("hetcov.control.outer")
 
+from hetcov.scenario.schema import Density
 from hetcov.control.adaptive import AdaptiveController  # noqa: E402
 from hetcov.control.euclidean import EuclideanController  # noqa: E402
 from hetcov.density import make_density  # noqa: E402
@@ -29,7 +30,7 @@ def poses_of(P, V=None):
 @pytest.fixture(scope="module")
 def setup():
     region = Region.from_preset("square")
-    density = make_density(SPEC, region)
+    density = make_density(Density.parse(SPEC), region)
     unit = float(np.sum(SPEC["weights"]) / np.sum(density.a))
     return region, density, unit
 

@@ -1,8 +1,10 @@
 import numpy as np
 import pytest
 
-from hetcov.density import (Basis, DensitySpecError, GaussianMixture, QuadratureDensity, Sum,
-                                  Uniform, make_density)
+from hetcov.errors import ScenarioError
+from hetcov.scenario.load import region_and_density
+from hetcov.scenario.schema import Density
+from hetcov.density import Basis, GaussianMixture, QuadratureDensity, Sum, Uniform, make_density
 from hetcov.geometry import quadrature
 from hetcov.geometry.cells import voronoi_cells
 from hetcov.geometry.region import Region
@@ -22,7 +24,7 @@ CH4 = {"kind": "basis", "sigma": 1.8, "constant": 0.0,
 ])
 @pytest.mark.parametrize("region", [SQ, NOTCH], ids=["square", "notch"])
 def test_normalised_mass_sums_to_one(spec, region):
-    d = make_density(spec, region)
+    d = make_density(Density.parse(spec), region)
     rng = np.random.default_rng(0)
     cells = voronoi_cells(rng.uniform(0, 10, (20, 2)), region)
     m = d.moments(cells)
@@ -31,7 +33,7 @@ def test_normalised_mass_sums_to_one(spec, region):
 
 
 def test_values_match_moments_by_quadrature():
-    d = make_density(CH4, SQ)
+    d = make_density(Density.parse(CH4), SQ)
     cells = voronoi_cells(np.random.default_rng(1).uniform(0, 10, (8, 2)), SQ)
     q = quadrature.integrate(d, cells, order=20, refine=2)
     m = d.moments(cells)
@@ -81,20 +83,19 @@ def test_boundary_distance_quadrature_converges():
     ({"kind": "lognormal"}, "density.kind"),
     ({"kind": "uniform", "sigma": 1}, "density.sigma"),
     ({"kind": "gaussian_mixture"}, "density.components"),
-    ({"kind": "gaussian_mixture", "components": [{"mean": [1, 1], "sigma": -1}]}, "density.components[0].sigma"),
+    ({"kind": "gaussian_mixture", "components": [{"mean": [1, 1], "sigma": -1}]}, "density.components.0.sigma"),
     ({"kind": "gaussian_mixture", "components": [{"mean": [1, 1], "sigma": 1}, {"mean": [1], "sigma": 1}]},
-     "density.components[1].mean"),
+     "density.components.1.mean"),
     ({"kind": "gaussian_mixture", "components": [{"mean": [1, 1], "cov": [[1, 2], [2, 1]]}]},
-     "density.components[0].cov"),
-    ({"kind": "gaussian_mixture", "components": [{"mean": [1, 1]}]}, "density.components[0]"),
+     "density.components.0.cov"),
+    ({"kind": "gaussian_mixture", "components": [{"mean": [1, 1]}]}, "density.components.0"),
     ({"kind": "basis", "centers": [[1, 1]], "sigma": 0, "weights": [1]}, "density.sigma"),
     ({"kind": "basis", "centers": [[1, 1]], "sigma": 1, "weights": [1, 2]}, "density.weights"),
     ({"kind": "gaussian_mixture", "components": [{"mean": [1e3, 1e3], "sigma": 1}]}, "density"),
     ({"normalise": "yes"}, "density.normalise"),
 ])
 def test_bad_specs_name_the_field(spec, field):
-    with pytest.raises(DensitySpecError) as err:
-        make_density(spec, SQ)
+    with pytest.raises(ScenarioError) as err:
+        region_and_density({"density": spec}, "f.yaml")
     assert err.value.field == field
-    assert str(err.value).startswith(field + ":")
-    assert isinstance(err.value, ValueError)
+    assert str(err.value).startswith(f"f.yaml: {field}:")

@@ -4,6 +4,7 @@ clipping drives one into it from the same start."""
 import numpy as np
 import pytest
 
+from hetcov.scenario.schema import Density
 from hetcov.control.geodesic import GeodesicController, InnerModel
 from hetcov.control.nonconvex import ExcursionMonitor, HeuristicController
 from hetcov.geometry.region import Region
@@ -17,7 +18,7 @@ HOLE = [(3.0, 3.0), (7.0, 3.0), (7.0, 7.0), (3.0, 7.0)]
 def _setup():
     from hetcov.density import make_density
     region = Region.from_vertices(SQUARE, holes=[HOLE])
-    return region, make_density({"kind": "uniform", "normalise": True}, region)
+    return region, make_density(Density.parse({"kind": "uniform", "normalise": True}), region)
 
 
 @pytest.mark.parametrize("start", [[[1.0, 1.0]], [[0.5, 0.5], [1.5, 0.5], [0.5, 1.5]]])

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from hetcov.scenario.schema import Density
 from hetcov.control.geodesic import GeodesicField, geodesic_cost
 from hetcov.control.outer import outer_step
 from hetcov.geometry.region import Region
@@ -13,7 +14,7 @@ HOLE = [(3.0, 3.0), (7.0, 3.0), (7.0, 7.0), (3.0, 7.0)]
 
 def _uniform(region):
     from hetcov.density import make_density
-    return make_density({"kind": "uniform", "normalise": True}, region)
+    return make_density(Density.parse({"kind": "uniform", "normalise": True}), region)
 
 
 def test_notch_distances_hand_computed():

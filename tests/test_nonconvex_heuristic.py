@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from hetcov.scenario.schema import Density
 from hetcov.control.nonconvex import HeuristicController, heuristic_weight
 from hetcov.control.outer import outer_step
 from hetcov.errors import HetcovError
@@ -17,7 +18,7 @@ from _nonconvex_sim import simulate_single, unit_square_start
 def _notch():
     from hetcov.density import make_density
     region = Region.from_preset("notch")
-    return region, make_density({"kind": "uniform", "normalise": True}, region)
+    return region, make_density(Density.parse({"kind": "uniform", "normalise": True}), region)
 
 
 def test_weight_and_clock():

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 import shapely
 
+from hetcov.scenario.schema import Density
 from hetcov.control.nonconvex import boundary_distance_moments
 from hetcov.geometry.cells import voronoi_cells
 from hetcov.geometry.region import Region
@@ -16,11 +17,11 @@ L_POINTS = np.array([[1.0, 1.0], [4.5, 0.7], [0.8, 4.5], [1.9, 1.9]])
 
 def _densities(region):
     from hetcov.density import make_density
-    uniform = make_density({"kind": "uniform", "normalise": False}, region)
-    mixture = make_density({"kind": "gaussian_mixture", "normalise": False,
+    uniform = make_density(Density.parse({"kind": "uniform", "normalise": False}), region)
+    mixture = make_density(Density.parse({"kind": "gaussian_mixture", "normalise": False,
                             "components": [{"weight": 1.0, "mean": [1.5, 1.5], "sigma": 1.2},
                                            {"weight": 0.5, "mean": [4.0, 1.0],
-                                            "cov": [[0.8, 0.2], [0.2, 0.5]]}]}, region)
+                                            "cov": [[0.8, 0.2], [0.2, 0.5]]}]}), region)
     return uniform, mixture
 
 

@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from hetcov.scenario.schema import Density
 from hetcov.control.outer import outer_step
 from hetcov.density import GaussianMixture, Uniform, make_density
 from hetcov.geometry import quadrature
@@ -54,7 +55,7 @@ def test_empty_cell_keeps_position():
 @pytest.mark.parametrize("name", ["square", "notch"])
 def test_lloyd_decreases_H_centroid_monotonically(spec, name):
     region = Region.from_preset(name)
-    dens = make_density(spec, region)
+    dens = make_density(Density.parse(spec), region)
     rng = np.random.default_rng(7)
     p = rng.uniform(0, 10, (15, 2))
     p = p[region.contains(p)]

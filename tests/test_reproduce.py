@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hetcov.scenario.schema import Density
 from hetcov.control import grid
 from hetcov.reproduce import thesis_grid as tg
 
@@ -111,7 +112,7 @@ def test_grid_controller_region_nodes_and_lost_agents():
     region_mod = pytest.importorskip("hetcov.geometry.region")
     density_mod = pytest.importorskip("hetcov.density")
     region = region_mod.Region.from_preset("notch")
-    density = density_mod.make_density({"kind": "uniform", "normalise": True}, region)
+    density = density_mod.make_density(Density.parse({"kind": "uniform", "normalise": True}), region)
     ctl = grid.GridController(region, density, spacing=0.1)
     assert np.asarray(region.contains(ctl.nodes)).all()
     # the notch removes (3.33, 6.67) x (5, 10]: 33 columns x 50 rows of the 101 x 101 nodes

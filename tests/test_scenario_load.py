@@ -12,7 +12,7 @@ import yaml
 
 from hetcov.errors import ScenarioError
 from hetcov.scenario import load_scenario
-from hetcov.scenario.schema import GAIN_DEFAULTS
+from hetcov.contracts import GAIN_DEFAULTS
 
 ROOT = Path(__file__).resolve().parents[1]
 THESIS = ROOT / "configs" / "thesis"
@@ -34,7 +34,7 @@ def test_overrides_change_values_and_lists(tmp_path):
     path = THESIS / "ch3_uniform_random.yaml"
     s = load_scenario(path, ["timing.stop_time=7.5", "agents.1.gains.k1=4", "control.mass_input=cell",
                              "agents.0.positions.0=[5, 5]", "name=other"])
-    assert s.timing["stop_time"] == 7.5 and s.control["mass_input"] == "cell" and s.name == "other"
+    assert s.timing.stop_time == 7.5 and s.control.mass_input == "cell" and s.name == "other"
     assert s.agents[5].parameters["k1"] == 4.0 and s.agents[6].parameters["k1"] == 4.0
     assert s.initial_poses[0, :2].tolist() == [5.0, 5.0]
     assert s.output_dir == Path("runs/other")
@@ -158,5 +158,5 @@ def test_cli_bad_scenario_one_line_exit_2(tmp_path):
 def test_reference_page_is_current():
     from hetcov.scenario.schema import reference_page
     assert (ROOT / "docs" / "scenario.md").read_text() == reference_page(), \
-        "regenerate: python -c 'from orchestrator.scenario.schema import reference_page as r; " \
+        "regenerate: python -c 'from hetcov.scenario.schema import reference_page as r; " \
         "open(\"docs/scenario.md\", \"w\").write(r())'"

@@ -85,7 +85,7 @@ def test_non_positive_step(tmp_path, key, value):
 
 
 def test_tolerance_zero_runs_to_stop_time(tmp_path):
-    assert load_scenario(write(tmp_path, with_(timing={"tolerance": 0}))).timing["tolerance"] == 0
+    assert load_scenario(write(tmp_path, with_(timing={"tolerance": 0}))).timing.tolerance == 0
     exc = error(tmp_path, with_(timing={"tolerance": -1e-3}))
     assert exc.field == "timing.tolerance" and "non-negative" in exc.message
 
@@ -100,14 +100,13 @@ def test_outer_period_not_multiple(tmp_path):
 def test_outer_period_multiple_is_float_tolerant(tmp_path):
     # 0.15 / 0.05 = 2.9999999999999996 in binary floating point
     s = load_scenario(write(tmp_path, with_(timing={"comm_step": 0.05, "outer_period": 0.15})))
-    assert s.timing["outer_period"] == 0.15
+    assert s.timing.outer_period == 0.15
 
 
 def test_solver_step_not_dividing_warns(tmp_path, capsys):
     s = load_scenario(write(tmp_path, with_(timing={"comm_step": 0.05, "solver_step": 0.03})))
     assert len(s.warnings) == 1 and "timing.solver_step" in s.warnings[0]
-    err = capsys.readouterr().err
-    assert "warning" in err and "timing.solver_step" in err
+    assert capsys.readouterr().err == ""          # the library does not print; `hetcov run` does
     s = load_scenario(write(tmp_path, with_(timing={"comm_step": 0.05, "solver_step": 0.01})))
     assert s.warnings == ()
 
@@ -265,11 +264,11 @@ def test_adaptive_needs_basis_density(tmp_path):
 def test_feature_sections_defaults(tmp_path):
     dens = {"kind": "basis", "centers": [[5, 5]], "weights": [1], "sigma": 1.8}
     s = load_scenario(write(tmp_path, with_(density=dens, adaptive={}, nonconvex={"heuristic": True})))
-    assert s.adaptive == {"enabled": True, "gamma_a": 20.0, "Gamma": 0.01, "a_min": 0.1, "a_hat0": None,
+    assert s.adaptive.to_dict() == {"enabled": True, "gamma_a": 20.0, "Gamma": 0.01, "a_min": 0.1, "a_hat0": None,
                           "weighting": {"kind": "constant", "until": None, "rate": 1.0}, "zeta": 0.0,
                           "noise": {"std": 0.0, "seed": 0}}
-    assert s.nonconvex["heuristic"] == {"d": 2.0, "c": 0.5, "clock": "seconds"}
-    assert s.transport["kind"] == "inprocess" and s.transport["on_agent_loss"] == "continue"
+    assert s.nonconvex.heuristic.to_dict() == {"d": 2.0, "c": 0.5, "clock": "seconds"}
+    assert s.transport.kind == "inprocess" and s.transport.on_agent_loss == "continue"
     plain = load_scenario(write(tmp_path, BASE))
     assert plain.adaptive is None and plain.nonconvex is None
     exc = error(tmp_path, with_(nonconvex={"heuristic": {"clock": "minutes"}}))
@@ -288,6 +287,6 @@ def test_coincident_starts(tmp_path):
 def test_exponent_without_dot_is_a_number(tmp_path):
     text = yaml.safe_dump(BASE) + "timing: {tolerance: 1e-3, rest_tolerance: 2E-4}\n"
     s = load_scenario(write(tmp_path, text))
-    assert s.timing["tolerance"] == 1e-3 and s.timing["rest_tolerance"] == 2e-4
+    assert s.timing.tolerance == 1e-3 and s.timing.rest_tolerance == 2e-4
     s = load_scenario(write(tmp_path, BASE), ["timing.tolerance=5e-3"])
-    assert s.timing["tolerance"] == 5e-3
+    assert s.timing.tolerance == 5e-3

@@ -11,6 +11,7 @@ import scipy.io
 import yaml
 from PIL import Image
 
+from hetcov.scenario.schema import Density
 from hetcov.cli import main as cli
 from hetcov.viz import animate, fields, load_run
 from hetcov.viz.export import mat_variables
@@ -194,7 +195,7 @@ def test_raster_cost_matches_closed_form():
     from hetcov.geometry.region import Region
 
     region = Region.from_preset("square")
-    density = make_density({"kind": "uniform"}, region)
+    density = make_density(Density.parse({"kind": "uniform"}), region)
     *_, H = fields.cost_field(np.array([[5.0, 5.0]]), density, region.polygon, res=400)
     assert H == pytest.approx(25 / 3, rel=1e-4)
 

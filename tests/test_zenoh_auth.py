@@ -13,6 +13,7 @@ import pytest
 
 from hetcov.agents import bus
 from hetcov.errors import HetcovError
+from hetcov.scenario.schema import Transport
 from hetcov.transport.zenoh import ZenohTransport
 from zenoh_support import drive, make_specs, reference  # noqa: F401 (fixture)
 
@@ -66,7 +67,7 @@ def test_a_run_through_an_authenticating_router(auth_router, tmp_path, make_spec
     ref = reference(specs, 10)
     conf = tmp_path / "alice.json5"
     conf.write_text(json.dumps({"transport": {"auth": {"usrpwd": {"user": "alice", "password": "correct-horse"}}}}))
-    tr = ZenohTransport(run_dir=tmp_path / "run", config={"connect": auth_router, "config": str(conf)})
+    tr = ZenohTransport(Transport.parse({"connect": auth_router, "config": str(conf)}), run_dir=tmp_path / "run")
     try:
         got, _ = drive(tr, specs, 10)
     finally:
@@ -75,7 +76,7 @@ def test_a_run_through_an_authenticating_router(auth_router, tmp_path, make_spec
     bad = tmp_path / "mallory.json5"
     bad.write_text(json.dumps({"transport": {"auth": {"usrpwd": {"user": "alice", "password": "guess"}}}}))
     with pytest.raises(HetcovError, match="Unable to connect"):
-        ZenohTransport(config={"connect": auth_router, "config": str(bad)}).start(specs, 0.0)
+        ZenohTransport(Transport.parse({"connect": auth_router, "config": str(bad)})).start(specs, 0.0)
 
 
 def test_bad_credentials_file_is_a_one_line_error(tmp_path):

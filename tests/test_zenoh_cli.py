@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from hetcov.transport.inprocess import InProcessTransport
+from hetcov.scenario.schema import Transport
 from hetcov.transport.zenoh import ZenohTransport
 from zenoh_support import drive, gone
 
@@ -55,7 +56,7 @@ def test_hetcov_agent_processes_join_a_master_through_bus_json(tmp_path):
     with InProcessTransport() as tr:
         ref, _ = drive(tr, specs, 10)
     run_dir = tmp_path / "run"
-    tr = ZenohTransport(run_dir=run_dir, config={"spawn": False, "start_timeout": 30})
+    tr = ZenohTransport(Transport.parse({"spawn": False, "start_timeout": 30}), run_dir=run_dir)
     box = {}
     starter = threading.Thread(target=lambda: box.setdefault("poses", tr.start(specs, 0.0)))
     starter.start()

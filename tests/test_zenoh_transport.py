@@ -17,6 +17,7 @@ import zenoh
 from hetcov.agents import bus, protocol as P
 from hetcov.agents.host import spec_to_json
 from hetcov.errors import RunFault
+from hetcov.scenario.schema import Transport
 from hetcov.transport.zenoh import ZenohTransport
 from zenoh_support import drive, gone, make_specs, reference, setpoints_for  # noqa: F401 (fixture)
 
@@ -26,7 +27,7 @@ H = 0.05
 def test_same_trajectories_as_in_process_and_bus_json(make_specs, tmp_path):
     specs = make_specs(4)
     ref = reference(specs, 20)
-    tr = ZenohTransport(run_dir=tmp_path, config={"kind": "zenoh"})
+    tr = ZenohTransport(Transport.parse({"kind": "zenoh"}), run_dir=tmp_path)
     seen = {}
 
     def look(k, transport):
@@ -51,7 +52,7 @@ def test_same_trajectories_as_in_process_and_bus_json(make_specs, tmp_path):
 def test_killed_agent_is_detected_within_a_second_and_the_run_goes_on(make_specs, tmp_path):
     specs = make_specs(3)
     ref = reference(specs, 10)
-    tr = ZenohTransport(run_dir=tmp_path, config={"on_agent_loss": "continue"})
+    tr = ZenohTransport(Transport.parse({"on_agent_loss": "continue"}), run_dir=tmp_path)
     timing = {}
     try:
         poses = [tr.start(specs, 0.0)]
@@ -77,7 +78,7 @@ def test_killed_agent_is_detected_within_a_second_and_the_run_goes_on(make_specs
 
 def test_silent_agent_times_out_and_stop_policy_raises(make_specs, tmp_path):
     specs = make_specs(3)
-    tr = ZenohTransport(run_dir=tmp_path, config={"on_agent_loss": "stop", "timeout": 0.4})
+    tr = ZenohTransport(Transport.parse({"on_agent_loss": "stop", "timeout": 0.4}), run_dir=tmp_path)
     try:
         tr.start(specs, 0.0)
         sp, m = setpoints_for(0, 3)
@@ -97,7 +98,7 @@ def test_silent_agent_times_out_and_stop_policy_raises(make_specs, tmp_path):
 def test_garbage_on_the_run_keys_is_counted_and_changes_nothing(make_specs, tmp_path):
     specs = make_specs(3)
     ref = reference(specs, 8)
-    tr = ZenohTransport(run_dir=tmp_path)
+    tr = ZenohTransport(Transport(), run_dir=tmp_path)
     session = None
 
     def inject(k, transport):
@@ -138,7 +139,7 @@ def _host(spec, endpoint, *extra):
 def test_external_agents_and_a_late_joiner(make_specs, tmp_path):
     specs = make_specs(3)
     endpoint = bus.free_endpoint()
-    tr = ZenohTransport(run_dir=tmp_path, config={"spawn": False, "listen": endpoint, "start_timeout": 3})
+    tr = ZenohTransport(Transport.parse({"spawn": False, "listen": endpoint, "start_timeout": 3}), run_dir=tmp_path)
     import threading
     box = {}
     starter = threading.Thread(target=lambda: box.setdefault("poses", tr.start(specs, 0.0)))
@@ -167,16 +168,17 @@ def test_external_agents_and_a_late_joiner(make_specs, tmp_path):
     assert codes == [0] * len(procs), [p.stdout.read() for p in procs]
     assert alive_log[:3] == [False] * 3 and alive_log[-1]
     assert tr.stats["agents_joined"][0]["id"] == 2
-    assert tr.stats["dropped_messages"] == 0, (tr._dropped, tr._agent_dropped, tr._join_tries)
+    assert tr.stats["dropped_messages"] == 0, (tr._dropped, tr._agents)
 
 
 MASTER = textwrap.dedent('''
     import sys, time, json
     import numpy as np
     from hetcov.contracts import AgentSpec
+    from hetcov.scenario.schema import Transport
     from hetcov.transport.zenoh import ZenohTransport
     specs = [AgentSpec(**s) for s in json.loads(sys.argv[1])]
-    tr = ZenohTransport(run_dir=sys.argv[2])
+    tr = ZenohTransport(Transport(), run_dir=sys.argv[2])
     try:
         tr.start(specs, 0.0)
         print(json.dumps([p.pid for p in tr._procs.values()]), flush=True)
@@ -217,7 +219,7 @@ def test_agents_exit_when_the_master_dies_or_is_interrupted(make_specs, tmp_path
 def test_an_agent_that_cannot_start_is_a_clear_fault(make_specs, tmp_path):
     specs = make_specs(2)
     specs[1] = dataclasses.replace(specs[1], fmu=tmp_path / "missing.fmu")
-    tr = ZenohTransport(run_dir=tmp_path)
+    tr = ZenohTransport(Transport(), run_dir=tmp_path)
     start = time.monotonic()
     with pytest.raises(RunFault, match="agent 1 process exited with code .* before joining: .*missing.fmu"):
         tr.start(specs, 0.0)

@@ -14,7 +14,7 @@ def register(sub):
     p.add_argument("--bus", type=Path, metavar="BUS_JSON",
                    help="take endpoint, key prefix and run id from a running run's bus.json")
     p.add_argument("--run", metavar="RUN_ID", help="run id (16 hex digits) when several runs share the bus")
-    p.add_argument("--key-prefix", default=None, help="key prefix (default hetcov)")
+    p.add_argument("--key-prefix", default=None, help="key prefix (default: the scenario's transport.key_prefix)")
     p.add_argument("--zenoh-config", type=Path, metavar="FILE",
                    help="zenoh configuration file (JSON5): user/password, TLS, ...")
     p.add_argument("--wait", type=float, default=30.0, help="seconds to wait for the master (default 30)")
@@ -49,5 +49,5 @@ def main(args):
     specs = {spec.id: spec for spec in scenario.agents}
     if args.id not in specs:
         raise HetcovError(f"{args.scenario}: has no agent {args.id} (ids 0..{len(specs) - 1})")
-    return run_agent(specs[args.id], connect, run, prefix or bus.DEFAULT_KEY_PREFIX,
+    return run_agent(specs[args.id], connect, run, prefix or scenario.transport.key_prefix,
                      args.zenoh_config, args.wait)

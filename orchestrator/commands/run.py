@@ -3,7 +3,7 @@
 import sys
 from pathlib import Path
 
-EXIT = {"completed": 0, "converged": 0, "interrupted": 130, "fault": 1}
+from hetcov.contracts import STATUS_EXIT as EXIT
 
 
 def register(sub):
@@ -26,10 +26,11 @@ def main(args):
     if args.transport:
         overrides.append(f"transport.kind={args.transport}")
     scenario = load_scenario(args.scenario, overrides)
-    if scenario.control["move"] != "jump":
+    for warning in scenario.warnings:
+        print(f"hetcov: warning: {scenario.source}: {warning}", file=sys.stderr)
+    if scenario.control.move != "jump":
         from hetcov.agents.mapping import check_agents
-        local = (scenario.transport or {}).get("kind", "inprocess") == "inprocess"
-        check_agents(scenario.agents, scenario.source, instantiate=local)
+        check_agents(scenario.agents, scenario.source, instantiate=scenario.transport.kind == "inprocess")
     out = args.out or scenario.output_dir
     summary = run(scenario, out_dir=out, progress=not args.quiet and sys.stderr.isatty())
     if not args.quiet:

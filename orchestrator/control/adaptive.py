@@ -66,29 +66,17 @@ class AdaptiveController(OuterController):
 
     @classmethod
     def from_scenario(cls, scenario):
-        from hetcov.errors import ScenarioError
-
-        cfg = scenario.adaptive or {}
-        density = scenario.density
-        if not hasattr(density, "component_moments"):
-            raise ScenarioError(scenario.source, "adaptive", "needs density.kind: basis")
-        weights = np.asarray(scenario.resolved["density"].get("weights"), float)
+        """The scenario's `adaptive` section on its basis density (the loader checked both)."""
+        cfg, density = scenario.adaptive, scenario.density
+        weights = np.asarray(scenario.spec.density.weights, float)
         a = np.asarray(density.a, float)
         unit = float(weights.sum() / a.sum()) if a.sum() > 0 else 1.0
-        w = cfg.get("weighting") or {}
-        until = w.get("until")
-        weighting = Weighting(kind=w.get("kind", "constant"),
-                              until=float("inf") if until is None else float(until),
-                              rate=float(w.get("rate", 1.0)))
-        noise = cfg.get("noise") or {}
-        try:
-            return cls(scenario.region, density, len(scenario.agents),
-                       gamma_a=cfg.get("gamma_a", 20.0), Gamma=cfg.get("Gamma", 1e-2),
-                       a_min=cfg.get("a_min", 0.1), a_hat0=cfg.get("a_hat0"),
-                       zeta=cfg.get("zeta", 0.0), weighting=weighting,
-                       noise_std=noise.get("std", 0.0), seed=noise.get("seed", 0), unit=unit)
-        except ValueError as exc:
-            raise ScenarioError(scenario.source, "adaptive", str(exc)) from None
+        w = cfg.weighting
+        weighting = Weighting(kind=w.kind, until=float("inf") if w.until is None else float(w.until),
+                              rate=float(w.rate))
+        return cls(scenario.region, density, len(scenario.agents), gamma_a=cfg.gamma_a, Gamma=cfg.Gamma,
+                   a_min=cfg.a_min, a_hat0=cfg.a_hat0, zeta=cfg.zeta, weighting=weighting,
+                   noise_std=cfg.noise.std, seed=cfg.noise.seed, unit=unit)
 
     # -- the outer step ------------------------------------------------------------------------
     def step(self, t, poses, alive):

@@ -1,23 +1,21 @@
 """Build the outer controller a scenario asks for."""
 
+from .adaptive import AdaptiveController
 from .euclidean import EuclideanController
+from .geodesic import GeodesicController
+from .grid import GridController
+from .nonconvex import HeuristicController
 
 
 def make_controller(scenario):
-    control = scenario.control
-    adaptive = scenario.adaptive or {}
-    nonconvex = scenario.nonconvex or {}
-    if control.get("integration") == "thesis-grid":
-        from .grid import GridController
+    nonconvex = scenario.nonconvex
+    if scenario.control.integration == "thesis-grid":
         return GridController.from_scenario(scenario)
-    if adaptive.get("enabled", bool(adaptive)):
-        from .adaptive import AdaptiveController
+    if scenario.adaptive is not None:
         return AdaptiveController.from_scenario(scenario)
-    if nonconvex.get("partition") == "geodesic":
-        from .geodesic import GeodesicController
+    if nonconvex is not None and nonconvex.partition == "geodesic":
         return GeodesicController.from_scenario(scenario)
-    if scenario.nonconvex is not None or not scenario.region.is_convex:
+    if nonconvex is not None or not scenario.region.is_convex:
         # plain clipping when no heuristic is asked for (d = 0), always with the excursion metrics
-        from .nonconvex import HeuristicController
         return HeuristicController.from_scenario(scenario)
     return EuclideanController(scenario.region, scenario.density)

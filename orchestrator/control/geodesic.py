@@ -455,12 +455,10 @@ class GeodesicController(MonitoredController):
 
     @classmethod
     def from_scenario(cls, scenario):
-        nc = scenario.nonconvex or {}
         kinds = [KINDS.get(a.kind, 0) for a in scenario.agents]
         model = InnerModel(kinds, [dict(a.parameters or {}) for a in scenario.agents],
-                           mass_one=(scenario.control or {}).get("mass_input", "cell") == "one")
-        return cls(scenario.region, scenario.density, resolution=nc.get("resolution", 0.1),
-                   max_step=nc.get("max_step"), model=model)
+                           mass_one=scenario.control.mass_input == "one")
+        return cls(scenario.region, scenario.density, resolution=scenario.nonconvex.resolution, model=model)
 
     def step(self, t, poses, alive):
         poses, alive, idx, out = self._begin(t, poses, alive)

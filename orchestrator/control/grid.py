@@ -66,7 +66,7 @@ class GridController(OuterController):
 
     @classmethod
     def from_scenario(cls, scenario):
-        return cls(scenario.region, scenario.density, float(scenario.control.get("grid_spacing", 0.1)))
+        return cls(scenario.region, scenario.density, scenario.control.grid_spacing)
 
     def step(self, t, poses, alive):
         alive = np.asarray(alive, bool)

@@ -290,10 +290,10 @@ class HeuristicController(MonitoredController):
     @classmethod
     def from_scenario(cls, scenario):
         """`nonconvex.heuristic` null or false (or d = 0): plain clipping with the excursion metrics."""
-        nc = scenario.nonconvex or {}
-        heur = nc.get("heuristic") or {"d": 0.0}
-        return cls(scenario.region, scenario.density, d=heur.get("d", 2.0), c=heur.get("c", 0.5),
-                   clock=heur.get("clock", "seconds"))
+        heur = scenario.nonconvex.heuristic if scenario.nonconvex is not None else None
+        if heur is None:
+            return cls(scenario.region, scenario.density, d=0.0)
+        return cls(scenario.region, scenario.density, d=heur.d, c=heur.c, clock=heur.clock)
 
     def weight(self, t):
         tau = t if self.clock == "seconds" else self.iteration

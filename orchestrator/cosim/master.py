@@ -70,9 +70,9 @@ def run(scenario, out_dir=None, progress=False, transport=None):
     """Run a scenario; returns the summary dict (also written to out_dir/summary.json)."""
     wall0 = time.perf_counter()
     timing, control = scenario.timing, scenario.control
-    h = float(timing["comm_step"])
-    n_steps = _steps(float(timing["stop_time"]), h)
-    outer_every = max(1, _steps(float(timing["outer_period"]), h))
+    h = float(timing.comm_step)
+    n_steps = _steps(float(timing.stop_time), h)
+    outer_every = max(1, _steps(float(timing.outer_period), h))
     n = len(scenario.agents)
     ids = [a.id for a in scenario.agents]
     kinds = [a.kind for a in scenario.agents]
@@ -82,7 +82,7 @@ def run(scenario, out_dir=None, progress=False, transport=None):
         transport = make_transport(scenario, out_dir)
     clock = _Clock()
     summary = {"name": scenario.name, "status": "running", "reason": "", "agents_lost": []}
-    status, reason = "completed", f"reached stop_time {timing['stop_time']}"
+    status, reason = "completed", f"reached stop_time {timing.stop_time}"
     first = decision = user_error = None
     poses = np.asarray(scenario.initial_poses, dtype=float).copy()
     masses_in = np.ones(n)
@@ -105,9 +105,9 @@ def run(scenario, out_dir=None, progress=False, transport=None):
                 first = first or decision
                 recorder.outer_sample(t, decision)
                 tick = clock.add("output_s", tick)
-                masses_in = decision.masses if control["mass_input"] == "cell" else np.ones(n)
-                if converged(decision, poses, alive, timing["tolerance"], timing["rest_tolerance"]):
-                    status, reason = "converged", f"every agent within {timing['tolerance']} of its centroid and at rest"
+                masses_in = decision.masses if control.mass_input == "cell" else np.ones(n)
+                if converged(decision, poses, alive, timing.tolerance, timing.rest_tolerance):
+                    status, reason = "converged", f"every agent within {timing.tolerance} of its centroid and at rest"
                     recorder.agents_sample(t, poses, decision.setpoints, masses_in, alive)
                     break
             tick = clock.add("bookkeeping_s", tick)

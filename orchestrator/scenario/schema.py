@@ -1,170 +1,304 @@
-"""The scenario field tables: every key, its type, default and allowed values, one table per section.
+"""The scenario file's sections: every key, its type, default and allowed values, in one place.
 
-A table maps key -> Field. `check(data, table, path, err)` validates one mapping against its table and
-returns it with every default filled in. Sections owned by other features (adaptive, nonconvex,
-transport) are plain tables here too: add a key by adding a row.
+Each section is a frozen dataclass whose fields carry their schema (`setting(...)`): the checker
+(`check`) validates a YAML mapping against it and fills every default, `Section.build` turns the
+checked mapping into the frozen, typed section, and `reference_page()` prints docs/scenario.md from
+the same classes. Consumers take the built sections as they are: they neither re-default nor
+re-check. Rules that involve several keys are in load.py.
 """
 
+import dataclasses
 import difflib
 import math
 from dataclasses import dataclass
 
-from hetcov.density.factory import KIND_KEYS
+from hetcov.contracts import CONTROLLERS, KEY_PREFIX, KINDS
+from hetcov.geometry.region import PRESETS
 
-REQUIRED = object()
+REQUIRED = dataclasses.MISSING
+DENSITY_KINDS = ("uniform", "gaussian_mixture", "basis")
+DENSITY_KIND_KEYS = {     # the density keys each kind uses; the others must be absent
+    "uniform": ("value",),
+    "gaussian_mixture": ("components",),
+    "basis": ("centers", "constant", "sigma", "weights"),
+}
+SPAWN_START_TIMEOUT = 60.0     # seconds to wait for spawned agents when start_timeout is not given
 
-from hetcov.contracts import CONTROLLERS, GAIN_DEFAULTS, KIND_GAINS, KINDS  # noqa: F401
-PRESETS = ("square", "notch", "L-obstacle")
+
+class FieldError(ValueError):
+    """A bad value at a field path (`agents.0.count`); the loader adds the file name."""
+
+    def __init__(self, field, message):
+        self.field, self.message = field, message
+        super().__init__(f"{field}: {message}" if field else message)
 
 
 @dataclass(frozen=True)
-class Field:
-    type: str                    # number | int | bool | str | list | dict | points | point | any
-    default: object = None       # REQUIRED, a value, or None (absent stays None)
+class Rule:
+    """The schema of one key."""
+    type: str                    # number | int | bool | str | list | dict | points | point | endpoints | any
+    default: object = REQUIRED   # REQUIRED, a value, or None (absent stays None)
     choices: tuple = ()
     positive: bool = False       # > 0
     nonneg: bool = False         # >= 0
-    nullable: bool = False       # an explicit null is allowed
-    table: dict | None = None    # nested table for dicts (or for each item of a list of dicts)
-    union: tuple = ()            # alternative types, e.g. ("bool", "dict") for `heuristic: true`
+    nullable: bool = False       # an explicit null is allowed (for a nested section: "off")
+    section: type | None = None  # nested section class (a dict, or each item of a list)
+    union: tuple = ()            # alternative types, e.g. ("bool",) for `heuristic: true`
     doc: str = ""
 
 
-def F(type_, default=None, **kw):
-    return Field(type_, default, **kw)
+def setting(type_, default=None, **kw):
+    """A dataclass field with its schema rule. A nested section's default `{}` is the section with
+    its own defaults; a list default is an empty tuple."""
+    rule = Rule(type_, default, **kw)
+    meta = {"rule": rule}
+    if default is REQUIRED:
+        return dataclasses.field(metadata=meta)
+    if isinstance(default, dict) and rule.section is not None:
+        return dataclasses.field(default_factory=rule.section, metadata=meta)
+    if isinstance(default, dict):
+        return dataclasses.field(default_factory=dict, metadata=meta)
+    if isinstance(default, list):
+        return dataclasses.field(default_factory=tuple, metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
 
 
-# ---- top level -----------------------------------------------------------------------------------
-REGION = {
-    "preset": F("str", choices=PRESETS, doc="a named region (SPEC section 6); default square [0,10]^2"),
-    "exterior": F("points", doc="polygon vertices [[x, y], ...] (instead of preset)"),
-    "holes": F("list", default=[], doc="obstacles: a list of vertex lists inside the exterior"),
-}
+class Section:
+    """Base of every section: a frozen dataclass built from a checked mapping."""
 
-COMPONENT = {
-    "weight": F("number", 1.0, positive=True, doc="mixture weight"),
-    "mean": F("point", REQUIRED, doc="[x, y]"),
-    "sigma": F("number", positive=True, doc="isotropic standard deviation (or give cov)"),
-    "cov": F("list", doc="full covariance [[a, b], [b, c]], symmetric positive definite"),
-}
+    @classmethod
+    def rules(cls):
+        return {f.name: f.metadata["rule"] for f in dataclasses.fields(cls)}
 
-DENSITY = {
-    "kind": F("str", "uniform", choices=("uniform", "gaussian_mixture", "basis"), doc="importance density"),
-    "normalise": F("bool", True, doc="scale so that the integral over the region is 1"),
-    "value": F("number", positive=True, doc="uniform: the constant value (matters only without normalise)"),
-    "components": F("list", table=COMPONENT, doc="gaussian_mixture: the components"),
-    "centers": F("points", doc="basis: Gaussian basis centres [[x, y], ...]"),
-    "sigma": F("number", positive=True, doc="basis: common standard deviation"),
-    "weights": F("list", doc="basis: the weights a (one per centre, >= 0)"),
-    "constant": F("number", 0.0, nonneg=True, doc="basis: constant added to K(q)^T a"),
-}
+    @classmethod
+    def build(cls, checked):
+        """The section from a mapping that `check` produced (and the loader completed)."""
+        values = {}
+        for name, rule in cls.rules().items():
+            value = checked.get(name, rule.default)
+            if rule.section is not None and isinstance(value, dict):
+                value = rule.section.build(value)
+            elif rule.section is not None and isinstance(value, (list, tuple)):
+                value = tuple(rule.section.build(v) if isinstance(v, dict) else v for v in value)
+            else:
+                value = _frozen(value)
+            values[name] = value
+        return cls(**values)
 
-# the density keys each kind uses (the rest must be absent)
-DENSITY_KIND_KEYS = {kind: tuple(sorted(keys - {"kind", "normalise"})) for kind, keys in KIND_KEYS.items()}
+    @classmethod
+    def parse(cls, data, path=""):
+        """check + build: a section straight from user data (raises FieldError)."""
+        return cls.build(check(data, cls, path))
 
-RANDOM_PLACEMENT = {
-    "seed": F("int", 0, doc="random seed (same seed, same starts)"),
-    "min_spacing": F("number", 0.3, nonneg=True, doc="minimum distance between any two agents"),
-    "margin": F("number", 0.0, nonneg=True, doc="minimum distance from the region boundary"),
-}
-PLACEMENT = {"random": F("dict", {}, table=RANDOM_PLACEMENT, doc="uniform rejection sampling in the region")}
+    def to_dict(self):
+        """The section as plain YAML data, every default filled in."""
+        return {f.name: _plain(getattr(self, f.name)) for f in dataclasses.fields(self)}
 
-AGENT = {
-    "kind": F("str", REQUIRED, choices=KINDS, doc="agent kinematics"),
-    "count": F("int", positive=True, doc="number of agents (default: number of positions)"),
-    "positions": F("points", doc="initial positions [[x, y], ...] inside the region"),
-    "placement": F("dict", table=PLACEMENT, doc="instead of positions, e.g. {random: {seed: 1}}; default {random: {}}"),
-    "headings": F("list", doc="initial headings in rad, one per agent (default 0)"),
-    "velocities": F("points", doc="double_integrator: initial velocities [[vx, vy], ...]"),
-    "gains": F("dict", {}, doc="FMU gains of the kind (k; k1, k2; k3, gamma, h, omega_max, v_max), "
-                              "default Table 3.1"),
-    "controller": F("str", choices=tuple(CONTROLLERS), doc="unicycle inner controller (default polar)"),
-    "fmu": F("str", doc="your own FMU (path relative to the scenario file)"),
-    "mapping": F("dict", doc="with fmu: its variable names for the contract variables"),
-}
-
-TIMING = {
-    "comm_step": F("number", 0.05, positive=True, doc="communication step of the master (s)"),
-    "outer_period": F("number", 0.05, positive=True, doc="outer-controller period, a multiple of comm_step"),
-    "stop_time": F("number", 60.0, positive=True, doc="end of the run (s)"),
-    "solver_step": F("number", 0.01, positive=True, doc="FMU internal fixed step; should divide comm_step"),
-    "tolerance": F("number", 1e-3, nonneg=True, doc="converged: every agent this close to its centroid (0: run to stop_time)"),
-    "rest_tolerance": F("number", 1e-3, positive=True, doc="... and slower than this"),
-}
-
-CONTROL = {
-    "mass_input": F("str", "cell", choices=("cell", "one"), doc="double integrator mass input: cell mass or 1"),
-    "integration": F("str", "exact", choices=("exact", "thesis-grid"), doc="cell integrals: exact or the "
-                     "thesis' node grid"),
-    "move": F("str", "dynamics", choices=("dynamics", "jump"), doc="agents follow their FMU dynamics or "
-              "jump to the setpoint (discrete Lloyd)"),
-    "grid_spacing": F("number", 0.1, positive=True, doc="thesis-grid node spacing"),
-}
-
-# ---- feature sections (semantics owned by their modules) ----------------------------------------
-WEIGHTING = {
-    "kind": F("str", "constant", choices=("constant", "exponential"), doc="data weighting w(t)"),
-    "until": F("number", nullable=True, nonneg=True, doc="constant: w = 1 up to this time (null: always)"),
-    "rate": F("number", 1.0, positive=True, doc="exponential: w = exp(-rate t)"),
-}
-NOISE = {
-    "std": F("number", 0.0, nonneg=True, doc="standard deviation of the density sensor noise"),
-    "seed": F("int", 0, doc="noise seed"),
-}
-ADAPTIVE = {
-    "enabled": F("bool", True, doc="estimate the basis weights online (Chapter 4)"),
-    "gamma_a": F("number", 20.0, positive=True, doc="adaptation gain"),
-    "Gamma": F("number", 1e-2, positive=True, doc="adaptation gain matrix Gamma = this * I"),
-    "a_min": F("number", 0.1, nonneg=True, doc="lower bound of every estimated weight"),
-    "a_hat0": F("any", doc="initial estimate: a number or a list (default a_min)"),
-    "weighting": F("dict", {}, table=WEIGHTING, doc="integrable data weighting"),
-    "zeta": F("number", 0.0, nonneg=True, doc="consensus gain over Voronoi neighbours (0: off)"),
-    "noise": F("dict", {}, table=NOISE, doc="sensor noise"),
-}
-
-HEURISTIC = {
-    "d": F("number", 2.0, nonneg=True, doc="weight of the boundary-distance term (Table 5.1)"),
-    "c": F("number", 0.5, nonneg=True, doc="its decay rate"),
-    "clock": F("str", "seconds", choices=("seconds", "iterations"), doc="t in exp(-c t): seconds or "
-               "outer iterations"),
-}
-NONCONVEX = {
-    "heuristic": F("dict", nullable=True, table=HEURISTIC, union=("bool",),
-                   doc="phi + d exp(-c t) D(q) for the centroids; true for Table 5.1"),
-    "partition": F("str", "euclidean", choices=("euclidean", "geodesic"), doc="cell metric"),
-    "resolution": F("number", 0.1, positive=True, doc="geodesic distance grid spacing"),
-}
-
-TRANSPORT = {
-    "kind": F("str", "inprocess", choices=("inprocess", "zenoh"), doc="how setpoints and poses travel"),
-    "connect": F("any", nullable=True, doc="zenoh endpoint(s) to connect to, e.g. tcp/10.0.0.1:7447"),
-    "listen": F("any", nullable=True, doc="zenoh endpoint(s) to listen on"),
-    "config": F("str", nullable=True, doc="zenoh JSON5 config file (user/password, TLS)"),
-    "on_agent_loss": F("str", "continue", choices=("continue", "stop"), doc="what a lost agent does to the run"),
-    "timeout": F("number", 0.8, positive=True, doc="seconds an agent may stay silent before it is lost"),
-    "spawn": F("bool", True, doc="start one agent process per agent on this machine (false: wait for "
-               "agents started with `hetcov agent`)"),
-    "start_timeout": F("number", nullable=True, positive=True, doc="seconds to wait for every agent "
-                       "to report at the start (default: generous when spawning, none otherwise)"),
-    "key_prefix": F("str", "hetcov", doc="zenoh key prefix; the run's keys are <prefix>/<run id>/..."),
-}
-
-OUTPUT = {"dir": F("str", doc="run directory (default runs/<name>)")}
-
-TOP = {
-    "name": F("str", doc="run name (default: the file name without .yaml)"),
-    "region": F("dict", {}, table=REGION, doc="the region Q"),
-    "density": F("dict", {}, table=DENSITY, doc="the importance density phi"),
-    "agents": F("list", REQUIRED, table=AGENT, doc="agent groups, in id order"),
-    "timing": F("dict", {}, table=TIMING, doc="time steps and stopping"),
-    "control": F("dict", {}, table=CONTROL, doc="outer-loop options"),
-    "adaptive": F("dict", None, nullable=True, table=ADAPTIVE, doc="Chapter 4 adaptive coverage (null: off)"),
-    "nonconvex": F("dict", None, nullable=True, table=NONCONVEX, doc="Chapter 5 options (null: off)"),
-    "transport": F("dict", {}, table=TRANSPORT, doc="in-process or distributed over zenoh"),
-    "output": F("dict", {}, table=OUTPUT, doc="where the run is written"),
-}
+    def replace(self, **changes):
+        return dataclasses.replace(self, **changes)
 
 
+def _frozen(value):
+    if isinstance(value, list):
+        return tuple(_frozen(v) for v in value)
+    return value
+
+
+def _plain(value):
+    if isinstance(value, Section):
+        return value.to_dict()
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
+
+
+def section(cls):
+    """Make a Section subclass a frozen, keyword-only dataclass."""
+    return dataclass(frozen=True, kw_only=True, eq=True)(cls)
+
+
+# ---- the sections ------------------------------------------------------------------------------
+@section
+class Region(Section):
+    preset: str | None = setting("str", choices=PRESETS, doc="a named region, see docs/regions.md; "
+                                 "default square [0,10]^2")
+    exterior: tuple | None = setting("points", doc="polygon vertices [[x, y], ...] (instead of preset)")
+    holes: tuple = setting("list", default=[], doc="obstacles: a list of vertex lists inside the exterior")
+
+
+@section
+class Component(Section):
+    weight: float = setting("number", 1.0, positive=True, doc="mixture weight")
+    mean: tuple = setting("point", REQUIRED, doc="[x, y]")
+    sigma: float | None = setting("number", positive=True, doc="isotropic standard deviation (or give cov)")
+    cov: tuple | None = setting("list", doc="full covariance [[a, b], [b, c]], symmetric positive definite")
+
+
+@section
+class Density(Section):
+    kind: str = setting("str", "uniform", choices=DENSITY_KINDS, doc="importance density")
+    normalise: bool = setting("bool", True, doc="scale so that the integral over the region is 1")
+    value: float = setting("number", 1.0, positive=True, doc="uniform: the constant value (matters only "
+                           "without normalise)")
+    components: tuple | None = setting("list", section=Component, doc="gaussian_mixture: the components")
+    centers: tuple | None = setting("points", doc="basis: Gaussian basis centres [[x, y], ...]")
+    sigma: float | None = setting("number", positive=True, doc="basis: common standard deviation")
+    weights: tuple | None = setting("list", doc="basis: the weights a (one per centre, >= 0)")
+    constant: float = setting("number", 0.0, nonneg=True, doc="basis: constant added to K(q)^T a")
+
+    def to_dict(self):
+        """Only the keys the kind uses."""
+        keep = ("kind", "normalise") + DENSITY_KIND_KEYS[self.kind]
+        return {k: v for k, v in super().to_dict().items() if k in keep}
+
+
+@section
+class RandomPlacement(Section):
+    seed: int = setting("int", 0, doc="random seed (same seed, same starts)")
+    min_spacing: float = setting("number", 0.3, nonneg=True, doc="minimum distance between any two agents")
+    margin: float = setting("number", 0.0, nonneg=True, doc="minimum distance from the region boundary")
+
+
+@section
+class Placement(Section):
+    random: RandomPlacement = setting("dict", {}, section=RandomPlacement,
+                                      doc="uniform rejection sampling in the region")
+
+
+@section
+class AgentGroup(Section):
+    kind: str = setting("str", REQUIRED, choices=KINDS, doc="agent kinematics")
+    count: int | None = setting("int", positive=True, doc="number of agents (default: number of positions)")
+    positions: tuple | None = setting("points", doc="initial positions [[x, y], ...] inside the region")
+    placement: Placement | None = setting("dict", section=Placement,
+                                          doc="instead of positions, e.g. {random: {seed: 1}}; default {random: {}}")
+    headings: tuple | None = setting("list", doc="initial headings in rad, one per agent (default 0)")
+    velocities: tuple | None = setting("points", doc="double_integrator: initial velocities [[vx, vy], ...]")
+    gains: dict = setting("dict", {}, doc="FMU gains of the kind (k; k1, k2; k3, gamma, h, omega_max, "
+                          "v_max), default thesis Table 3.1")
+    controller: str | None = setting("str", choices=tuple(CONTROLLERS), doc="unicycle inner controller "
+                                     "(default polar)")
+    fmu: str | None = setting("str", doc="your own FMU (path relative to the scenario file)")
+    mapping: dict | None = setting("dict", doc="with fmu: its variable names for the contract variables")
+
+
+@section
+class Timing(Section):
+    comm_step: float = setting("number", 0.05, positive=True, doc="communication step of the master (s)")
+    outer_period: float = setting("number", 0.05, positive=True, doc="outer-controller period, a multiple "
+                                  "of comm_step")
+    stop_time: float = setting("number", 60.0, positive=True, doc="end of the run (s)")
+    solver_step: float = setting("number", 0.01, positive=True, doc="FMU internal fixed step; should "
+                                 "divide comm_step")
+    tolerance: float = setting("number", 1e-3, nonneg=True, doc="converged: every agent this close to its "
+                               "centroid (0: run to stop_time)")
+    rest_tolerance: float = setting("number", 1e-3, positive=True, doc="... and slower than this")
+
+
+@section
+class Control(Section):
+    mass_input: str = setting("str", "cell", choices=("cell", "one"), doc="double integrator mass input: "
+                              "cell mass or 1")
+    integration: str = setting("str", "exact", choices=("exact", "thesis-grid"), doc="cell integrals: "
+                               "exact or the thesis' node grid")
+    move: str = setting("str", "dynamics", choices=("dynamics", "jump"), doc="agents follow their FMU "
+                        "dynamics or jump to the setpoint (discrete Lloyd)")
+    grid_spacing: float = setting("number", 0.1, positive=True, doc="thesis-grid node spacing")
+
+
+@section
+class Weighting(Section):
+    kind: str = setting("str", "constant", choices=("constant", "exponential"), doc="data weighting w(t)")
+    until: float | None = setting("number", nullable=True, nonneg=True, doc="constant: w = 1 up to this "
+                                  "time (null: always)")
+    rate: float = setting("number", 1.0, positive=True, doc="exponential: w = exp(-rate t)")
+
+
+@section
+class Noise(Section):
+    std: float = setting("number", 0.0, nonneg=True, doc="standard deviation of the density sensor noise")
+    seed: int = setting("int", 0, doc="noise seed")
+
+
+@section
+class Adaptive(Section):
+    enabled: bool = setting("bool", True, doc="estimate the basis weights online (Chapter 4)")
+    gamma_a: float = setting("number", 20.0, positive=True, doc="adaptation gain")
+    Gamma: float = setting("number", 1e-2, positive=True, doc="adaptation gain matrix Gamma = this * I")
+    a_min: float = setting("number", 0.1, nonneg=True, doc="lower bound of every estimated weight")
+    a_hat0: object = setting("any", doc="initial estimate: a number or a list (default a_min)")
+    weighting: Weighting = setting("dict", {}, section=Weighting, doc="integrable data weighting")
+    zeta: float = setting("number", 0.0, nonneg=True, doc="consensus gain over Voronoi neighbours (0: off)")
+    noise: Noise = setting("dict", {}, section=Noise, doc="sensor noise")
+
+
+@section
+class Heuristic(Section):
+    d: float = setting("number", 2.0, nonneg=True, doc="weight of the boundary-distance term (Table 5.1)")
+    c: float = setting("number", 0.5, nonneg=True, doc="its decay rate")
+    clock: str = setting("str", "seconds", choices=("seconds", "iterations"), doc="t in exp(-c t): "
+                         "seconds or outer iterations")
+
+
+@section
+class Nonconvex(Section):
+    heuristic: Heuristic | None = setting("dict", nullable=True, section=Heuristic, union=("bool",),
+                                          doc="phi + d exp(-c t) D(q) for the centroids; true for Table 5.1")
+    partition: str = setting("str", "euclidean", choices=("euclidean", "geodesic"), doc="cell metric")
+    resolution: float = setting("number", 0.1, positive=True, doc="geodesic distance grid spacing")
+
+
+@section
+class Transport(Section):
+    kind: str = setting("str", "inprocess", choices=("inprocess", "zenoh"), doc="how setpoints and poses travel")
+    connect: tuple = setting("endpoints", [], doc="zenoh endpoint(s) to connect to (a router), "
+                             "e.g. tcp/10.0.0.1:7447")
+    listen: tuple = setting("endpoints", [], doc="zenoh endpoint(s) the master listens on "
+                            "(default: a free loopback port)")
+    config: str | None = setting("str", nullable=True, doc="zenoh JSON5 config file (user/password, TLS)")
+    on_agent_loss: str = setting("str", "continue", choices=("continue", "stop"), doc="what a lost agent "
+                                 "does to the run")
+    timeout: float = setting("number", 0.8, positive=True, doc="seconds an agent may stay silent before it "
+                             "is lost")
+    spawn: bool = setting("bool", True, doc="start one agent process per agent on this machine (false: "
+                          "wait for agents started with `hetcov agent`)")
+    start_timeout: float | None = setting("number", nullable=True, positive=True, doc="seconds to wait for "
+                                          f"every agent at the start (default {SPAWN_START_TIMEOUT:g} "
+                                          "when spawning, no limit otherwise)")
+    key_prefix: str = setting("str", KEY_PREFIX, doc="zenoh key prefix; the run's keys are <prefix>/<run id>/...")
+
+    @property
+    def start_wait(self):
+        """Seconds to wait for the agents at the start (inf: until they come or Ctrl-C)."""
+        if self.start_timeout is not None:
+            return float(self.start_timeout)
+        return SPAWN_START_TIMEOUT if self.spawn else math.inf
+
+
+@section
+class Output(Section):
+    dir: str | None = setting("str", doc="run directory (default runs/<name>)")
+
+
+@section
+class ScenarioFile(Section):
+    name: str | None = setting("str", doc="run name (default: the file name without .yaml)")
+    region: Region = setting("dict", {}, section=Region, doc="the region Q")
+    density: Density = setting("dict", {}, section=Density, doc="the importance density phi")
+    agents: tuple = setting("list", REQUIRED, section=AgentGroup, doc="agent groups, in id order")
+    timing: Timing = setting("dict", {}, section=Timing, doc="time steps and stopping")
+    control: Control = setting("dict", {}, section=Control, doc="outer-loop options")
+    adaptive: Adaptive | None = setting("dict", None, nullable=True, section=Adaptive,
+                                        doc="Chapter 4 adaptive coverage (null: off)")
+    nonconvex: Nonconvex | None = setting("dict", None, nullable=True, section=Nonconvex,
+                                          doc="Chapter 5 options (null: off)")
+    transport: Transport = setting("dict", {}, section=Transport, doc="in-process or distributed over zenoh")
+    output: Output = setting("dict", {}, section=Output, doc="where the run is written")
+
+
+# ---- the reference page ----------------------------------------------------------------------
 def _show(value):
     if value is REQUIRED:
         return "required"
@@ -177,9 +311,10 @@ def _show(value):
 
 PAGE_HEAD = """# Scenario file reference
 
-Every key of a scenario YAML file, its type, default and meaning. Generated from the field tables in
-`orchestrator/scenario/schema.py` by `reference_page()`; `tests/test_scenario_load.py` checks that this
-page is current. `N` is a list index; `--set` uses the same paths, e.g. `--set agents.0.count=3`.
+Every key of a scenario YAML file, its type, default and meaning. Generated from the section classes
+in `orchestrator/scenario/schema.py` (the package `hetcov.scenario.schema`) by `reference_page()`;
+`tests/test_scenario_load.py` checks that this page is current. `N` is a list index; `--set` uses the
+same paths, e.g. `--set agents.0.count=3`.
 
 Rules the table cannot show: `timing.outer_period` is a whole multiple of `timing.comm_step`;
 `timing.solver_step` should divide `timing.comm_step` (a warning otherwise); a group gives `positions`
@@ -195,23 +330,24 @@ def reference_page():
     return PAGE_HEAD + "\n".join(reference()) + "\n"
 
 
-def reference(table=None, path=""):
-    """Markdown rows `| key | type | default | meaning |` for every field, nested tables included."""
+def reference(cls=None, path=""):
+    """Markdown rows `| key | type | default | meaning |` for every field, nested sections included."""
     rows = [] if path else ["| key | type | default | allowed values: meaning |", "|---|---|---|---|"]
-    for key, f in (table or TOP).items():
+    for key, rule in (cls or ScenarioFile).rules().items():
         where = join(path, key)
-        allowed = " \\| ".join(map(str, f.choices))
-        text = f"{allowed}: {f.doc}" if allowed else f.doc
-        rows.append(f"| `{where}` | {' or '.join((f.type,) + f.union)} | {_show(f.default)} | {text} |")
-        if f.table is not None:
-            rows.extend(reference(f.table, f"{where}.N" if f.type == "list" else where))
+        allowed = " \\| ".join(map(str, rule.choices))
+        text = f"{allowed}: {rule.doc}" if allowed else rule.doc
+        rows.append(f"| `{where}` | {' or '.join((rule.type,) + rule.union)} | {_show(rule.default)} | {text} |")
+        if rule.section is not None:
+            rows.extend(reference(rule.section, f"{where}.N" if rule.type == "list" else where))
     return rows
 
 
 # ---- the checker ---------------------------------------------------------------------------------
 _TYPE_NAMES = {"number": "a number", "int": "an integer", "bool": "true or false", "str": "a string",
                "list": "a list", "dict": "a mapping", "points": "a list of [x, y] points",
-               "point": "a point [x, y]"}
+               "point": "a point [x, y]",
+               "endpoints": "a zenoh endpoint like tcp/10.0.0.5:7447 or a list of them"}
 
 
 def is_number(v):
@@ -222,7 +358,7 @@ def is_point(v):
     return isinstance(v, (list, tuple)) and len(v) == 2 and all(is_number(c) for c in v)
 
 
-def _is(type_, v):
+def is_type(type_, v):
     if type_ == "any":
         return True
     if type_ == "number":
@@ -241,12 +377,39 @@ def _is(type_, v):
         return is_point(v)
     if type_ == "points":
         return isinstance(v, list) and all(is_point(p) for p in v)
+    if type_ == "endpoints":
+        values = [v] if isinstance(v, str) else v
+        return isinstance(values, list) and all(isinstance(e, str) and "/" in e for e in values)
     raise ValueError(type_)
 
 
-def describe(v):
-    text = repr(v)
-    return (text if len(text) <= 40 else text[:37] + "...") + f" ({type(v).__name__})"
+def describe(v, limit=40):
+    """A short description of a value for messages; never builds more than `limit` characters of a
+    large or deeply nested value."""
+    if isinstance(v, (dict, list, tuple)):
+        text = _short_repr(v, limit + 1)
+    else:
+        text = repr(v)
+    return (text if len(text) <= limit else text[:limit - 3] + "...") + f" ({type(v).__name__})"
+
+
+def _short_repr(v, budget):
+    """repr of nested containers, stopping once `budget` characters are produced."""
+    if isinstance(v, dict):
+        out, items = "{", list(v.items())
+        for i, (k, x) in enumerate(items):
+            if len(out) >= budget:
+                break
+            out += ("" if i == 0 else ", ") + repr(k) + ": " + _short_repr(x, budget - len(out))
+        return out + "}"
+    if isinstance(v, (list, tuple)):
+        out = "["
+        for i, x in enumerate(v):
+            if len(out) >= budget:
+                break
+            out += ("" if i == 0 else ", ") + _short_repr(x, budget - len(out))
+        return out + "]"
+    return repr(v)[:budget]
 
 
 def join(path, key):
@@ -258,57 +421,63 @@ def suggest(key, known):
     return f"; did you mean '{close[0]}'?" if close else ""
 
 
-def check_value(value, field, path, err):
+def check_value(value, rule, path):
     if value is None:
-        if field.nullable or field.default is None:     # null = absent for optional keys
+        if rule.nullable or rule.default is None:     # null = absent for optional keys
             return None
-        err(path, f"expected {_TYPE_NAMES.get(field.type, field.type)}, got null")
-    if not any(_is(t, value) for t in (field.type,) + field.union):
-        if field.type == "points" and isinstance(value, list):
+        if isinstance(rule.default, list):             # null = empty for list-valued keys
+            return []
+        raise FieldError(path, f"expected {_TYPE_NAMES.get(rule.type, rule.type)}, got null")
+    if not any(is_type(t, value) for t in (rule.type,) + rule.union):
+        if rule.type == "points" and isinstance(value, list):
             bad = next(i for i, p in enumerate(value) if not is_point(p))
-            err(join(path, bad), f"expected a point [x, y], got {describe(value[bad])}")
-        wanted = " or ".join(_TYPE_NAMES.get(t, t) for t in (field.type,) + field.union)
-        err(path, f"expected {wanted}, got {describe(value)}")
-    if field.choices and value not in field.choices:
-        err(path, f"expected one of {', '.join(map(str, field.choices))}, got {value!r}"
-            + suggest(value, field.choices))
-    if field.positive and value <= 0:
-        err(path, f"must be positive, got {value}")
-    if field.nonneg and value < 0:
-        err(path, f"must be non-negative, got {value}")
-    if field.table is not None:
+            raise FieldError(join(path, bad), f"expected a point [x, y], got {describe(value[bad])}")
+        wanted = " or ".join(_TYPE_NAMES.get(t, t) for t in (rule.type,) + rule.union)
+        raise FieldError(path, f"expected {wanted}, got {describe(value)}")
+    if rule.choices and value not in rule.choices:
+        raise FieldError(path, f"expected one of {', '.join(map(str, rule.choices))}, got {value!r}"
+                         + suggest(value, rule.choices))
+    if rule.positive and value <= 0:
+        raise FieldError(path, f"must be positive, got {value}")
+    if rule.nonneg and value < 0:
+        raise FieldError(path, f"must be non-negative, got {value}")
+    if rule.type == "endpoints" and isinstance(value, str):
+        return [value]
+    if rule.section is not None:
         if isinstance(value, dict):
-            return check(value, field.table, path, err)
-        if field.type == "list":
+            return check(value, rule.section, path)
+        if rule.type == "list":
             out = []
             for i, item in enumerate(value):
                 if not isinstance(item, dict):
-                    err(join(path, i), f"expected a mapping, got {describe(item)}")
-                out.append(check(item, field.table, join(path, i), err))
+                    raise FieldError(join(path, i), f"expected a mapping, got {describe(item)}")
+                out.append(check(item, rule.section, join(path, i)))
             return out
     return value
 
 
-def check(data, table, path, err):
-    """Validate `data` against `table`; returns a new dict with defaults filled in."""
+def check(data, cls, path=""):
+    """Validate the mapping `data` against a section class; returns a new mapping with every default
+    filled in (nested sections as mappings). Raises FieldError."""
+    rules = cls.rules()
     if not isinstance(data, dict):
-        err(path or "(top level)", f"expected a mapping, got {describe(data)}")
+        raise FieldError(path or "(top level)", f"expected a mapping, got {describe(data)}")
     for key in data:
-        if key not in table:
-            err(join(path, key), f"unknown key{suggest(key, table)}"
-                + ("" if suggest(key, table) else f" (known: {', '.join(table)})"))
+        if key not in rules:
+            hint = suggest(key, rules)
+            raise FieldError(join(path, key), f"unknown key{hint}" + ("" if hint else f" (known: {', '.join(rules)})"))
     out = {}
-    for key, field in table.items():
+    for key, rule in rules.items():
         where = join(path, key)
         if key in data:
-            out[key] = check_value(data[key], field, where, err)
-        elif field.default is REQUIRED:
-            err(where, "is required")
-        elif isinstance(field.default, dict) and field.table is not None:
-            out[key] = check(dict(field.default), field.table, where, err)
-        elif isinstance(field.default, (dict, list)):
-            out[key] = type(field.default)(field.default)
+            out[key] = check_value(data[key], rule, where)
+        elif rule.default is REQUIRED:
+            raise FieldError(where, "is required")
+        elif isinstance(rule.default, dict) and rule.section is not None:
+            out[key] = check({}, rule.section, where)
+        elif isinstance(rule.default, (dict, list)):
+            out[key] = type(rule.default)(rule.default)
         else:
-            out[key] = field.default
+            out[key] = rule.default
     return out
 

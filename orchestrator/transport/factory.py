@@ -1,17 +1,13 @@
 """Choose the transport a scenario asks for."""
 
-from hetcov.errors import HetcovError
+from .inprocess import InProcessTransport
+from .jump import JumpTransport
 
 
 def make_transport(scenario, run_dir=None):
-    if scenario.control.get("move") == "jump":
-        from .jump import JumpTransport
+    if scenario.control.move == "jump":
         return JumpTransport(scenario.initial_poses)
-    kind = (scenario.transport or {}).get("kind", "inprocess")
-    if kind == "inprocess":
-        from .inprocess import InProcessTransport
-        return InProcessTransport()
-    if kind == "zenoh":
-        from .zenoh import ZenohTransport
-        return ZenohTransport(run_dir=run_dir, config=scenario.transport)
-    raise HetcovError(f"{scenario.source}: transport.kind: unknown transport '{kind}'")
+    if scenario.transport.kind == "zenoh":
+        from .zenoh import ZenohTransport      # loads the zenoh library only for distributed runs
+        return ZenohTransport(scenario.transport, run_dir=run_dir)
+    return InProcessTransport()

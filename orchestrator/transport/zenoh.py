@@ -8,7 +8,7 @@ Scenario `transport` keys (all optional):
     on_agent_loss  continue (default: the lost agent is marked dead) | stop (RunFault)
     timeout        seconds an agent may take to answer one step (default 0.8: a silent agent is
                    lost within a second, a busy machine does not lose agents by accident)
-    start_timeout  seconds to wait for the agents at start (default 60 when spawning, else 30)
+    start_timeout  seconds to wait for the agents at start (default 60 when spawning, else no limit)
     config         zenoh configuration file (JSON5) passed through: user/password, TLS, ...
     key_prefix     default "hetcov"
 
@@ -31,33 +31,55 @@ import subprocess
 import sys
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import zenoh
 
 from hetcov.agents import bus, protocol as P
-from hetcov.errors import HetcovError, RunFault
+from hetcov.agents.host import spec_to_json
+from hetcov.contracts import BUS_FILE, LOGS_DIR, AgentSpec
+from hetcov.errors import RunFault
+from hetcov.fmus.build import fmu_path
 
 from .base import StepResult, Transport
 
 _JOIN_ATTEMPTS = 3
 
 
+@dataclass
+class _Agent:
+    """What the master knows of one agent. Changed under the transport's condition lock."""
+    spec: AgentSpec
+    index: int                        # row in the pose array
+    alive: bool = False               # in the run: stepped, expected to answer every step
+    present: bool = False             # its liveliness token is on the bus
+    token_gen: int = 0                # how often its token appeared
+    lost_gen: int = 0                 # token_gen when it was lost: a rejoin needs a newer token
+    join_tries: int = 0
+    dropped: int = 0                  # messages the agent reports having discarded
+    awaiting: int | None = None       # the state index the master waits for from it
+    answered: bool = False            # that state arrived (until collected)
+
+    @property
+    def id(self):
+        return self.spec.id
+
+
 class ZenohTransport(Transport):
-    def __init__(self, run_dir=None, config=None):
-        cfg = dict(config or {})
+    def __init__(self, config, run_dir=None):
+        """`config`: the scenario's checked `transport` section (hetcov.scenario.schema.Transport)."""
+        self.config = config
         self.run_dir = None if run_dir is None else Path(run_dir)
-        self.connect = _endpoints(cfg, "connect")
-        self.listen = _endpoints(cfg, "listen")
-        self.spawn = bool(cfg.get("spawn", True))
-        self.on_agent_loss = cfg.get("on_agent_loss") or "continue"
-        if self.on_agent_loss not in ("continue", "stop"):
-            raise HetcovError(f"transport.on_agent_loss: expected continue or stop, got {self.on_agent_loss!r}")
-        self.timeout = _positive(cfg, "timeout", 0.8)
-        self.start_timeout = _positive(cfg, "start_timeout", 60.0 if self.spawn else 30.0)
-        self.zenoh_config = cfg.get("config")
-        self.key_prefix = cfg.get("key_prefix") or bus.DEFAULT_KEY_PREFIX
+        self.connect = list(config.connect)
+        self.listen = list(config.listen)
+        self.spawn = config.spawn
+        self.on_agent_loss = config.on_agent_loss
+        self.timeout = float(config.timeout)
+        self.start_timeout = config.start_wait
+        self.zenoh_config = config.config
+        self.key_prefix = config.key_prefix
         self.stats = {"dropped_messages": 0, "agents_lost": [], "agents_joined": []}
         self._session = None
         self._procs = {}
@@ -71,18 +93,10 @@ class ZenohTransport(Transport):
     # ---- start -------------------------------------------------------------------------------
     def start(self, agents, t0):
         self.specs = list(agents)
-        n = len(self.specs)
-        self._index = {spec.id: i for i, spec in enumerate(self.specs)}
+        self._agents = [_Agent(spec, i) for i, spec in enumerate(self.specs)]
+        self._by_id = {a.id: a for a in self._agents}
         self._ids = np.array([spec.id for spec in self.specs], dtype=np.uint32)
-        self._poses = np.array([s.start_pose() for s in self.specs],
-                               dtype=float).reshape(n, 5)
-        self._alive = np.zeros(n, dtype=bool)
-        self._present = np.zeros(n, dtype=bool)
-        self._token_gen = np.zeros(n, dtype=int)
-        self._lost_gen = np.zeros(n, dtype=int)
-        self._join_tries = np.zeros(n, dtype=int)
-        self._agent_dropped = np.zeros(n, dtype=np.int64)
-        self._await = np.full(n, -1, dtype=np.int64)      # state index awaited from each agent, -1 none
+        self._poses = np.array([s.start_pose() for s in self.specs], dtype=float).reshape(-1, 5)
         self._remaining = 0
         self._faults = []
         self.run_id = secrets.randbits(63)
@@ -93,15 +107,15 @@ class ZenohTransport(Transport):
             if self.spawn:
                 self._spawn_agents()
             self._wait_for_agents()
-            present = np.flatnonzero(self._present)
+            present = [a for a in self._agents if a.present]
             answered = self._init(present, 0, t0, deadline=time.monotonic() + self.start_timeout,
                                   retry=0.5)
-            missing = [int(self._ids[i]) for i in present if i not in answered]
+            missing = [a.id for a in present if a not in answered]
             if missing:
                 raise RunFault(f"agents {missing} did not initialise within {self.start_timeout:g} s")
             self._raise_faults()
-            for i in answered:
-                self._alive[i] = True
+            for a in answered:
+                a.alive = True
             self._update_stats()
             return self._poses.copy()
         except BaseException:
@@ -117,37 +131,31 @@ class ZenohTransport(Transport):
             config = bus.make_config("peer", listen=self.endpoints, config_file=self.zenoh_config)
         self.endpoint = self.endpoints[0]
         self._session = s = bus.open_session(config, f"zenoh master on {self.endpoint}")
-        # zenoh runs Python callbacks in non-daemon helper threads; close before the interpreter
-        # waits for them, also when a caller forgets to
-        register = getattr(threading, "_register_atexit", None)
-        if register is not None:
-            register(self.close)
         lv = s.liveliness()
         self._entities += [
-            lv.declare_subscriber(self.keys["agent"].format(id="*"), self._on_agent_token, history=True),
-            s.declare_subscriber(self.keys["pose"].format(id="*"), self._on_pose),
+            lv.declare_subscriber(self.keys["agent"].format(id="*"), bus.callback(self._on_agent_token),
+                                  history=True),
+            s.declare_subscriber(self.keys["pose"].format(id="*"), bus.callback(self._on_pose)),
         ]
         self._step_pub = s.declare_publisher(self.keys["step"], congestion_control=zenoh.CongestionControl.BLOCK,
                                              express=True)
         self._entities += [self._step_pub, lv.declare_token(self.keys["master"])]
         if self.run_dir is not None:
             self.run_dir.mkdir(parents=True, exist_ok=True)
-            self.bus_file = self.run_dir / "bus.json"
+            self.bus_file = self.run_dir / BUS_FILE
             self.bus_file.write_text(json.dumps({
-                "endpoint": self.endpoint, "endpoints": self.endpoints, "key_prefix": self.prefix, "run_id": f"{self.run_id:016x}",
-                "protocol": P.PROTOCOL_VERSION, "keys": self.keys, "agents": len(self.specs),
-                "master_pid": os.getpid()}, indent=2) + "\n")
+                "endpoint": self.endpoint, "endpoints": self.endpoints, "key_prefix": self.prefix,
+                "run_id": f"{self.run_id:016x}", "protocol": P.PROTOCOL_VERSION, "keys": self.keys,
+                "agents": len(self.specs), "master_pid": os.getpid()}, indent=2) + "\n")
 
     def _spawn_agents(self):
-        from hetcov.agents.host import spec_to_json
         log_dir = None
         if self.run_dir is not None:
-            log_dir = self.run_dir / "logs"
+            log_dir = self.run_dir / LOGS_DIR
             log_dir.mkdir(parents=True, exist_ok=True)
         built = {}
         for spec in self.specs:
             if spec.fmu is None:               # build/look up our FMU once here, not in every agent
-                from hetcov.fmus.build import fmu_path
                 if spec.kind not in built:
                     built[spec.kind] = fmu_path(spec.kind)
                 spec = dataclasses.replace(spec, fmu=built[spec.kind])
@@ -169,26 +177,26 @@ class ZenohTransport(Transport):
     def _wait_for_agents(self):
         deadline = time.monotonic() + self.start_timeout
         with self._cond:
-            while not self._present.all():
+            while not all(a.present for a in self._agents):
                 for agent_id, proc in self._procs.items():
-                    if proc.poll() is not None and not self._present[self._index[agent_id]]:
+                    if proc.poll() is not None and not self._by_id[agent_id].present:
                         raise RunFault(f"agent {agent_id} process exited with code {proc.returncode} "
                                        f"before joining{self._log_hint(agent_id)}")
                 left = deadline - time.monotonic()
                 if left <= 0:
                     break
-                self._cond.wait(min(left, 0.1) if self._procs else left)
-        if self.spawn and not self._present.all():
-            missing = [int(i) for i in self._ids[~self._present]]
+                self._cond.wait(min(left, 0.1) if self._procs else min(left, 1.0))
+        missing = [a.id for a in self._agents if not a.present]
+        if self.spawn and missing:
             raise RunFault(f"agents {missing} did not appear on the bus within {self.start_timeout:g} s")
-        if not self._present.any():
+        if len(missing) == len(self._agents):
             raise RunFault(f"no agent joined within {self.start_timeout:g} s (start them with "
                            f"`hetcov agent --connect {self.endpoint}`)")
 
     def _log_hint(self, agent_id):
         if self.run_dir is None:
             return ""
-        path = self.run_dir / "logs" / f"agent{agent_id}.log"
+        path = self.run_dir / LOGS_DIR / f"agent{agent_id}.log"
         try:
             lines = path.read_text(errors="replace").strip().splitlines()
         except OSError:
@@ -199,126 +207,130 @@ class ZenohTransport(Transport):
     def step(self, k, t, h, setpoints, masses):
         self._k = k
         lost = []
-        for i in np.flatnonzero(self._alive & ~self._present):     # token gone since the last step
-            lost.append(int(self._ids[i]))
-            self._lose(i, t)
-        live = np.flatnonzero(self._alive)
-        joiners = [i for i in np.flatnonzero(self._present & ~self._alive)
-                   if self._token_gen[i] > self._lost_gen[i] and self._join_tries[i] < _JOIN_ATTEMPTS]
+        with self._cond:
+            gone = [a for a in self._agents if a.alive and not a.present]     # token gone since the last step
+        for a in gone:
+            lost.append(a.id)
+            self._lose(a, t)
+        live = [a for a in self._agents if a.alive]
+        joiners = [a for a in self._agents if a.present and not a.alive
+                   and a.token_gen > a.lost_gen and a.join_tries < _JOIN_ATTEMPTS]
         setpoints = np.asarray(setpoints, dtype=float)
         masses = np.asarray(masses, dtype=float)
+        rows = [a.index for a in live]
         with self._cond:
             self._expect(live, k + 1)
             self._expect(joiners, k + 1)
-        self._step_pub.put(P.encode_step(self.run_id, k, t, h, self._ids[live], setpoints[live], masses[live]))
-        for i in joiners:
-            agent_id = int(self._ids[i])
-            self._session.put(self.keys["init"].format(id=agent_id), P.encode_init(self.run_id, k + 1, agent_id, t + h))
+        self._step_pub.put(P.encode_step(self.run_id, k, t, h, self._ids[rows], setpoints[rows], masses[rows]))
+        for a in joiners:
+            self._session.put(self.keys["init"].format(id=a.id), P.encode_init(self.run_id, k + 1, a.id, t + h))
         answered = self._collect(time.monotonic() + self.timeout)
         self._raise_faults()
-        for i in live:
-            if i not in answered:
-                lost.append(int(self._ids[i]))
-                self._lose(i, t + h)
-        for i in joiners:
-            if i in answered:
-                self._alive[i] = True
-                self.stats["agents_joined"].append({"id": int(self._ids[i]), "time": t + h})
+        for a in live:
+            if a not in answered:
+                lost.append(a.id)
+                self._lose(a, t + h)
+        for a in joiners:
+            if a in answered:
+                a.alive = True
+                self.stats["agents_joined"].append({"id": a.id, "time": t + h})
             else:
-                self._join_tries[i] += 1
+                a.join_tries += 1
         self._update_stats()
-        if lost and not self._alive.any():
+        if lost and not any(a.alive for a in self._agents):
             raise RunFault(f"every agent lost by t={t + h:.6g}")
         if lost and self.on_agent_loss == "stop":
             raise RunFault(f"agent{'s' if len(lost) > 1 else ''} {', '.join(map(str, lost))} lost at "
                            f"t={t + h:.6g} (transport.on_agent_loss: stop)")
-        return StepResult(self._poses.copy(), self._alive.copy(), lost)
+        return StepResult(self._poses.copy(), np.array([a.alive for a in self._agents]), lost)
 
-    def _init(self, indices, k, t, deadline, retry=None):
+    def _init(self, agents, k, t, deadline, retry=None):
         """Send INIT to the given agents and collect their poses for state index k."""
-        indices = list(indices)
+        agents = list(agents)
         with self._cond:
-            self._expect(indices, k)
-        answered = set()
+            self._expect(agents, k)
+        answered = []
         while True:
             with self._cond:
-                waiting = [i for i in indices if self._await[i] == k]
-            for i in waiting:
-                agent_id = int(self._ids[i])
-                self._session.put(self.keys["init"].format(id=agent_id), P.encode_init(self.run_id, k, agent_id, t))
+                waiting = [a for a in agents if a.awaiting == k and not a.answered]
+            for a in waiting:
+                self._session.put(self.keys["init"].format(id=a.id), P.encode_init(self.run_id, k, a.id, t))
             if not waiting:
                 break                          # every agent answered or vanished
             now = time.monotonic()
-            answered |= self._collect(min(deadline, now + retry) if retry else deadline, clear=False)
+            answered += self._collect(min(deadline, now + retry) if retry else deadline, clear=False)
             if time.monotonic() >= deadline or self._faults:
                 break
         with self._cond:
-            for i in indices:
-                if self._await[i] == k:
-                    self._await[i] = -1
-                    self._remaining -= 1
+            for a in agents:
+                if a.awaiting == k:
+                    self._forget(a)
         return answered
 
-    def _expect(self, indices, k):
-        for i in indices:
-            if self._await[i] < 0:
+    def _expect(self, agents, k):
+        for a in agents:
+            if a.awaiting is None or a.answered:
                 self._remaining += 1
-            self._await[i] = k
+            a.awaiting, a.answered = k, False
+
+    def _forget(self, a):
+        """Stop waiting for an agent that has not answered."""
+        if a.awaiting is not None and not a.answered:
+            self._remaining -= 1
+        a.awaiting, a.answered = None, False
 
     def _collect(self, deadline, clear=True):
-        """Wait until every awaited agent answered, died or the deadline passed."""
+        """Wait until every awaited agent answered, died or the deadline passed; returns those that
+        answered (and stops waiting for them)."""
         with self._cond:
             while self._remaining > 0 and not self._faults:
                 left = deadline - time.monotonic()
                 if left <= 0:
                     break
                 self._cond.wait(left)
-            answered = {i for i in range(len(self.specs)) if self._await[i] == -2}
-            for i in answered:
-                self._await[i] = -1
+            answered = [a for a in self._agents if a.answered]
+            for a in answered:
+                a.awaiting, a.answered = None, False
             if clear:
-                self._await[self._await >= 0] = -1
+                for a in self._agents:
+                    a.awaiting = None
                 self._remaining = 0
             return answered
 
-    def _lose(self, i, t):
-        self._alive[i] = False
-        self._lost_gen[i] = self._token_gen[i]
-        agent_id = int(self._ids[i])
-        self.stats["agents_lost"].append({"id": agent_id, "time": t})
-        proc = self._procs.get(agent_id)
+    def _lose(self, a, t):
+        a.alive = False
+        a.lost_gen = a.token_gen
+        self.stats["agents_lost"].append({"id": a.id, "time": t})
+        proc = self._procs.get(a.id)
         if proc is not None and proc.poll() is None:
             proc.kill()
 
     def _raise_faults(self):
         if self._faults:
             agent_id, text = self._faults[0]
-            spec = self.specs[self._index[agent_id]]
-            raise RunFault(f"agent {agent_id} ({spec.kind}) {text}")
+            raise RunFault(f"agent {agent_id} ({self._by_id[agent_id].spec.kind}) {text}")
 
     # ---- callbacks (zenoh threads) -----------------------------------------------------------
     def _on_agent_token(self, sample):
         try:
-            i = self._index[int(str(sample.key_expr).rsplit("/", 1)[1])]
+            a = self._by_id[int(str(sample.key_expr).rsplit("/", 1)[1])]
         except (ValueError, KeyError):
             with self._cond:
                 self._dropped += 1
             return
         with self._cond:
             if sample.kind == zenoh.SampleKind.PUT:
-                self._present[i] = True
-                self._token_gen[i] += 1
+                a.present = True
+                a.token_gen += 1
             else:
-                self._present[i] = False
-                if self._await[i] >= 0:
-                    self._await[i] = -1
-                    self._remaining -= 1
+                a.present = False
+                self._forget(a)
             self._cond.notify_all()
 
     def _on_pose(self, sample):
         try:
             msg = P.decode(sample.payload.to_bytes(), self.run_id)
-            i = self._index[msg.id]
+            a = self._by_id[msg.id]
             if msg.type not in (P.POSE, P.FAULT) or str(sample.key_expr) != self.keys["pose"].format(id=msg.id):
                 raise P.ProtocolError("wrong key")
         except (P.ProtocolError, KeyError):
@@ -326,21 +338,21 @@ class ZenohTransport(Transport):
                 self._dropped += 1
             return
         with self._cond:
-            if self._await[i] != msg.k:
+            if a.awaiting != msg.k or a.answered:
                 self._dropped += 1                      # stale, duplicate or unasked
                 return
             if msg.type == P.FAULT:
                 self._faults.append((msg.id, msg.text))
             else:
-                self._poses[i] = msg.pose
-                self._agent_dropped[i] = msg.dropped
-            self._await[i] = -2
+                self._poses[a.index] = msg.pose
+                a.dropped = msg.dropped
+            a.answered = True
             self._remaining -= 1
             if self._remaining == 0 or self._faults:
                 self._cond.notify_all()
 
     def _update_stats(self):
-        self.stats["dropped_messages"] = int(self._dropped + self._agent_dropped.sum())
+        self.stats["dropped_messages"] = int(self._dropped + sum(a.dropped for a in self._agents))
 
     # ---- close -------------------------------------------------------------------------------
     def close(self):
@@ -381,26 +393,3 @@ class ZenohTransport(Transport):
             self.bus_file.unlink(missing_ok=True)
             self.bus_file = None
 
-
-def _endpoints(cfg, key):
-    value = cfg.get(key)
-    if value is None or value == []:
-        return []
-    values = [value] if isinstance(value, str) else value
-    if not isinstance(values, (list, tuple)) or not all(isinstance(v, str) and "/" in v for v in values):
-        raise HetcovError(f"transport.{key}: expected a zenoh endpoint like tcp/10.0.0.5:7447 or a list of them, "
-                          f"got {value!r}")
-    return list(values)
-
-
-def _positive(cfg, key, default):
-    value = cfg.get(key)
-    if value is None:
-        return default
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        value = -1.0
-    if value <= 0:
-        raise HetcovError(f"transport.{key}: expected a positive number of seconds, got {cfg.get(key)!r}")
-    return value
