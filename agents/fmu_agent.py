@@ -1,55 +1,30 @@
-"""One agent FMU instance behind the SPEC section 3 contract, stepped through fmpy.
+"""One agent FMU instance stepped through fmpy, behind the agent contract of hetcov.contracts:
+the inputs (x_ref, y_ref, mass) are set before each communication step, the outputs
+[x, y, heading, vx, vy] (the pose) are read after it.
 
 Our own FMUs use the contract names (mapping None); an external FMU is bound to the contract by a
-mapping (agents/mapping.py). FMI 2.0 and 3.0, Co-Simulation or Model Exchange. A Model Exchange FMU is
-integrated here with classic fixed-step RK4 over the ME interface, `solver_step` dividing each
-communication step (the same method our own FMUs use inside doStep), with time events hit exactly,
-and step and state events (event-indicator sign changes) handled at the end of the RK4 step in which
-they occur (located to within one solver_step).
+mapping (agents/mapping.py). FMI 2.0 and 3.0, Co-Simulation or Model Exchange; every FMI call goes
+through one adapter per FMI version (_Fmi2, _Fmi3). A Model Exchange FMU is integrated here with
+classic fixed-step RK4 over the ME interface, `solver_step` dividing each communication step (the
+same method our own FMUs use inside doStep), with time events hit exactly, and step and state events
+(event-indicator sign changes) handled at the end of the RK4 step in which they occur (located to
+within one solver_step).
+
+FMUs are unzipped into hetcov's cache, once per FMU content (hetcov.fmus.cache.unzipped), never
+into the system temp folder.
 """
 
 import ctypes
 import math
-import shutil
-import tempfile
-import threading
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract
 from fmpy.fmi1 import FMICallException
 
 from hetcov.agents.mapping import MappingError, read_description, resolve
 from hetcov.contracts import INPUTS
 from hetcov.fmus.build import fmu_path
-
-_unzipped: dict = {}
-_private: list = []
-_unzip_lock = threading.Lock()
-
-
-def _unzip(fmu_path, private=False):
-    """Extract each FMU once per process; instances share the directory (and the loaded library),
-    unless the FMU can be instantiated only once per process: then each instance gets its own copy,
-    so that its shared library is loaded separately."""
-    key = str(Path(fmu_path).resolve())
-    with _unzip_lock:
-        if private:
-            directory = extract(key, unzipdir=tempfile.mkdtemp(prefix="hetcov-fmu-"))
-            _private.append(directory)
-            return directory
-        if key not in _unzipped:
-            _unzipped[key] = extract(key, unzipdir=tempfile.mkdtemp(prefix="hetcov-fmu-"))
-        return _unzipped[key]
-
-
-def cleanup_unzipped():
-    with _unzip_lock:
-        for directory in list(_unzipped.values()) + _private:
-            shutil.rmtree(directory, ignore_errors=True)
-        _unzipped.clear()
-        _private.clear()
-
+from hetcov.fmus.cache import unzipped
 
 _descriptions: dict = {}
 
@@ -182,7 +157,9 @@ class FmuAgent:
         self.ignored = list(b.ignored)
         self.interface = b.interface
         self.fmi_version = b.fmi_version
-        unzipdir = _unzip(self.path, private=b.only_once_per_process)
+        # An FMU that can be instantiated only once per process gets a private copy of its files
+        # per FmuAgent, so that its shared library is loaded separately; the others share one.
+        unzipdir = str(unzipped(self.path, private=b.only_once_per_process))
         self._make_api = lambda: (_Fmi3 if b.fmi_version == "3.0" else _Fmi2)(
             md, unzipdir, b.model_identifier, name, b.interface == "me")
         try:

@@ -6,11 +6,11 @@ overridden and the outputs read back, and a plain step). The `error` column of t
 largest difference of its trajectory from fmpy's."""
 
 import sys
-import tempfile
 
 import numpy as np
 
 from hetcov.bench.common import median_ms, row
+from hetcov.fmus.cache import unzipped
 
 KINDS = ("single_integrator", "double_integrator", "unicycle")
 COMM_STEP = 0.05
@@ -21,13 +21,12 @@ OUTPUTS = ("x", "y", "heading", "vx", "vy")
 
 class _Fmpy:
     def __init__(self, path):
-        from fmpy import extract, read_model_description
+        from fmpy import read_model_description
         from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
 
         md = read_model_description(str(path))
-        self._dir = tempfile.TemporaryDirectory(prefix="hetcov-bench-")
         vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path), unzipdir=self._dir.name),
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped(path)),
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
         self.fmu.instantiate()
         self.fmu.setupExperiment(startTime=0.0)
@@ -69,7 +68,6 @@ class _Fmpy:
     def close(self):
         self.fmu.terminate()
         self.fmu.freeInstance()
-        self._dir.cleanup()
 
 
 class _Libcosim:

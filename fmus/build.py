@@ -4,7 +4,8 @@ Each FMU is one zip: modelDescription.xml (printed by fmus/common/describe.c fro
 variable table, so the table in model.c is the single source of truth), binaries/<platform>/<kind>.so
 and sources/ (wrapper + model, listed in the model description so fmpy can rebuild the binary).
 FMI headers come from the installed fmpy. `fmu_path(kind)` builds on first use and caches the result
-under $HETCOV_CACHE (default ~/.cache/hetcov), keyed by a hash of everything that goes into it."""
+in hetcov's cache (hetcov.fmus.cache: $HETCOV_CACHE, default ~/.cache/hetcov), keyed by a hash of
+everything that goes into it."""
 
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ from pathlib import Path
 
 from ..contracts import KINDS
 from ..errors import HetcovError
+from .cache import cache_root
 
 FMUS_DIR = Path(__file__).resolve().parent
 COMMON = ("common/fmi2_wrapper.c", "common/fmi2_wrapper.h")
@@ -145,7 +147,8 @@ def build_fmus(out_dir: str | os.PathLike) -> dict[str, Path]:
 
 
 def cache_dir() -> Path:
-    return Path(os.environ.get("HETCOV_CACHE") or "~/.cache/hetcov").expanduser() / "fmus"
+    """Where fmu_path keeps the built FMUs: the fmus/ folder of hetcov's cache."""
+    return cache_root() / "fmus"
 
 
 def fmu_path(kind: str) -> Path:

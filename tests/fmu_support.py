@@ -1,16 +1,15 @@
 """Test helpers for the agent FMUs: step a real FMU through fmpy's FMU2Slave (fast, no mocks)."""
 
 import functools
-import tempfile
 
 import numpy as np
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2LastSuccessfulTime
 
 from hetcov.fmus.build import fmu_path
+from hetcov.fmus.cache import unzipped
 
 OUTPUTS = ("x", "y", "heading", "vx", "vy")
-_TMP = tempfile.TemporaryDirectory(prefix="hetcov-test-fmus-")
 
 
 @functools.lru_cache(maxsize=None)
@@ -20,7 +19,7 @@ def fmu(kind):
 
 @functools.lru_cache(maxsize=None)
 def _unpacked(path):
-    return read_model_description(str(path)), extract(str(path), unzipdir=tempfile.mkdtemp(dir=_TMP.name))
+    return read_model_description(str(path)), str(unzipped(path))
 
 
 class Slave:
