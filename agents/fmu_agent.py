@@ -57,6 +57,9 @@ class _Fmi2:
     def enter_init(self, t0):
         self.fmu.enterInitializationMode()
 
+    def exit_init(self):
+        self.fmu.exitInitializationMode()
+
     def set_start(self, var, value):
         fmu, vr = self.fmu, [var.valueReference]
         if var.type == "Real":
@@ -77,13 +80,36 @@ class _Fmi2:
     def do_step(self, t, h):
         self.fmu.fmi2DoStep(self.fmu.component, t, h, 1)
 
-    # model exchange
+    # model exchange (fmpy gives FMU2Model and FMU3Model the same names for these)
+    def enter_event_mode(self):
+        self.fmu.enterEventMode()
+
+    def enter_continuous_time_mode(self):
+        self.fmu.enterContinuousTimeMode()
+
     def update_discrete(self):
         needed, terminate, _, changed, defined, next_time = self.fmu.newDiscreteStates()
         return needed, terminate, changed, defined, next_time
 
+    def set_time(self, t):
+        self.fmu.setTime(t)
+
+    def get_states(self, x, nx):
+        self.fmu.getContinuousStates(x, nx)
+
+    def set_states(self, x, nx):
+        self.fmu.setContinuousStates(x, nx)
+
     def derivatives(self, dx, nx):
         self.fmu.getDerivatives(dx, nx)
+
+    def event_indicators(self, z, nz):
+        self.fmu.getEventIndicators(z, nz)
+
+    def completed_integrator_step(self):
+        """(enter event mode, terminate simulation)"""
+        step_event, terminate = self.fmu.completedIntegratorStep()
+        return step_event, terminate
 
     def close(self, status=0):
         """FMI 2.0/3.0: after Error only freeInstance is allowed, after Fatal no call at all (the
@@ -225,7 +251,7 @@ class FmuAgent:
             api.set_start(var, value)
         api.enter_init(self.time)
         self._set_inputs(*self._rest_goal, 0.0)
-        api.fmu.exitInitializationMode()
+        api.exit_init()
         if self.interface == "me":
             self._me_start()
         self._pose[:] = 0.0
@@ -285,10 +311,10 @@ class FmuAgent:
         self._zn = np.frombuffer(self._z, dtype=np.float64)[:nz]
         self._next_event = math.inf
         self._event_iteration()
-        self._api.fmu.enterContinuousTimeMode()
-        self._api.fmu.getContinuousStates(self._x, nx)
+        self._api.enter_continuous_time_mode()
+        self._api.get_states(self._x, nx)
         if nz:
-            self._api.fmu.getEventIndicators(self._z, nz)
+            self._api.event_indicators(self._z, nz)
         self._z_prev = self._zn.copy()
 
     def _event_iteration(self):
@@ -301,25 +327,25 @@ class FmuAgent:
         self._next_event = next_time if defined else math.inf
 
     def _event(self, t):
-        fmu, nx = self._api.fmu, self._nx
-        fmu.enterEventMode()
+        api, nx = self._api, self._nx
+        api.enter_event_mode()
         self._event_iteration()
-        fmu.enterContinuousTimeMode()
-        fmu.getContinuousStates(self._x, nx)
+        api.enter_continuous_time_mode()
+        api.get_states(self._x, nx)
         if self._nz:
-            fmu.getEventIndicators(self._z, self._nz)
+            api.event_indicators(self._z, self._nz)
             self._z_prev[:] = self._zn
 
     def _deriv(self, t, x):
-        fmu, nx = self._api.fmu, self._nx
-        fmu.setTime(t)
+        api, nx = self._api, self._nx
+        api.set_time(t)
         self._xn[:] = x
-        fmu.setContinuousStates(self._x, nx)
-        self._api.derivatives(self._dx, nx)
+        api.set_states(self._x, nx)
+        api.derivatives(self._dx, nx)
         return self._dxn.copy()
 
     def _me_advance(self, t, h):
-        fmu, nx = self._api.fmu, self._nx
+        api, nx = self._api, self._nx
         if self._in_discrete:
             self._event(t)
         end = t + h
@@ -342,14 +368,14 @@ class FmuAgent:
                 k4 = self._deriv(target, x + dt * k3)
                 x_new = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
                 self._xn[:] = x_new
-                fmu.setContinuousStates(self._x, nx)
-            fmu.setTime(target)
-            step_event, terminate = fmu.completedIntegratorStep()
+                api.set_states(self._x, nx)
+            api.set_time(target)
+            step_event, terminate = api.completed_integrator_step()
             if terminate:
                 raise MappingError("", f"FMU asked to terminate the simulation at t={target:.6g}")
             state_event = False
             if self._nz:
-                fmu.getEventIndicators(self._z, self._nz)
+                api.event_indicators(self._z, self._nz)
                 state_event = bool(np.any((self._z_prev > 0) != (self._zn > 0)))
                 self._z_prev[:] = self._zn
             if time_event or step_event or state_event:
