@@ -1,5 +1,6 @@
-"""External FMU variable mapping (issue 5): parse a scenario's `mapping:` block and check it against
-the FMU's model description, giving a `Binding` that FmuAgent executes.
+"""Variable mapping of a user's FMU onto the agent contract (hetcov.contracts): parse a scenario's
+`mapping:` block and check it against the FMU's model description, giving a `Binding` that FmuAgent
+executes. The check of a whole agent before a run is hetcov.agents.check.
 
 Mapping YAML (every section optional; a contract name not mentioned maps to the FMU variable of the
 same name when there is one; `null` says "the FMU has none"):
@@ -32,7 +33,7 @@ from pathlib import Path
 
 from hetcov.contracts import GAINS as STRICT_GAINS      # a gain the group sets must land
 from hetcov.contracts import INITIAL, INPUTS, OUTPUTS, PARAMETERS as GAINS
-from hetcov.errors import HetcovError, ScenarioError
+from hetcov.errors import HetcovError
 
 REQUIRED = ("x_ref", "y_ref", "x", "y")
 SECTIONS = ("interface", "solver_step", "inputs", "outputs", "parameters", "initial", "set")
@@ -369,7 +370,7 @@ def check_binary(fmu_path, binding):
                        f"{', '.join(others) or 'no platform'}{hint}")
 
 
-# --- the pre-run check ------------------------------------------------------------------------------
+# --- reading an FMU -------------------------------------------------------------------------------
 
 def read_description(fmu_path, field="fmu"):
     from fmpy import read_model_description
@@ -380,49 +381,3 @@ def read_description(fmu_path, field="fmu"):
         return read_model_description(str(path), validate=False)
     except Exception as exc:
         raise MappingError(field, f"{path.name} is not a readable FMU ({str(exc).splitlines()[0]})") from None
-
-
-def _where(spec, field):
-    return f"agents[{spec.group}]" + (f".mapping.{field}" if field and field != "fmu" else ".fmu")
-
-
-def check_agent(spec, source=None, instantiate=True):
-    """Check one AgentSpec with an external FMU before the run: model description, mapping, platform
-    binary and (with `instantiate`) a real instantiate + initialise + free. Raises one line naming the
-    agent group (ScenarioError when `source`, the scenario file, is given, else HetcovError)."""
-    if spec.fmu is None:
-        return
-    path = Path(spec.fmu)
-    try:
-        md = read_description(path)
-        binding = resolve(spec.mapping, md, spec.parameters)
-        check_binary(path, binding)
-        if instantiate:
-            from hetcov.agents.fmu_agent import FmuAgent
-            agent = FmuAgent(path, f"check{spec.id}", spec.parameters, mapping=spec.mapping)
-            try:
-                agent.initialize()
-            except MappingError:
-                raise
-            except Exception as exc:
-                raise MappingError("fmu", f"{path.name} failed to instantiate or initialise: "
-                                   f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
-            finally:
-                agent.close()
-    except MappingError as exc:
-        where = _where(spec, exc.field)
-        message = f"{exc.message} ({path.name})" if exc.field != "fmu" else exc.message
-        if source is not None:
-            raise ScenarioError(source, where, message) from None
-        raise HetcovError(f"agent group {spec.group}: {where}: {message}") from None
-
-
-def check_agents(specs, source=None, instantiate=True):
-    """check_agent once per agent group (the first agent of each group stands for it). With
-    instantiate=False only files are read (model description, mapping, binary present)."""
-    seen = set()
-    for spec in specs:
-        if spec.fmu is None or spec.group in seen:
-            continue
-        seen.add(spec.group)
-        check_agent(spec, source, instantiate=instantiate)

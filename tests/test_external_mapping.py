@@ -11,7 +11,8 @@ import yaml
 
 from hetcov.agents.fmu_agent import FmuAgent
 from hetcov.agents.inspect import add_inspect_parser, describe, propose_mapping
-from hetcov.agents.mapping import MappingError, check_agent, check_agents, parse_mapping, read_description
+from hetcov.agents.check import check_agent, check_agents
+from hetcov.agents.mapping import MappingError, parse_mapping, read_description
 from hetcov.errors import HetcovError, ScenarioError
 from hetcov.contracts import AgentSpec
 from tests.test_external_fmus import FMI3_MAP, ME_MAP, SI_MAP, fmus, params  # noqa: F401 (fixture)

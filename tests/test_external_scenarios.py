@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
-from hetcov.agents.mapping import check_agents
+from hetcov.agents.check import check_agents
 from hetcov.contracts import AgentSpec
 from hetcov.transport.inprocess import InProcessTransport
 from tests.test_external_fmus import _load_builder

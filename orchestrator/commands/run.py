@@ -27,7 +27,7 @@ def main(args):
         overrides.append(f"transport.kind={args.transport}")
     scenario = load_scenario(args.scenario, overrides)
     if scenario.control["move"] != "jump":
-        from hetcov.agents.mapping import check_agents
+        from hetcov.agents.check import check_agents
         local = (scenario.transport or {}).get("kind", "inprocess") == "inprocess"
         check_agents(scenario.agents, scenario.source, instantiate=local)
     out = args.out or scenario.output_dir
