@@ -3,13 +3,10 @@
 import numpy as np
 import pytest
 
-pytest.importorskip("hetcov.density")
-pytest.importorskip("hetcov.control.outer")
-
-from hetcov.control.adaptive import AdaptiveController  # noqa: E402
-from hetcov.control.euclidean import EuclideanController  # noqa: E402
-from hetcov.density import make_density  # noqa: E402
-from hetcov.geometry.region import Region  # noqa: E402
+from hetcov.control.adaptive import AdaptiveController
+from hetcov.control.euclidean import EuclideanController
+from hetcov.density import make_density
+from hetcov.geometry.region import Region
 
 C1 = [1.6666666666666667, 5.0, 8.333333333333334]
 SPEC = {"kind": "basis", "sigma": 1.8, "centers": [[x, y] for x in C1 for y in C1],

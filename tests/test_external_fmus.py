@@ -1,5 +1,6 @@
-"""External FMUs (issue 5): FMUs built by PythonFMU / pythonfmu3 with foreign names, degrees and a
-shifted origin, mapped onto the contract, against closed forms and (when built) our own FMU."""
+"""A user's FMUs on the agent contract: FMUs built by PythonFMU / pythonfmu3 with their own variable
+names, degrees and a shifted origin, bound to the contract by a mapping, checked against closed
+forms and against our own FMU."""
 
 import importlib.util
 import math

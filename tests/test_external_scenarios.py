@@ -1,5 +1,5 @@
-"""The example scenarios with external FMUs: their mapping blocks check and run; and, once the
-scenario loader and geometry are present, the whole scenario runs through the master."""
+"""The example scenarios with external FMUs: their mapping blocks check and run, and the whole
+scenario runs through the master, in-process and through zenoh."""
 
 import shutil
 from pathlib import Path
@@ -10,6 +10,8 @@ import yaml
 
 from hetcov.agents.check import check_agents
 from hetcov.contracts import AgentSpec
+from hetcov.cosim.master import run
+from hetcov.scenario import load_scenario
 from hetcov.transport.inprocess import InProcessTransport
 from tests.test_external_fmus import _load_builder
 
@@ -61,10 +63,7 @@ def test_example_mappings_check_and_run(example_dir, name):
 
 @pytest.mark.parametrize("name", EXAMPLES)
 def test_example_scenario_runs_through_the_master(example_dir, name, tmp_path):
-    scenario_mod = pytest.importorskip("hetcov.scenario")
-    pytest.importorskip("hetcov.geometry")
-    from hetcov.cosim.master import run
-    scenario = scenario_mod.load_scenario(example_dir / name, ["timing.stop_time=3"])
+    scenario = load_scenario(example_dir / name, ["timing.stop_time=3"])
     check_agents(scenario.agents, source=scenario.source)
     summary = run(scenario, out_dir=tmp_path / "run")
     assert summary["status"] in ("completed", "converged"), summary["reason"]

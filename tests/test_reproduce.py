@@ -1,5 +1,6 @@
-"""SPEC section 7: the grid Lloyd reproduces the thesis' numbers; the thesis-grid controller and the
-reproduce command agree with it."""
+"""Reproducing the thesis' Chapter 3 costs: the discrete grid Lloyd iteration of its MATLAB script
+(hetcov.reproduce.thesis_grid) gives the thesis' numbers; the thesis-grid controller run through the
+master and the `hetcov reproduce` command agree with it."""
 
 import json
 from pathlib import Path
@@ -7,7 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hetcov.cosim import master
+from hetcov.density import make_density
+from hetcov.geometry.region import Region
 from hetcov.reproduce import thesis_grid as tg
+from hetcov.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -66,10 +71,6 @@ def test_two_agents_closed_form():
 
 @pytest.mark.slow
 def test_grid_controller_through_master_matches_thesis_grid():
-    master = pytest.importorskip("hetcov.cosim.master")
-    pytest.importorskip("hetcov.geometry.region")
-    pytest.importorskip("hetcov.density")
-    from hetcov.scenario import load_scenario
     for case in (tg.CASES[0], tg.CASES[3]):
         s = load_scenario(ROOT / "configs" / "thesis" / f"{case.scenario}.yaml",
                           ["control.integration=thesis-grid", "control.move=jump", "timing.stop_time=20",
@@ -98,7 +99,6 @@ def test_reproduce_cli_json(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_exact_cosimulation_beats_thesis():
-    pytest.importorskip("hetcov.fmus.build")
     from hetcov.commands.reproduce import exact_costs
     for case in (tg.CASES[0], tg.CASES[2]):
         initial, final, summary = exact_costs(ROOT / "configs" / "thesis" / f"{case.scenario}.yaml")
@@ -107,10 +107,8 @@ def test_exact_cosimulation_beats_thesis():
 
 
 def test_grid_controller_region_nodes_and_lost_agents():
-    region_mod = pytest.importorskip("hetcov.geometry.region")
-    density_mod = pytest.importorskip("hetcov.density")
-    region = region_mod.Region.from_preset("notch")
-    density = density_mod.make_density({"kind": "uniform", "normalise": True}, region)
+    region = Region.from_preset("notch")
+    density = make_density({"kind": "uniform", "normalise": True}, region)
     ctl = tg.GridController(region, density, spacing=0.1)
     assert np.asarray(region.contains(ctl.nodes)).all()
     # the notch removes (3.33, 6.67) x (5, 10]: 33 columns x 50 rows of the 101 x 101 nodes

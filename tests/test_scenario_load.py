@@ -147,8 +147,6 @@ def test_cli_bad_scenario_one_line_exit_2(tmp_path):
     bad.write_text("agents:\n  - kind: single_integrator\n    count: 3\n    positions: [[1, 1], [2, 2]]\n")
     proc = subprocess.run([sys.executable, "-m", "hetcov.cli", "run", str(bad)], cwd=ROOT,
                           capture_output=True, text=True, timeout=60)
-    if "invalid choice: 'run'" in proc.stderr:
-        pytest.skip("the run command is not there yet")
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr

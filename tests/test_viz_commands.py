@@ -5,6 +5,7 @@ import io
 import re
 import shutil
 
+import imageio_ffmpeg  # noqa: F401 (in the test extra: animate's mp4 needs no system ffmpeg)
 import numpy as np
 import pytest
 import scipy.io
@@ -221,7 +222,6 @@ def test_cells_partition_the_region(runs):
         assert np.argmin(((pts - probe) ** 2).sum(-1)) == i
 
 
-@pytest.mark.skipif(animate.find_ffmpeg() is None, reason="no ffmpeg (PATH or imageio-ffmpeg)")
 def test_animate_mp4_beside_gif(runs, tmp_path):
     out = tmp_path / "c.gif"
     assert cli(["animate", str(runs["plain"]), "--frames", "8", "--out", str(out)]) == 0

@@ -10,10 +10,7 @@ import scipy.io
 import yaml
 from PIL import Image
 
-pytest.importorskip("hetcov.scenario")
-pytest.importorskip("hetcov.geometry.cells")
-
-from hetcov.cli import main as cli  # noqa: E402
+from hetcov.cli import main as cli
 
 TEAM = [
     {"kind": "single_integrator", "positions": [[1.0, 1.0], [2.0, 8.5]]},

@@ -10,6 +10,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cryptography import x509
+from cryptography.hazmat.primitives import hashes, serialization
+from cryptography.hazmat.primitives.asymmetric import ec
+from cryptography.x509.oid import NameOID
 
 from hetcov.agents import bus
 from hetcov.errors import HetcovError
@@ -89,11 +93,6 @@ def test_bad_credentials_file_is_a_one_line_error(tmp_path):
 
 
 def make_certificates(directory):
-    from cryptography import x509
-    from cryptography.hazmat.primitives import hashes, serialization
-    from cryptography.hazmat.primitives.asymmetric import ec
-    from cryptography.x509.oid import NameOID
-
     def name(cn):
         return x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, cn)])
 
@@ -123,7 +122,6 @@ def make_certificates(directory):
 
 
 def test_tls_router_accepts_only_clients_trusting_its_ca(tmp_path):
-    pytest.importorskip("cryptography")
     pems = make_certificates(tmp_path)
     router_conf = tmp_path / "router.json5"
     router_conf.write_text(json.dumps({"transport": {"link": {"tls": {

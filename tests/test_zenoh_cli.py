@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hetcov.scenario import load_scenario
 from hetcov.transport.inprocess import InProcessTransport
 from hetcov.transport.zenoh import ZenohTransport
 from zenoh_support import drive, gone
 
-scenario_mod = pytest.importorskip("hetcov.scenario")
 ROOT = Path(__file__).resolve().parents[1]
 CH3 = ROOT / "configs" / "thesis" / "ch3_uniform_random.yaml"
 ENV = dict(os.environ)
@@ -28,8 +28,6 @@ def hetcov(*args, timeout=180):
 
 @pytest.mark.slow
 def test_run_ch3_through_zenoh_gives_the_in_process_trajectories(tmp_path):
-    if not CH3.is_file():
-        pytest.skip("configs/thesis/ch3_uniform_random.yaml not there yet")
     runs = {}
     for kind in ("inprocess", "zenoh"):
         out = tmp_path / kind
@@ -51,7 +49,7 @@ def test_hetcov_agent_processes_join_a_master_through_bus_json(tmp_path):
     scenario.write_text("name: three\nagents:\n"
                         "  - {kind: single_integrator, positions: [[1, 1], [8, 2]]}\n"
                         "  - {kind: unicycle, positions: [[4, 7]], headings: [0.5]}\n")
-    specs = scenario_mod.load_scenario(scenario).agents
+    specs = load_scenario(scenario).agents
     with InProcessTransport() as tr:
         ref, _ = drive(tr, specs, 10)
     run_dir = tmp_path / "run"
@@ -122,8 +120,6 @@ def start_run(out, *sets):
 
 @pytest.mark.slow
 def test_killing_an_agent_mid_run_is_recorded_and_the_run_completes(tmp_path):
-    if not CH3.is_file():
-        pytest.skip("configs/thesis/ch3_uniform_random.yaml not there yet")
     out = tmp_path / "run"
     proc, pids = start_run(out, "timing.stop_time=30", "timing.tolerance=0")   # run to stop_time
     os.kill(pids[3], 9)
@@ -140,8 +136,6 @@ def test_killing_an_agent_mid_run_is_recorded_and_the_run_completes(tmp_path):
 
 @pytest.mark.slow
 def test_ctrl_c_ends_the_run_and_every_agent(tmp_path):
-    if not CH3.is_file():
-        pytest.skip("configs/thesis/ch3_uniform_random.yaml not there yet")
     out = tmp_path / "run"
     proc, pids = start_run(out, "timing.stop_time=60")
     proc.send_signal(2)
