@@ -17,13 +17,9 @@ def build_parser():
     parser = argparse.ArgumentParser(prog="hetcov", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
-        try:
-            module = importlib.import_module(f"hetcov.commands.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"hetcov.commands.{name}":
-                continue
-            raise
-        module.register(sub)
+        # A command that cannot be imported is a broken installation: its error (with the traceback)
+        # goes to the user instead of the command silently missing from the list.
+        importlib.import_module(f"hetcov.commands.{name}").register(sub)
     return parser
 
 
