@@ -177,7 +177,6 @@ class FmuAgent:
         self.path = Path(fmu_path)
         self.time = float(start_time)
         md = _description(self.path)
-        self.model_description = md
         self.binding = b = resolve(mapping, md, parameters)
         self.derived = list(b.derived)
         self.ignored = list(b.ignored)

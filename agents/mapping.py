@@ -65,9 +65,6 @@ class Link:
     def to_fmu(self, value):
         return (value - self.offset) / self.scale
 
-    def to_contract(self, value):
-        return self.scale * value + self.offset
-
 
 @dataclass
 class Mapping:
