@@ -1,55 +1,30 @@
-"""One agent FMU instance behind the SPEC section 3 contract, stepped through fmpy.
+"""One agent FMU instance stepped through fmpy, behind the agent contract of hetcov.contracts:
+the inputs (x_ref, y_ref, mass) are set before each communication step, the outputs
+[x, y, heading, vx, vy] (the pose) are read after it.
 
 Our own FMUs use the contract names (mapping None); an external FMU is bound to the contract by a
-mapping (agents/mapping.py). FMI 2.0 and 3.0, Co-Simulation or Model Exchange. A Model Exchange FMU is
-integrated here with classic fixed-step RK4 over the ME interface, `solver_step` dividing each
-communication step (the same method our own FMUs use inside doStep), with time events hit exactly,
-and step and state events (event-indicator sign changes) handled at the end of the RK4 step in which
-they occur (located to within one solver_step).
+mapping (agents/mapping.py). FMI 2.0 and 3.0, Co-Simulation or Model Exchange; every FMI call goes
+through one adapter per FMI version (_Fmi2, _Fmi3). A Model Exchange FMU is integrated here with
+classic fixed-step RK4 over the ME interface, `solver_step` dividing each communication step (the
+same method our own FMUs use inside doStep), with time events hit exactly, and step and state events
+(event-indicator sign changes) handled at the end of the RK4 step in which they occur (located to
+within one solver_step).
+
+FMUs are unzipped into hetcov's cache, once per FMU content (hetcov.fmus.cache.unzipped), never
+into the system temp folder.
 """
 
 import ctypes
 import math
-import shutil
-import tempfile
-import threading
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract
 from fmpy.fmi1 import FMICallException
 
 from hetcov.agents.mapping import MappingError, read_description, resolve
 from hetcov.contracts import INPUTS
 from hetcov.fmus.build import fmu_path
-
-_unzipped: dict = {}
-_private: list = []
-_unzip_lock = threading.Lock()
-
-
-def _unzip(fmu_path, private=False):
-    """Extract each FMU once per process; instances share the directory (and the loaded library),
-    unless the FMU can be instantiated only once per process: then each instance gets its own copy,
-    so that its shared library is loaded separately."""
-    key = str(Path(fmu_path).resolve())
-    with _unzip_lock:
-        if private:
-            directory = extract(key, unzipdir=tempfile.mkdtemp(prefix="hetcov-fmu-"))
-            _private.append(directory)
-            return directory
-        if key not in _unzipped:
-            _unzipped[key] = extract(key, unzipdir=tempfile.mkdtemp(prefix="hetcov-fmu-"))
-        return _unzipped[key]
-
-
-def cleanup_unzipped():
-    with _unzip_lock:
-        for directory in list(_unzipped.values()) + _private:
-            shutil.rmtree(directory, ignore_errors=True)
-        _unzipped.clear()
-        _private.clear()
-
+from hetcov.fmus.cache import unzipped
 
 _descriptions: dict = {}
 
@@ -82,6 +57,9 @@ class _Fmi2:
     def enter_init(self, t0):
         self.fmu.enterInitializationMode()
 
+    def exit_init(self):
+        self.fmu.exitInitializationMode()
+
     def set_start(self, var, value):
         fmu, vr = self.fmu, [var.valueReference]
         if var.type == "Real":
@@ -102,13 +80,36 @@ class _Fmi2:
     def do_step(self, t, h):
         self.fmu.fmi2DoStep(self.fmu.component, t, h, 1)
 
-    # model exchange
+    # model exchange (fmpy gives FMU2Model and FMU3Model the same names for these)
+    def enter_event_mode(self):
+        self.fmu.enterEventMode()
+
+    def enter_continuous_time_mode(self):
+        self.fmu.enterContinuousTimeMode()
+
     def update_discrete(self):
         needed, terminate, _, changed, defined, next_time = self.fmu.newDiscreteStates()
         return needed, terminate, changed, defined, next_time
 
+    def set_time(self, t):
+        self.fmu.setTime(t)
+
+    def get_states(self, x, nx):
+        self.fmu.getContinuousStates(x, nx)
+
+    def set_states(self, x, nx):
+        self.fmu.setContinuousStates(x, nx)
+
     def derivatives(self, dx, nx):
         self.fmu.getDerivatives(dx, nx)
+
+    def event_indicators(self, z, nz):
+        self.fmu.getEventIndicators(z, nz)
+
+    def completed_integrator_step(self):
+        """(enter event mode, terminate simulation)"""
+        step_event, terminate = self.fmu.completedIntegratorStep()
+        return step_event, terminate
 
     def close(self, status=0):
         """FMI 2.0/3.0: after Error only freeInstance is allowed, after Fatal no call at all (the
@@ -176,13 +177,14 @@ class FmuAgent:
         self.path = Path(fmu_path)
         self.time = float(start_time)
         md = _description(self.path)
-        self.model_description = md
         self.binding = b = resolve(mapping, md, parameters)
         self.derived = list(b.derived)
         self.ignored = list(b.ignored)
         self.interface = b.interface
         self.fmi_version = b.fmi_version
-        unzipdir = _unzip(self.path, private=b.only_once_per_process)
+        # An FMU that can be instantiated only once per process gets a private copy of its files
+        # per FmuAgent, so that its shared library is loaded separately; the others share one.
+        unzipdir = str(unzipped(self.path, private=b.only_once_per_process))
         self._make_api = lambda: (_Fmi3 if b.fmi_version == "3.0" else _Fmi2)(
             md, unzipdir, b.model_identifier, name, b.interface == "me")
         try:
@@ -248,7 +250,7 @@ class FmuAgent:
             api.set_start(var, value)
         api.enter_init(self.time)
         self._set_inputs(*self._rest_goal, 0.0)
-        api.fmu.exitInitializationMode()
+        api.exit_init()
         if self.interface == "me":
             self._me_start()
         self._pose[:] = 0.0
@@ -308,10 +310,10 @@ class FmuAgent:
         self._zn = np.frombuffer(self._z, dtype=np.float64)[:nz]
         self._next_event = math.inf
         self._event_iteration()
-        self._api.fmu.enterContinuousTimeMode()
-        self._api.fmu.getContinuousStates(self._x, nx)
+        self._api.enter_continuous_time_mode()
+        self._api.get_states(self._x, nx)
         if nz:
-            self._api.fmu.getEventIndicators(self._z, nz)
+            self._api.event_indicators(self._z, nz)
         self._z_prev = self._zn.copy()
 
     def _event_iteration(self):
@@ -324,25 +326,25 @@ class FmuAgent:
         self._next_event = next_time if defined else math.inf
 
     def _event(self, t):
-        fmu, nx = self._api.fmu, self._nx
-        fmu.enterEventMode()
+        api, nx = self._api, self._nx
+        api.enter_event_mode()
         self._event_iteration()
-        fmu.enterContinuousTimeMode()
-        fmu.getContinuousStates(self._x, nx)
+        api.enter_continuous_time_mode()
+        api.get_states(self._x, nx)
         if self._nz:
-            fmu.getEventIndicators(self._z, self._nz)
+            api.event_indicators(self._z, self._nz)
             self._z_prev[:] = self._zn
 
     def _deriv(self, t, x):
-        fmu, nx = self._api.fmu, self._nx
-        fmu.setTime(t)
+        api, nx = self._api, self._nx
+        api.set_time(t)
         self._xn[:] = x
-        fmu.setContinuousStates(self._x, nx)
-        self._api.derivatives(self._dx, nx)
+        api.set_states(self._x, nx)
+        api.derivatives(self._dx, nx)
         return self._dxn.copy()
 
     def _me_advance(self, t, h):
-        fmu, nx = self._api.fmu, self._nx
+        api, nx = self._api, self._nx
         if self._in_discrete:
             self._event(t)
         end = t + h
@@ -365,14 +367,14 @@ class FmuAgent:
                 k4 = self._deriv(target, x + dt * k3)
                 x_new = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
                 self._xn[:] = x_new
-                fmu.setContinuousStates(self._x, nx)
-            fmu.setTime(target)
-            step_event, terminate = fmu.completedIntegratorStep()
+                api.set_states(self._x, nx)
+            api.set_time(target)
+            step_event, terminate = api.completed_integrator_step()
             if terminate:
                 raise MappingError("", f"FMU asked to terminate the simulation at t={target:.6g}")
             state_event = False
             if self._nz:
-                fmu.getEventIndicators(self._z, self._nz)
+                api.event_indicators(self._z, self._nz)
                 state_event = bool(np.any((self._z_prev > 0) != (self._zn > 0)))
                 self._z_prev[:] = self._zn
             if time_event or step_event or state_event:

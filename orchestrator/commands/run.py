@@ -29,7 +29,7 @@ def main(args):
     for warning in scenario.warnings:
         print(f"hetcov: warning: {scenario.source}: {warning}", file=sys.stderr)
     if scenario.control.move != "jump":
-        from hetcov.agents.mapping import check_agents
+        from hetcov.agents.check import check_agents
         check_agents(scenario.agents, scenario.source, instantiate=scenario.transport.kind == "inprocess")
     out = args.out or scenario.output_dir
     summary = run(scenario, out_dir=out, progress=not args.quiet and sys.stderr.isatty())
