@@ -8,7 +8,8 @@ import zipfile
 from pathlib import Path
 
 from hetcov.agents.mapping import (INPUTS, MappingError, _is_real, _settable_start, binary_name,
-                            read_description)
+                                   read_description)
+from hetcov.errors import HetcovError
 
 _NULL = {"mass": "null: not sent", "heading": "null: held at heading0",
          "vx": "null: backward difference of x", "vy": "null: backward difference of y",
@@ -163,9 +164,7 @@ def main(args):
         else:
             print(describe(path), end="")
     except MappingError as exc:
-        from hetcov.errors import HetcovError
         raise HetcovError(exc.message if exc.field == str(path) else str(exc)) from None
     except zipfile.BadZipFile:
-        from hetcov.errors import HetcovError
         raise HetcovError(f"{path}: not an FMU (not a zip file)") from None
     return 0
