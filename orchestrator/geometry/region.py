@@ -6,6 +6,8 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
+from .distance import boundary_segments, segment_distance
+
 _NOTCH = [(0, 0), (10, 0), (10, 10), (6.67, 10), (6.67, 5), (3.33, 5), (3.33, 10), (0, 10)]
 PRESETS = ("square", "notch", "L-obstacle")
 
@@ -39,34 +41,6 @@ def _ring(coords, what):
     return arr
 
 
-def _segments(polygon):
-    """(B, 4) boundary segments of an oriented polygon; the region's interior is on their left."""
-    rings = [polygon.exterior, *polygon.interiors]
-    segs = []
-    for ring in rings:
-        c = np.asarray(ring.coords)
-        segs.append(np.hstack([c[:-1], c[1:]]))
-    segs = np.vstack(segs)
-    keep = np.hypot(segs[:, 2] - segs[:, 0], segs[:, 3] - segs[:, 1]) > 0
-    return np.ascontiguousarray(segs[keep])
-
-
-def point_segment_distance(points, segs, chunk=4096):
-    """min over segments of the Euclidean distance, (k,) for points (k, 2) and segs (B, 4)."""
-    points = np.asarray(points, dtype=float).reshape(-1, 2)
-    a = segs[:, :2]
-    d = segs[:, 2:] - a
-    dd = np.einsum("ij,ij->i", d, d)
-    out = np.empty(len(points))
-    step = max(1, chunk * 16 // max(len(segs), 1))
-    for s in range(0, len(points), step):
-        p = points[s:s + step, None, :] - a[None]
-        t = np.clip(np.einsum("kij,ij->ki", p, d) / dd, 0.0, 1.0)
-        r = p - t[..., None] * d
-        out[s:s + step] = np.sqrt(np.min(np.einsum("kij,kij->ki", r, r), axis=1))
-    return out
-
-
 class Region:
     """A polygonal region Q (shapely Polygon, valid, exterior CCW, holes CW)."""
 
@@ -75,7 +49,7 @@ class Region:
         self.polygon = polygon
         self.name = name
         shapely.prepare(self.polygon)
-        self.segments = _segments(polygon)       # (B, 4), interior on the left
+        self.segments = boundary_segments(polygon)      # (B, 4), interior on the left
         self.bounds = tuple(float(v) for v in polygon.bounds)
         xmin, ymin, xmax, ymax = self.bounds
         self.diameter = float(np.hypot(xmax - xmin, ymax - ymin))
@@ -128,9 +102,9 @@ class Region:
         out = np.zeros(len(p))
         outside = ~self.contains(p)
         if outside.any():
-            out[outside] = point_segment_distance(p[outside], self.segments)
+            out[outside] = segment_distance(p[outside], self.segments)
         return out
 
     def boundary_distance(self, points):
         """D(q): exact Euclidean distance to the boundary of Q (exterior and holes)."""
-        return point_segment_distance(points, self.segments)
+        return segment_distance(points, self.segments)
