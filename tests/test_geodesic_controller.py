@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from hetcov.control.geodesic import GeodesicController, InnerModel
-from hetcov.control.nonconvex import ExcursionMonitor, HeuristicController
+from hetcov.control.excursions import ExcursionMonitor
+from hetcov.control.heuristic import HeuristicController
 from hetcov.geometry.region import Region
 
 from _nonconvex_sim import simulate_single

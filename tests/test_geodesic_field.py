@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from hetcov.control.geodesic import GeodesicField, geodesic_cost
-from hetcov.control.outer import outer_step
+from hetcov.control.outer import geodesic_cost, outer_step
+from hetcov.geometry.geodesic import GeodesicField
 from hetcov.geometry.region import Region
 
 SQUARE = [(0, 0), (10, 0), (10, 10), (0, 10)]

@@ -7,7 +7,7 @@ import pytest
 
 from hetcov.control.factory import make_controller
 from hetcov.control.geodesic import GeodesicController
-from hetcov.control.nonconvex import HeuristicController
+from hetcov.control.heuristic import HeuristicController
 from hetcov.scenario.load import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
+import shapely
 
-from hetcov.control.nonconvex import region_edges, segment_distance
 from hetcov.geometry.region import Region
 
 NOTCH_POINTS = [
@@ -37,7 +37,6 @@ def test_boundary_distance_hand_computed(case):
     q = np.array([p for p, _ in table])
     expected = np.array([d for _, d in table])
     assert np.allclose(region.boundary_distance(q), expected, atol=1e-12)
-    assert np.allclose(segment_distance(q, region_edges(region)), expected, atol=1e-12)
 
 
 def test_holed_corner_values():
@@ -46,13 +45,12 @@ def test_holed_corner_values():
     # (2, 2): walls at 2, hole corner (3, 3) at sqrt 2 -> sqrt 2; (2.5, 2.5): corner at sqrt(0.5)
     expected = np.array([np.sqrt(2.0), np.sqrt(2.0), np.sqrt(0.5)])
     assert np.allclose(region.boundary_distance(q), expected, atol=1e-12)
-    assert np.allclose(segment_distance(q, region_edges(region)), expected, atol=1e-12)
 
 
-def test_segment_distance_matches_region_on_random_points():
+def test_boundary_distance_matches_shapely_on_random_points():
     rng = np.random.default_rng(3)
-    for region in (Region.from_preset("notch"), Region.from_preset("L-obstacle")):
+    for region in (Region.from_preset("notch"), Region.from_preset("L-obstacle"), _region_points()[1][0]):
         q = rng.uniform(0, 10, (2000, 2))
         q = q[region.contains(q)]
-        assert np.allclose(segment_distance(q, region_edges(region)), region.boundary_distance(q),
-                           atol=1e-12)
+        assert np.allclose(region.boundary_distance(q), shapely.distance(region.polygon.boundary,
+                                                                         shapely.points(q)), atol=1e-12)

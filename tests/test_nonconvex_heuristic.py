@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from hetcov.control.nonconvex import HeuristicController, heuristic_weight
+from hetcov.control.heuristic import HeuristicController, heuristic_weight
 from hetcov.control.outer import outer_step
 from hetcov.errors import HetcovError
 from hetcov.geometry.region import Region

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 import shapely
 
-from hetcov.control.nonconvex import boundary_distance_moments
 from hetcov.geometry.cells import voronoi_cells
+from hetcov.geometry.distance import boundary_distance_moments
 from hetcov.geometry.region import Region
 
 L_SHAPE = [(0, 0), (6, 0), (6, 2), (2, 2), (2, 6), (0, 6)]

@@ -1,6 +1,8 @@
 """Build the outer controller a scenario asks for."""
 
 from .euclidean import EuclideanController
+from .geodesic import GeodesicController
+from .heuristic import HeuristicController
 
 
 def make_controller(scenario):
@@ -14,10 +16,8 @@ def make_controller(scenario):
         from .adaptive import AdaptiveController
         return AdaptiveController.from_scenario(scenario)
     if nonconvex.get("partition") == "geodesic":
-        from .geodesic import GeodesicController
         return GeodesicController.from_scenario(scenario)
     if scenario.nonconvex is not None or not scenario.region.is_convex:
         # plain clipping when no heuristic is asked for (d = 0), always with the excursion metrics
-        from .nonconvex import HeuristicController
         return HeuristicController.from_scenario(scenario)
     return EuclideanController(scenario.region, scenario.density)

@@ -1,261 +1,57 @@
-"""Geodesic partitions of a polygonal region (beyond the thesis, Chapter 5 / section 2.4.3).
+"""Geodesic coverage of a non-convex region: geodesic Voronoi cells and setpoints that keep every agent
+inside the region (beyond the thesis, whose Chapter 5 clips Euclidean cells).
 
-Method
-- Distances. In a polygonal domain the shortest path between two points is a polyline that bends only
-  at reflex vertices of the region (exterior corners with an interior angle above pi, and the corners of
-  holes). So d_geo(p, q) = |p - q| if the segment is inside Q, otherwise
-  min_r [d_geo(p, r) + |r - q|] over reflex vertices r that see q, with d_geo between reflex vertices
-  from the visibility graph (Floyd-Warshall, once per region). These distances are exact; no grid
-  metric error (an 8-neighbour grid Dijkstra is off by up to 8 %, a 16-neighbour one by up to 2.7 %).
-  Visibility: segments from an agent or a reflex vertex to an interior sample point are tested for a
-  proper crossing with every boundary edge (numpy); segments between boundary points (agent-to-reflex,
-  reflex-to-reflex) with shapely `covers`, which also catches a chord across a hole.
-- Integration over the geodesic cells (assign every point to the geodesically nearest agent): squares
-  of side `resolution` covering Q, each clipped to Q exactly (shapely); the weight is the clipped
-  area, the node its centroid. Error: O(resolution^2) for smooth phi inside cells plus the cell
-  boundaries crossing squares (measured in tests/test_geodesic_field.py against closed forms).
-  Exact shortcut: when every clipped Euclidean cell is star-shaped from its agent (all of it in line
-  of sight), the geodesic cells are the Euclidean cells, so mass, target (= centroid) and H_geo (= H)
-  are taken from the exact Euclidean moments; the grid is used only while some cell is not.
-  Otherwise the grid carries only the geodesic-minus-Euclidean difference (see `evaluate`).
-  Measured (square with a central hole, 5 agents, H_geo = 2.222379): resolution 0.2 / 0.1 / 0.05 /
-  0.025 give errors 1.4e-4 / 1.1e-5 / 5.8e-6 / 9e-7 with the exact correction (plain grid: 1.5e-3 /
-  3.8e-4 / 9.7e-5 / 2.4e-5) in 4 / 14 / 64 / 247 ms. Controller default 0.1, final cost 0.05.
-- Target and steering. The gradient of H_geo = 1/2 sum_i ∫_{G_i} d_geo(q, p_i)^2 phi with respect to p_i
+Distances, cells and their integrals are geometry.geodesic's; this module turns them into setpoints.
+- Target. The gradient of H_geo = 1/2 sum_i ∫_{G_i} d_geo(q, p_i)^2 phi with respect to p_i
   is -∫_{G_i} d_geo(q, p_i) u_i(q) phi dq, u_i(q) the unit vector of the first leg of the shortest path
   from p_i to q. The target is T_i = p_i + g_i with g_i = (1/M_i) ∫ d_geo u_i phi (the mean of the
   log map): in a convex cell this is exactly the Euclidean centroid, and its fixed points are exactly
   the stationary points of H_geo (centroidal geodesic Voronoi configurations). One distance evaluation
   per agent per outer step, instead of one per candidate point for an argmin of ∫ d_geo(q, x)^2 phi.
-  The setpoint is the candidate nearest to T_i whose predicted path stays inside Q. Candidates: T_i,
-  its projection onto Q, p_i + a R(b) g_i for a in {1, 1/2, 1/4, 1/10} and rotations b up to +-120 deg,
-  the previous setpoint and the agent's own position. For single integrators the path is the straight
-  segment (line of sight); for double integrators (momentum) and unicycles (curved paths, reversing)
-  the inner loop of SPEC section 3 is simulated forward with the setpoint held (`InnerModel`, RK4,
-  horizon 3 s). Keeping the previous setpoint among the candidates makes the choice recursively
-  feasible. For single integrators the chosen setpoint is a descent direction for H_geo.
-- An agent outside Q (possible only with another controller) is given d_geo = |p - p'| + d_geo(p', q),
-  p' its nearest point in Q, and the setpoint p'.
+  While every clipped Euclidean cell is star-shaped from its agent the exact Euclidean figures are used
+  (the geodesic cells are then the Euclidean ones).
+- Steering. The setpoint is the candidate nearest to T_i whose predicted path stays inside Q.
+  Candidates: T_i, its projection onto Q, p_i + a R(b) g_i for a in {1, 1/2, 1/4, 1/10} and rotations b
+  up to +-120 deg, the previous setpoint and the agent's own position. For single integrators the path
+  is the straight segment (line of sight); for double integrators (momentum) and unicycles (curved
+  paths, reversing) the agents' inner control laws are simulated forward with the setpoint held
+  (`InnerModel`, RK4, horizon 3 s). Keeping the previous setpoint among the candidates makes the
+  choice recursively feasible. For single integrators the chosen setpoint is a descent direction for
+  H_geo.
+- An agent outside Q (possible only with another controller) gets its nearest point in Q as setpoint.
+
+Grid resolution: controller default 0.1 (the per-step figures), 0.05 for the final cost (summary).
 """
 
 from __future__ import annotations
 
 import numpy as np
 import shapely
-from shapely.geometry.polygon import orient
-from shapely.ops import nearest_points
 
-from ..errors import HetcovError
+from ..contracts import GAIN_DEFAULTS
+from ..contracts import KINDS as _KIND_NAMES
+from ..geometry.geodesic import field_for, star_shaped_cells
 from .base import OuterDecision
-from .nonconvex import ExcursionMonitor, MonitoredController
-from .outer import outer_step
+from .excursions import ExcursionMonitor, MonitoredController
 
-__all__ = ["GeodesicField", "GeodesicController", "geodesic_cost", "field_for", "InnerModel",
-           "safe_setpoints"]
+__all__ = ["GeodesicController", "InnerModel", "safe_setpoints"]
 
-KINDS = {"single_integrator": 0, "double_integrator": 1, "unicycle": 2}
-
-
-def _orient2(ax, ay, bx, by, cx, cy):
-    return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
-
-
-class GeodesicField:
-    """Exact geodesic distances inside a polygonal region and an area-weighted quadrature of it."""
-
-    def __init__(self, region, resolution: float = 0.1):
-        if not resolution > 0:
-            raise HetcovError(f"nonconvex.resolution: must be positive, got {resolution!r}")
-        self.region = region
-        self.resolution = float(resolution)
-        self.poly = orient(region.polygon, 1.0)
-        shapely.prepare(self.poly)
-        rings = [self.poly.exterior, *self.poly.interiors]
-        segs, reflex = [], []
-        for ring in rings:
-            c = np.asarray(ring.coords, float)[:-1]
-            segs.append(np.hstack([c, np.roll(c, -1, axis=0)]))
-            e_in = c - np.roll(c, 1, axis=0)
-            e_out = np.roll(c, -1, axis=0) - c
-            turn = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
-            reflex.append(c[turn < -1e-12])          # Q's interior on the left: right turns are reflex
-        self.edges = np.vstack(segs)
-        self.reflex = np.vstack(reflex) if reflex else np.zeros((0, 2))
-        self._build_quadrature()
-        self._build_visibility()
-
-    # -- construction ---------------------------------------------------------------------------
-    def _build_quadrature(self):
-        h = self.resolution
-        x0, y0, x1, y1 = self.poly.bounds
-        nx, ny = int(np.ceil((x1 - x0) / h)), int(np.ceil((y1 - y0) / h))
-        gx, gy = np.meshgrid(x0 + h * np.arange(nx), y0 + h * np.arange(ny), indexing="xy")
-        boxes = shapely.box(gx.ravel(), gy.ravel(), gx.ravel() + h, gy.ravel() + h)
-        inside = shapely.contains_properly(self.poly, boxes)
-        pieces = boxes.copy()
-        edge = ~inside
-        pieces[edge] = shapely.intersection(boxes[edge], self.poly)
-        area = shapely.area(pieces)
-        keep = area > 1e-12 * h * h
-        pieces, area = pieces[keep], area[keep]
-        cent = shapely.centroid(pieces)
-        bad = ~shapely.intersects(self.poly, cent)
-        if bad.any():
-            cent[bad] = shapely.point_on_surface(pieces[bad])
-        self.nodes = shapely.get_coordinates(cent)
-        self.weights = area
-
-    def _build_visibility(self):
-        k = len(self.reflex)
-        self.vis_node_reflex = np.zeros((len(self.nodes), k), dtype=bool)
-        for j in range(k):
-            self.vis_node_reflex[:, j] = self.visible(self.reflex[j], self.nodes)
-        D = np.full((k, k), np.inf)
-        np.fill_diagonal(D, 0.0)
-        for a in range(k):
-            for b in range(a + 1, k):
-                seg = shapely.LineString([self.reflex[a], self.reflex[b]])
-                if self.poly.covers(seg):
-                    D[a, b] = D[b, a] = float(np.linalg.norm(self.reflex[a] - self.reflex[b]))
-        for m in range(k):                                   # Floyd-Warshall (k is small)
-            D = np.minimum(D, D[:, m, None] + D[None, m, :])
-        self.reflex_dist = D
-
-    # -- queries --------------------------------------------------------------------------------
-    def visible(self, p, targets):
-        """(m,) bool: the segment p -> target properly crosses no boundary edge (target interior)."""
-        t = np.asarray(targets, float)
-        e = self.edges
-        ax, ay, bx, by = e[:, 0], e[:, 1], e[:, 2], e[:, 3]
-        px, py = float(p[0]), float(p[1])
-        tx, ty = t[:, 0, None], t[:, 1, None]
-        o1 = _orient2(px, py, tx, ty, ax, ay)
-        o2 = _orient2(px, py, tx, ty, bx, by)
-        o3 = _orient2(ax, ay, bx, by, px, py)
-        o4 = _orient2(ax, ay, bx, by, tx, ty)
-        cross = (o1 * o2 < 0) & (o3 * o4 < 0)
-        return ~cross.any(axis=1)
-
-    def _project(self, p):
-        pt = shapely.Point(p)
-        if self.poly.covers(pt):
-            return np.asarray(p, float), 0.0
-        q = np.asarray(nearest_points(self.poly, pt)[0].coords[0])
-        return q, float(np.linalg.norm(np.asarray(p) - q))
-
-    def distances(self, p, targets=None):
-        """Geodesic distance from p to every node (or to `targets`, interior points) and the first
-        waypoint of each shortest path (the target itself when it is in sight): (m,), (m, 2)."""
-        x = self.nodes if targets is None else np.asarray(targets, float)
-        vis_xr = self.vis_node_reflex if targets is None else np.stack(
-            [self.visible(r, x) for r in self.reflex], axis=1) if len(self.reflex) else \
-            np.zeros((len(x), 0), bool)
-        p0, off = self._project(p)
-        direct = self.visible(p0, x)
-        d = np.linalg.norm(x - p0, axis=1)
-        hop = x.copy()
-        k = len(self.reflex)
-        if k and not direct.all():
-            rest = ~direct
-            lines = shapely.linestrings(np.stack([np.broadcast_to(p0, (k, 2)), self.reflex], axis=1))
-            sees = shapely.covers(self.poly, lines)
-            d0 = np.where(sees, np.linalg.norm(self.reflex - p0, axis=1), np.inf)
-            via = d0[:, None] + self.reflex_dist                    # (first reflex l, reflex j)
-            first = np.argmin(via, axis=0)
-            d_pr = via[first, np.arange(k)]
-            xr = x[rest]
-            tail = np.linalg.norm(xr[:, None, :] - self.reflex[None], axis=2)
-            tot = np.where(vis_xr[rest], d_pr[None, :] + tail, np.inf)
-            j = np.argmin(tot, axis=1)
-            d[rest] = tot[np.arange(len(xr)), j]
-            hop[rest] = self.reflex[first[j]]
-        elif not direct.all():
-            d[~direct] = np.inf
-        return d + off, hop
-
-    def evaluate(self, points, phi_nodes, exact=None):
-        """Geodesic cells of `points`: labels (N,), mass (n,), H_geo and g (n, 2) = (1/M_i) ∫_{G_i}
-        d_geo u_i phi (the mean log map; NaN rows for empty cells).
-
-        With `exact` (the OuterStep of the same points: exact Euclidean cells) the grid only carries
-        the difference between the geodesic and the Euclidean figures, which vanishes at every node
-        whose Euclidean-nearest agent sees it: H_geo = H + 1/2 ∫ (d_geo,min^2 - d_min^2) phi and the
-        same for mass and first moment. The grid error is then confined to the shadow regions behind
-        reflex corners instead of every cell boundary."""
-        P = np.asarray(points, float)
-        n, N = len(P), len(self.nodes)
-        dist = np.empty((n, N))
-        hops = np.empty((n, N, 2))
-        for i in range(n):
-            dist[i], hops[i] = self.distances(P[i])
-        cols = np.arange(N)
-        labels = np.argmin(dist, axis=0)
-        dmin = dist[labels, cols]
-        wphi = self.weights * phi_nodes
-        finite = np.isfinite(dmin)
-        wphi_f = np.where(finite, wphi, 0.0)
-        hop = hops[labels, cols]
-        u = hop - P[labels]
-        norm = np.linalg.norm(u, axis=1)
-        v = np.where(norm[:, None] > 0, u * (np.where(finite, dmin, 0.0)
-                                             / np.maximum(norm, 1e-300))[:, None], 0.0)
-        mass = np.bincount(labels, wphi_f, minlength=n)
-        H = 0.5 * float(np.sum(wphi_f * np.where(finite, dmin, 0.0) ** 2))
-        first = np.stack([np.bincount(labels, wphi_f * v[:, 0], minlength=n),
-                          np.bincount(labels, wphi_f * v[:, 1], minlength=n)], 1)
-        if exact is not None:
-            diff = self.nodes[:, None, :] - P[None]
-            eu = np.einsum("kij,kij->ki", diff, diff)
-            elab = np.argmin(eu, axis=1)
-            e2 = eu[cols, elab]
-            e_mass = np.bincount(elab, wphi, minlength=n)
-            e_first = np.stack([np.bincount(elab, wphi * diff[cols, elab, 0], minlength=n),
-                                np.bincount(elab, wphi * diff[cols, elab, 1], minlength=n)], 1)
-            M_x = np.asarray(exact.mass, float)
-            C_x = np.nan_to_num(np.asarray(exact.centroid, float))
-            first = (M_x[:, None] * (C_x - P)) + (first - e_first)
-            mass = M_x + (mass - e_mass)
-            H = float(exact.H) + H - 0.5 * float(np.sum(wphi * e2))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            g = first / mass[:, None]
-        g[mass <= 1e-300] = np.nan
-        return labels, mass, H, g
-
-    def segment_inside(self, a, b):
-        return bool(self.poly.covers(shapely.LineString([a, b]))) if np.any(a != b) else \
-            bool(self.poly.covers(shapely.Point(a)))
-
-    def steer_segment(self, p, g, max_step=None):
-        """Feasible setpoint towards p + g (see the module docstring)."""
-        p0, off = self._project(p)
-        if off > 0 or not np.all(np.isfinite(g)):
-            return p0
-        if max_step is not None:
-            L = float(np.linalg.norm(g))
-            if L > max_step:
-                g = g * (max_step / L)
-        target = p0 + g
-        if self.segment_inside(p0, target):
-            return target
-        proj, _ = self._project(target)
-        if self.segment_inside(p0, proj):
-            return proj
-        for k in range(1, 13):
-            s = p0 + g * 0.5**k
-            if self.segment_inside(p0, s):
-                return s
-        return p0
+KINDS = {kind: i for i, kind in enumerate(_KIND_NAMES)}     # agent kind -> InnerModel kind code
 
 
 class InnerModel:
-    """The agents' inner loops (SPEC section 3) with a held setpoint, vectorised over a batch of
-    (agent, candidate setpoint) pairs; used to predict whether a setpoint keeps an agent inside Q."""
+    """The agents' inner control laws with a held setpoint C, vectorised over a batch of
+    (agent, candidate setpoint) pairs; used to predict whether a setpoint keeps an agent inside Q.
+
+    The laws are those of the agent FMUs: single integrator p' = -k (p - C); double integrator
+    p'' = -k1 M (p - C) - k2 p' (M = the cell mass, or 1 with `mass_one`); unicycle with the polar
+    controller (v = gamma cos(alpha) rho, omega = k3 alpha + gamma cos(alpha) sinc(alpha) (alpha + h theta),
+    |omega| <= omega_max, |v| <= v_max when v_max > 0). Integrated with RK4, step `dt`, over `horizon`."""
 
     def __init__(self, kinds, gains=None, mass_one=True, horizon=3.0, dt=0.1):
         self.kinds = np.asarray(kinds, int)
         n = len(self.kinds)
-        g = {"k": 6.0, "k1": 3.0, "k2": 2.0, "k3": 1.0, "gamma": 3.0, "h": 1.0,
-             "omega_max": np.pi, "v_max": 0.0}
+        g = GAIN_DEFAULTS
         gains = gains or [{} for _ in range(n)]
         self.g = {key: np.array([float(gains[i].get(key, g[key])) for i in range(n)]) for key in g}
         self.mass_one, self.horizon, self.dt = mass_one, float(horizon), float(dt)
@@ -312,7 +108,7 @@ def _candidates(field, p, g, prev, max_step):
             g, L = g * (max_step / L), max_step
         target = p + g
         cands.append(target)
-        cands.append(field._project(target)[0])
+        cands.append(field.project(target)[0])
         if L > 1e-12:
             base = np.arctan2(g[1], g[0])
             for b in np.deg2rad([0, 20, -20, 40, -40, 60, -60, 90, -90, 120, -120]):
@@ -334,7 +130,7 @@ def safe_setpoints(field, poses, g, masses, model=None, previous=None, max_step=
     out = np.empty((n, 2))
     todo = []
     for i in range(n):
-        p0, off = field._project(poses[i, :2])
+        p0, off = field.project(poses[i, :2])
         if off > 0:
             out[i] = p0                          # outside (another controller's doing): come back
             continue
@@ -381,59 +177,6 @@ def _subset_model(model, idx):
     return sub
 
 
-def star_shaped_cells(points, geoms, poly):
-    """True when every Euclidean cell V_i (clipped to Q) is seen whole from its generator p_i: every
-    fan triangle (p_i, a, b) over V_i's boundary edges lies in Q. Then the geodesic cells equal the
-    Euclidean ones (for q in V_i: d_geo(q, p_i) = |q - p_i| <= |q - p_j| <= d_geo(q, p_j)), and every
-    geodesic figure is the exact Euclidean one."""
-    tris = []
-    for p, g in zip(np.asarray(points, float), geoms):
-        if g is None or g.is_empty:
-            continue
-        for part in getattr(g, "geoms", [g]):
-            if part.geom_type != "Polygon":
-                continue
-            for ring in [part.exterior, *part.interiors]:
-                c = np.asarray(ring.coords, float)
-                a, b = c[:-1], c[1:]
-                area2 = (a[:, 0] - p[0]) * (b[:, 1] - p[1]) - (a[:, 1] - p[1]) * (b[:, 0] - p[0])
-                keep = np.abs(area2) > 1e-12
-                if keep.any():
-                    tri = np.stack([np.broadcast_to(p, a.shape)[keep], a[keep], b[keep],
-                                    np.broadcast_to(p, a.shape)[keep]], axis=1)
-                    tris.append(shapely.polygons(tri))
-    if not tris:
-        return True
-    return bool(shapely.covers(poly.buffer(1e-9), np.concatenate(tris)).all())
-
-
-_FIELDS: dict = {}
-
-
-def field_for(region, resolution):
-    """A cached GeodesicField per (region polygon, resolution)."""
-    key = (region.polygon.wkb, float(resolution))
-    if key not in _FIELDS:
-        if len(_FIELDS) > 8:
-            _FIELDS.clear()
-        _FIELDS[key] = GeodesicField(region, resolution)
-    return _FIELDS[key]
-
-
-def geodesic_cost(points, region, density, resolution=0.05):
-    """1/2 sum_i ∫_{G_i} d_geo(q, p_i)^2 phi over the geodesic cells of `points` (any method's)."""
-    pts = np.asarray(points, float)[:, :2]
-    if region.contains(pts).all():
-        st = outer_step(pts, region, density)
-        if star_shaped_cells(pts, st.cells.geometries(), region.polygon):
-            return float(st.H)
-    else:
-        st = outer_step(pts, region, density)
-    f = field_for(region, resolution)
-    _, _, H, _ = f.evaluate(pts, np.asarray(density(f.nodes), float), exact=st)
-    return H
-
-
 class GeodesicController(MonitoredController):
     """Geodesic Voronoi cells, setpoints along line-of-sight steps of the geodesic gradient flow.
 
@@ -449,7 +192,6 @@ class GeodesicController(MonitoredController):
         self.phi_nodes = np.asarray(density(self.field.nodes), float)
         self.max_step = max_step
         self.monitor = ExcursionMonitor(region)
-        self.cost_geodesic = None
         self.cost_geodesic_initial = None
         self.cost_resolution = cost_resolution
 
@@ -483,7 +225,6 @@ class GeodesicController(MonitoredController):
         setpoints[idx] = safe_setpoints(self.field, poses[idx], g, masses[idx], model, prev,
                                         self.max_step)
         self.previous = setpoints.copy()
-        self.cost_geodesic = H_geo
         if self.cost_geodesic_initial is None:
             self.cost_geodesic_initial = H_geo
         extras = {"cost_geodesic": H_geo, "geodesic_exact": float(exact), **self.monitor.extras()}

@@ -1,4 +1,12 @@
-"""One outer step: cells, masses, centroids and both coverage costs (SPEC section 2)."""
+"""The coverage figures of a set of positions p_i in the region Q under the density phi.
+
+`outer_step`: the Euclidean outer step. Cells V_i = the Voronoi cells of the p_i clipped to Q, masses
+M_i = ∫_{V_i} phi, centroids C_i, and two costs: H = 1/2 sum_i ∫_{V_i} |q - p_i|^2 phi (the cost at
+the agents' positions) and H_centroid, the same with p_i replaced by C_i (the partition's energy).
+
+`geodesic_cost`: H_geo = 1/2 sum_i ∫_{G_i} d_geo(q, p_i)^2 phi over the geodesic Voronoi cells G_i
+(geometry.geodesic), comparable between methods in non-convex regions.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry.cells import Cells, voronoi_cells
+from ..geometry.geodesic import field_for, star_shaped_cells
 
 
 @dataclass
@@ -39,3 +48,16 @@ def outer_step(points, region, density) -> OuterStep:
     c = mom.centroid
     c = np.where(np.isfinite(c), c, p)
     return OuterStep(cells, mom.mass, c, H, Hc, mom)
+
+
+def geodesic_cost(points, region, density, resolution=0.05):
+    """1/2 sum_i ∫_{G_i} d_geo(q, p_i)^2 phi over the geodesic cells of `points` (any method's): the
+    exact Euclidean H when every clipped cell is star-shaped from its agent, else the Euclidean figures
+    corrected on the geodesic grid of side `resolution`."""
+    pts = np.asarray(points, float)[:, :2]
+    st = outer_step(pts, region, density)
+    if region.contains(pts).all() and star_shaped_cells(pts, st.cells.geometries(), region.polygon):
+        return float(st.H)
+    f = field_for(region, resolution)
+    _, _, H, _ = f.evaluate(pts, np.asarray(density(f.nodes), float), exact=st)
+    return H

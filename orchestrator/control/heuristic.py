@@ -1,0 +1,94 @@
+"""The thesis' heuristic for non-convex regions (thesis eq. 5.6): centroids under a density that
+grows away from the boundary.
+
+Euclidean Voronoi cells clipped to a non-convex region Q can have their centroid outside Q or behind an
+obstacle, and agents steering there leave the region. The heuristic computes the centroids that the
+agents steer to with
+
+    phi'(q, t) = phi(q) + d exp(-c tau) D(q),     D(q) = distance from q to the boundary of Q,
+
+tau = the time in seconds or the outer-iteration count (`clock`), d = 2, c = 0.5 (thesis Table 5.1).
+The cost figures H and H_centroid stay under the true phi, over the region only. phi is the normalised
+density (integral 1 over Q), so d is in units of 1/area per unit length. The thesis' own code adds
+d exp(-c k) D in grid pixels (spacing 0.1) to a per-node density that sums to 1 over the nodes; in the
+units used here that is d_here = 1000 d_thesis. With d = 2 here the D term already outweighs a uniform
+phi by about two orders of magnitude at t = 0, which is the regime the heuristic needs.
+
+The D moments come from geometry.distance.boundary_distance_moments (exact D, adaptive triangle
+quadrature, accuracy measured there). Its default max_level 4 (centroid error about 1e-5 region units)
+is far inside the inner loop's convergence tolerance (1e-3), and the D term's weight decays anyway;
+the cost figures never use it. d = 0 is plain clipping (plain Lloyd on the clipped cells), with the
+same excursion metrics.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import HetcovError
+from ..geometry.distance import boundary_distance_moments
+from .base import OuterDecision, scatter_alive
+from .excursions import ExcursionMonitor, MonitoredController
+
+__all__ = ["HeuristicController", "heuristic_weight"]
+
+
+def heuristic_weight(tau, d=2.0, c=0.5):
+    """d exp(-c tau): the weight of D in phi'."""
+    return float(d) * math.exp(-float(c) * float(tau))
+
+
+class HeuristicController(MonitoredController):
+    """Euclidean cells clipped to Q, setpoints = centroids under phi' = phi + d exp(-c tau) D.
+
+    d = 0 is plain clipping (plain Lloyd on the clipped cells), with the same excursion metrics."""
+
+    def __init__(self, region, density, d=2.0, c=0.5, clock="seconds", tol=1e-10, max_level=4,
+                 cost_resolution=0.05):
+        if clock not in ("seconds", "iterations"):
+            raise HetcovError(f"nonconvex.heuristic.clock: expected 'seconds' or 'iterations', got {clock!r}")
+        if d < 0 or c < 0:
+            raise HetcovError("nonconvex.heuristic: d and c must be non-negative")
+        self.region, self.density = region, density
+        self.d, self.c, self.clock = float(d), float(c), clock
+        self.tol, self.max_level = tol, max_level
+        self.monitor = ExcursionMonitor(region)
+        self.iteration = 0
+        self.cost_resolution = cost_resolution
+
+    @classmethod
+    def from_scenario(cls, scenario):
+        """`nonconvex.heuristic` null or false (or d = 0): plain clipping with the excursion metrics."""
+        nc = scenario.nonconvex or {}
+        heur = nc.get("heuristic") or {"d": 0.0}
+        return cls(scenario.region, scenario.density, d=heur.get("d", 2.0), c=heur.get("c", 0.5),
+                   clock=heur.get("clock", "seconds"))
+
+    def weight(self, t):
+        tau = t if self.clock == "seconds" else self.iteration
+        return heuristic_weight(tau, self.d, self.c)
+
+    def step(self, t, poses, alive):
+        poses, alive, idx, out = self._begin(t, poses, alive)
+        pts = poses[:, :2]
+        mass = np.asarray(out.mass, float)
+        first = np.where(mass[:, None] > 0, np.nan_to_num(out.centroid) * mass[:, None], 0.0)
+        w = self.weight(t)
+        m_h, f_h = mass, first
+        if w > 0.0:
+            # the D moments enter scaled by w: their error budget grows as w decays
+            md, fd = boundary_distance_moments(out.cells.geometries(), self.region,
+                                               min(1e-3, self.tol / w), self.max_level)
+            m_h, f_h = mass + w * md, first + w * fd
+        target = pts[idx].copy()
+        ok = m_h > 1e-300
+        target[ok] = f_h[ok] / m_h[ok, None]
+        setpoints = np.where(alive[:, None], scatter_alive(alive, target, np.nan), pts)
+        masses = scatter_alive(alive, mass, 0.0)
+        self.iteration += 1
+        extras = {"heuristic_weight": w, **self.monitor.extras()}
+        return OuterDecision(setpoints=setpoints, masses=masses, centroids=setpoints.copy(),
+                             H=float(out.H), H_centroid=float(out.H_centroid), cells=out.cells,
+                             extras=extras)
