@@ -61,7 +61,7 @@ class RunData:
     @property
     def is_nonconvex(self):
         return "outside_distance" in self.extras or "excursions" in self.artifacts or bool(self.scenario.get("nonconvex")) \
-            or len(getattr(self.region, "interiors", [])) > 0 or not _is_convex(self.region)
+            or not self._region_obj.is_convex
 
     @cached_property
     def _scenario_obj(self):
@@ -125,10 +125,6 @@ class RunData:
         if K <= count:
             return np.arange(K)
         return np.unique(np.linspace(0, K - 1, count).round().astype(int))
-
-
-def _is_convex(polygon):
-    return polygon.convex_hull.area - polygon.area <= 1e-9 * max(polygon.area, 1e-300)
 
 
 def load_run(run_dir) -> RunData:
