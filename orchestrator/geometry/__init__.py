@@ -1,4 +1,5 @@
-"""Pure geometry: regions, clipped Voronoi cells, boundary-sum moments, quadrature."""
+"""Pure geometry: regions, clipped Voronoi cells, boundary-sum moments, quadrature, distances to the
+boundary and geodesic distances."""
 
 from .cells import Cells, voronoi_cells
 from .moments import Moments
