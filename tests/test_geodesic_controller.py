@@ -6,7 +6,8 @@ import pytest
 
 from hetcov.scenario.schema import Density
 from hetcov.control.geodesic import GeodesicController, InnerModel
-from hetcov.control.nonconvex import ExcursionMonitor, HeuristicController
+from hetcov.control.excursions import ExcursionMonitor
+from hetcov.control.heuristic import HeuristicController
 from hetcov.geometry.region import Region
 
 from _nonconvex_sim import simulate_single

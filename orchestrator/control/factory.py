@@ -4,7 +4,7 @@ from .adaptive import AdaptiveController
 from .euclidean import EuclideanController
 from .geodesic import GeodesicController
 from .grid import GridController
-from .nonconvex import HeuristicController
+from .heuristic import HeuristicController
 
 
 def make_controller(scenario):
