@@ -7,19 +7,19 @@ import time
 from pathlib import Path
 
 from hetcov.bench.common import row
+from hetcov.cosim import master
+from hetcov.scenario import load_scenario
 
 CONFIG = Path(__file__).resolve().parent.parent / "configs" / "thesis" / "ch3_uniform_random.yaml"
 NO_STOP = ["timing.comm_step=0.05", "timing.outer_period=0.05", "timing.tolerance=0"]
 
 
 def thesis_cosim(stop_time=60.0):
-    from hetcov.cosim.master import run
-    from hetcov.scenario import load_scenario
 
     scenario = load_scenario(CONFIG, NO_STOP + [f"timing.stop_time={stop_time}"])
     with tempfile.TemporaryDirectory() as out:
         start = time.perf_counter()
-        summary = run(scenario, out_dir=Path(out) / "run")
+        summary = master.run(scenario, out_dir=Path(out) / "run")
         total = time.perf_counter() - start
     parts = summary["timing_breakdown_s"]
     rows = [row("cosim_thesis_15", 15, "in-process total, files included", total * 1e3,
@@ -36,8 +36,6 @@ def thesis_cosim(stop_time=60.0):
 def scale(n, steps):
     import yaml
 
-    from hetcov.cosim.master import run
-    from hetcov.scenario import load_scenario
 
     third = n // 3
     groups = [("single_integrator", n - 2 * third), ("double_integrator", third),
@@ -50,7 +48,7 @@ def scale(n, steps):
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / f"scale_{n}.yaml"
         path.write_text(yaml.safe_dump(spec))
-        summary = run(load_scenario(path), out_dir=None)
+        summary = master.run(load_scenario(path), out_dir=None)
     parts = {k.removesuffix("_s") + "_ms": v * 1e3 / max(1, summary["steps"])
              for k, v in summary["timing_breakdown_s"].items() if k != "start_s"}
     per_step = sum(parts.values())

@@ -10,6 +10,7 @@ import sys
 import numpy as np
 
 from hetcov.bench.common import median_ms, row
+from hetcov.fmus.build import fmu_path
 from hetcov.fmus.cache import unzipped
 
 KINDS = ("single_integrator", "double_integrator", "unicycle")
@@ -113,7 +114,6 @@ def _trajectory_difference(path, steps=200):
 
 
 def run(quick=False):
-    from hetcov.fmus.build import fmu_path
 
     repeat, min_time = (3, 0.02) if quick else (7, 0.1)
     rows = []

@@ -9,6 +9,12 @@ from pathlib import Path
 import numpy as np
 
 from hetcov.bench.common import row
+from hetcov.bench.runner import table
+from hetcov.contracts import AgentSpec
+from hetcov.scenario import load_scenario
+from hetcov.scenario.schema import Transport
+from hetcov.transport.inprocess import InProcessTransport
+from hetcov.transport.zenoh import ZenohTransport
 
 CONFIG = Path(__file__).resolve().parent.parent / "configs" / "thesis" / "ch3_uniform_random.yaml"
 FLOOR_MS = 3.0
@@ -17,13 +23,11 @@ FLOOR_MS = 3.0
 def agents(n=15):
     """The thesis scenario's agents when it loads, else n agents of mixed kinds on a line."""
     try:
-        from hetcov.scenario import load_scenario
         specs = load_scenario(CONFIG).agents
         if len(specs) == n:
             return specs
     except Exception:
         pass
-    from hetcov.contracts import AgentSpec
     kinds = ("single_integrator", "double_integrator", "unicycle")
     return [AgentSpec(i, kinds[i % 3], i % 3, None, {"x0": 0.5 + 0.6 * i, "y0": 1.0 + 0.5 * (i % 4)})
             for i in range(n)]
@@ -54,9 +58,6 @@ def drive(transport, specs, steps, h=0.05):
 
 
 def run(quick=False):
-    from hetcov.transport.inprocess import InProcessTransport
-    from hetcov.scenario.schema import Transport
-    from hetcov.transport.zenoh import ZenohTransport
 
     specs = agents()
     n, steps = len(specs), 100 if quick else 600
@@ -78,5 +79,4 @@ def run(quick=False):
 
 
 if __name__ == "__main__":
-    from hetcov.bench.runner import table
     print(table(run(quick=True)))

@@ -9,14 +9,17 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from hetcov.bench.common import median_ms, row
+from hetcov.bench.runner import table
+from hetcov.control.outer import outer_step
+from hetcov.density import GaussianMixture, Uniform
+from hetcov.geometry import quadrature
+from hetcov.geometry.region import Region
 
 SIZES = (15, 32, 128, 512, 2000)
 GRID = 1024
 
 
 def scene(seed=11):
-    from hetcov.density import GaussianMixture, Uniform
-    from hetcov.geometry.region import Region
 
     region = Region.from_preset("square")
     rng = np.random.default_rng(seed)
@@ -28,7 +31,6 @@ def scene(seed=11):
 def reference_centroids(cells, kind, density):
     import shapely
 
-    from hetcov.geometry import quadrature
     if kind == "uniform":
         geoms = cells.geometries()
         c = shapely.get_coordinates(shapely.centroid(np.array(geoms, dtype=object)))
@@ -66,7 +68,6 @@ class Raster:
 
 
 def run(quick=False):
-    from hetcov.control.outer import outer_step
 
     region, dens = scene()
     sizes = (15, 128, 2000) if quick else SIZES
@@ -92,5 +93,4 @@ def run(quick=False):
 
 
 if __name__ == "__main__":
-    from hetcov.bench.runner import table
     print(table(run()))

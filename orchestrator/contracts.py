@@ -85,7 +85,6 @@ EXCURSIONS_FILE = "excursions.npz"
 BUS_FILE = "bus.json"                      # zenoh runs, while the run is up
 LOGS_DIR = "logs"                          # zenoh runs: agent<id>.log
 PLOTS_DIR = "plots"
-RUN_MARKER = SUMMARY_FILE                  # a directory holding it or SCENARIO_FILE is a run
 
 AGENT_COLUMNS = ("t", "id", "kind", "x", "y", "heading", "vx", "vy", "x_ref", "y_ref", "mass",
                  "alive")                  # alive: 1, or 0 from the step the agent was lost

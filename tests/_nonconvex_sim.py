@@ -34,6 +34,6 @@ def simulate_single(controller, p0, k=6.0, h=0.02, stop=10.0, outer_every=1, rec
 
 
 def unit_square_start():
-    """SPEC section 7 'unit square' start: (0.1 (i mod 4), 0.1 floor(i / sqrt 15)), i = 1..15."""
+    """The thesis' 'unit square' start: (0.1 (i mod 4), 0.1 floor(i / sqrt 15)), i = 1..15."""
     i = np.arange(1, 16)
     return np.c_[0.1 * (i % 4), 0.1 * np.floor(i / np.sqrt(15))]

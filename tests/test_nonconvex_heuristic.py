@@ -9,7 +9,6 @@ import pytest
 from hetcov.scenario.schema import Density
 from hetcov.control.heuristic import HeuristicController, heuristic_weight
 from hetcov.control.outer import outer_step
-from hetcov.errors import HetcovError
 from hetcov.geometry.region import Region
 
 from _nonconvex_sim import simulate_single, unit_square_start
@@ -31,7 +30,7 @@ def test_weight_and_clock():
     alive = np.ones(15, bool)
     ws = [ctrl.step(100.0 * k, poses, alive).extras["heuristic_weight"] for k in range(3)]
     assert ws == pytest.approx([2.0, 2.0 * math.exp(-0.5), 2.0 * math.exp(-1.0)])
-    with pytest.raises(HetcovError):
+    with pytest.raises(ValueError):
         HeuristicController(region, density, clock="hours")
 
 

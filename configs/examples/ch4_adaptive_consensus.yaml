@@ -1,4 +1,4 @@
-# Adaptive coverage with consensus between Voronoi neighbours (SPEC section 5, bracketed term):
+# Adaptive coverage with consensus between Voronoi neighbours (the bracketed term of the adaptive law):
 # same team, start and density as ch4_adaptive_random / ch3_bimodal_random. Compare
 #   hetcov run configs/thesis/ch3_bimodal_random.yaml    (phi known)
 #   hetcov run configs/thesis/ch4_adaptive_random.yaml   (phi learnt, no consensus)
@@ -36,12 +36,12 @@ timing:
   tolerance: 1.0e-2           # converged: every agent within 1 cm of its (estimated) centroid ...
   rest_tolerance: 1.0e-2      # ... and slower than 1 cm/s
 control:
-  # The thesis' Simulink double integrator used M = 1 (SPEC section 3); `--set control.mass_input=cell`
+  # The thesis' Simulink double integrator used M = 1; `--set control.mass_input=cell`
   # gives the mass-weighted law of the stability proof (much slower in low-density cells).
   mass_input: one
   integration: exact
   move: dynamics
-adaptive:                     # SPEC section 5 with the consensus term (the thesis' future work)
+adaptive:                     # with the consensus term (the thesis' future work)
   enabled: true
   gamma_a: 20
   # Gamma depends on how the basis is scaled: K_j -> c K_j, a -> a / c leaves phi alone and is the

@@ -1,5 +1,5 @@
 # Geodesic partition on the "L-obstacle" preset (square minus [0,3.33]x[3.33,5] and [0,2.5]x[5,10],
-# SPEC section 6), unit-square start and the Chapter 5 team. Plain clipping on this region:
+# docs/regions.md), unit-square start and the Chapter 5 team. Plain clipping on this region:
 # `--set 'nonconvex={heuristic: {d: 0}}'` (the thesis heuristic: `{heuristic: {d: 2}}`).
 name: geodesic_L_obstacle
 region: {preset: L-obstacle}

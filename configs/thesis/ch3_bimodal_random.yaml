@@ -1,6 +1,6 @@
 # Thesis section 3.4.3, Experiment 3: bimodal Gaussian density, agents randomly placed.
 # Thesis (grid Lloyd, H_centroid): 0.82409 -> 0.35133.
-# Random start of the thesis (SPEC section 7): x, y lists in agent order 1..15.
+# Random start of the thesis (docs/thesis.md): x, y lists in agent order 1..15.
 name: ch3_bimodal_random
 region: {preset: square}       # Q = [0, 10]^2
 density:                      # Chapter 4 basis density, Table 4.1 (the thesis' code for 3.4.3/3.4.4)
@@ -34,7 +34,7 @@ timing:
   tolerance: 1.0e-2           # converged: every agent within 1 cm of its centroid ...
   rest_tolerance: 1.0e-2      # ... and slower than 1 cm/s
 control:
-  # The thesis' Simulink double integrator used M = 1 (SPEC section 3); `--set control.mass_input=cell`
+  # The thesis' Simulink double integrator used M = 1; `--set control.mass_input=cell`
   # gives the mass-weighted law of the stability proof (much slower in low-density cells).
   mass_input: one
   integration: exact

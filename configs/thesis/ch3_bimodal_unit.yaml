@@ -1,6 +1,6 @@
 # Thesis section 3.4.4, Experiment 4: bimodal Gaussian density, unit-square start
 # (agent i on point i). Thesis (grid Lloyd, H_centroid): 8.8616 -> 0.36073.
-# Unit-square start (SPEC section 7): point i = (0.1 (i mod 4), 0.1 floor(i / sqrt 15)), i = 1..15.
+# Unit-square start (docs/thesis.md): point i = (0.1 (i mod 4), 0.1 floor(i / sqrt 15)), i = 1..15.
 name: ch3_bimodal_unit
 region: {preset: square}       # Q = [0, 10]^2
 density:                      # Chapter 4 basis density, Table 4.1 (the thesis' code for 3.4.3/3.4.4)
@@ -34,7 +34,7 @@ timing:
   tolerance: 1.0e-2           # converged: every agent within 1 cm of its centroid ...
   rest_tolerance: 1.0e-2      # ... and slower than 1 cm/s
 control:
-  # The thesis' Simulink double integrator used M = 1 (SPEC section 3); `--set control.mass_input=cell`
+  # The thesis' Simulink double integrator used M = 1; `--set control.mass_input=cell`
   # gives the mass-weighted law of the stability proof (much slower in low-density cells).
   mass_input: one
   integration: exact

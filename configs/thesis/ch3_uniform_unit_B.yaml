@@ -2,7 +2,7 @@
 # unicycles on the 5 start points farthest from the region boundary (points [10, 11, 13, 14, 15]; boundary
 # distances 0.1-0.3); the other points in index order go to singles, then doubles.
 # Thesis (grid Lloyd, H_centroid): 7.7648 -> 0.57366.
-# Unit-square start (SPEC section 7): point i = (0.1 (i mod 4), 0.1 floor(i / sqrt 15)), i = 1..15.
+# Unit-square start (docs/thesis.md): point i = (0.1 (i mod 4), 0.1 floor(i / sqrt 15)), i = 1..15.
 name: ch3_uniform_unit_B
 region: {preset: square}       # Q = [0, 10]^2
 density:
@@ -28,7 +28,7 @@ timing:
   tolerance: 1.0e-2           # converged: every agent within 1 cm of its centroid ...
   rest_tolerance: 1.0e-2      # ... and slower than 1 cm/s
 control:
-  # The thesis' Simulink double integrator used M = 1 (SPEC section 3); `--set control.mass_input=cell`
+  # The thesis' Simulink double integrator used M = 1; `--set control.mass_input=cell`
   # gives the mass-weighted law of the stability proof (much slower in low-density cells).
   mass_input: one
   integration: exact

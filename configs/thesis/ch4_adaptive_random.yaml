@@ -1,5 +1,5 @@
 # Thesis section 4.4.1, Experiment 1: adaptive coverage, bimodal density unknown to the agents,
-# thesis random start (SPEC section 7); same team, start and density as ch3_bimodal_random.
+# thesis random start (docs/thesis.md); same team, start and density as ch3_bimodal_random.
 # Thesis: "51.6% reduction" of the cost; average parameter error decreasing.
 # Each agent steers by its own estimate phi_hat_i; H and H_centroid are reported under the true phi.
 name: ch4_adaptive_random
@@ -35,12 +35,12 @@ timing:
   tolerance: 1.0e-2           # converged: every agent within 1 cm of its (estimated) centroid ...
   rest_tolerance: 1.0e-2      # ... and slower than 1 cm/s
 control:
-  # The thesis' Simulink double integrator used M = 1 (SPEC section 3); `--set control.mass_input=cell`
+  # The thesis' Simulink double integrator used M = 1; `--set control.mass_input=cell`
   # gives the mass-weighted law of the stability proof (much slower in low-density cells).
   mass_input: one
   integration: exact
   move: dynamics
-adaptive:                     # SPEC section 5; gains thesis Table 4.1, no consensus
+adaptive:                     # gains thesis Table 4.1, no consensus
   enabled: true
   gamma_a: 20
   Gamma: 4.1                  # Table 4.1's Gamma = 1e-2 I is for a basis of unit peak; the same law on

@@ -1,5 +1,5 @@
 # Thesis section 4.4.2, Experiment 2: adaptive coverage, bimodal density unknown to the agents,
-# unit-square start (SPEC section 7); same team, start and density as ch3_bimodal_unit.
+# unit-square start (docs/thesis.md); same team, start and density as ch3_bimodal_unit.
 # Thesis: "94.2% reduction" of the cost; average parameter error decreasing.
 name: ch4_adaptive_unit
 region: {preset: square}       # Q = [0, 10]^2
@@ -34,12 +34,12 @@ timing:
   tolerance: 1.0e-2           # converged: every agent within 1 cm of its (estimated) centroid ...
   rest_tolerance: 1.0e-2      # ... and slower than 1 cm/s
 control:
-  # The thesis' Simulink double integrator used M = 1 (SPEC section 3); `--set control.mass_input=cell`
+  # The thesis' Simulink double integrator used M = 1; `--set control.mass_input=cell`
   # gives the mass-weighted law of the stability proof (much slower in low-density cells).
   mass_input: one
   integration: exact
   move: dynamics
-adaptive:                     # SPEC section 5; gains thesis Table 4.1, no consensus
+adaptive:                     # gains thesis Table 4.1, no consensus
   enabled: true
   gamma_a: 20
   Gamma: 4.1                  # Table 4.1's Gamma = 1e-2 I is for a basis of unit peak; the same law on

@@ -1,6 +1,6 @@
-# Thesis section 5.3.1, Experiment 1: uniform density on the non-convex "notch" region (SPEC section 6),
+# Thesis section 5.3.1, Experiment 1: uniform density on the non-convex "notch" region (docs/regions.md),
 # plain Lloyd on Voronoi cells clipped to Q, no heuristic. Some agents leave the region (Fig. 5.3).
-# Start: unit square (SPEC section 7), point i = (0.1 (i mod 4), 0.1 floor(i / sqrt 15)), i = 1..15,
+# Start: unit square (docs/thesis.md), point i = (0.1 (i mod 4), 0.1 floor(i / sqrt 15)), i = 1..15,
 # in the thesis code's order: agents 1-5 single, 6-10 double, 11-15 unicycle (Table 5.1 gains).
 # `heuristic: {d: 0}` is phi' = phi: plain clipping, with the excursion metrics (time_outside,
 # max_excursion, hole_entries) and cost_geodesic_final in summary.json.

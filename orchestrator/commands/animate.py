@@ -12,6 +12,7 @@ def register(sub):
 
 
 def main(args):
+    # loaded when the command runs: see hetcov.commands
     from hetcov.viz.animate import animate_run
 
     for path in animate_run(args.run_dir, args.out, fps=args.fps, frames=args.frames, mp4=not args.no_mp4):

@@ -14,6 +14,7 @@ def register(sub):
 
 
 def main(args):
+    # loaded when the command runs: see hetcov.commands
     from hetcov.bench.runner import machine, run_all, table
 
     rows = run_all(quick=args.quick, only=args.only,

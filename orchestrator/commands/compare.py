@@ -9,6 +9,7 @@ def register(sub):
 
 
 def main(args):
+    # loaded when the command runs: see hetcov.commands
     from hetcov.viz.compare import compare_runs
 
     text, paths = compare_runs(args.run_dirs, args.out)

@@ -10,6 +10,7 @@ def register(sub):
 
 
 def main(args):
+    # loaded when the command runs: see hetcov.commands
     from hetcov.viz.export import export_run
 
     for path in export_run(args.run_dir, args.format, args.out):

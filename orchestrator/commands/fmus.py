@@ -4,6 +4,7 @@ from pathlib import Path
 
 
 def _build(args):
+    # loaded when the command runs: see hetcov.commands
     from ..fmus.build import build_fmus
 
     for kind, path in build_fmus(args.out).items():
@@ -21,6 +22,7 @@ def register(subparsers):
     build.add_argument("--out", type=Path, default=Path("build/fmus"), metavar="DIR",
                        help="output directory (default: build/fmus)")
     build.set_defaults(func=_build)
+    # loaded when the command runs: see hetcov.commands
     from hetcov.agents.inspect import add_inspect_parser
     add_inspect_parser(actions)
 

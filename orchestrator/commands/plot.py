@@ -13,6 +13,7 @@ def register(sub):
 
 
 def main(args):
+    # loaded when the command runs: see hetcov.commands
     from hetcov.viz.plots import plot_run
 
     for path in plot_run(args.run_dir, args.out, args.format):

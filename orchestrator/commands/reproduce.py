@@ -5,12 +5,13 @@ import sys
 from pathlib import Path
 
 from ..configs import CONFIGS_DIR
+from ..errors import HetcovError
 
 CONFIGS = CONFIGS_DIR / "thesis"
 
 
 def register(sub):
-    p = sub.add_parser("reproduce", help="reproduce the thesis' Chapter 3 costs (SPEC section 7)")
+    p = sub.add_parser("reproduce", help="reproduce the thesis' Chapter 3 costs (see docs/thesis.md)")
     p.add_argument("--json", type=Path, metavar="FILE", help="also write the table as JSON")
     p.add_argument("--no-exact", action="store_true",
                    help="skip the exact co-simulation column (grid reproduction only)")
@@ -20,6 +21,7 @@ def register(sub):
 
 
 def grid_rows():
+    # loaded when the command runs: see hetcov.commands
     from hetcov.reproduce.thesis_grid import CASES, run_case
     rows = []
     for case in CASES:
@@ -33,6 +35,7 @@ def grid_rows():
 
 def exact_costs(scenario_path):
     """H_centroid before and after the exact co-simulation of one thesis scenario."""
+    # loaded when the command runs: see hetcov.commands
     from hetcov.cosim.master import run
     from hetcov.scenario import load_scenario
     summary = run(load_scenario(scenario_path), out_dir=None, progress=False)
@@ -48,7 +51,7 @@ def _pct(v, ref):
 
 
 def format_table(rows):
-    head = (f"{'':<16}{'thesis':^20}  {'grid reproduction (SPEC 7)':^36}  {'exact co-simulation':^30}\n"
+    head = (f"{'':<16}{'thesis':^20}  {'grid reproduction':^36}  {'exact co-simulation':^30}\n"
             f"{'case':<16}{'initial':>10}{'final':>10}  {'initial':>10}{'d':>8}{'final':>10}{'d':>8}"
             f"  {'initial':>10}{'final':>10}{'d':>10}")
     lines = [head]
@@ -58,14 +61,13 @@ def format_table(rows):
                      f"{_f(r['grid_initial'], 10)}{_pct(r['grid_initial'], r['thesis_initial'])}"
                      f"{_f(r['grid_final'], 10)}{_pct(r['grid_final'], r['thesis_final'])}"
                      f"  {_f(r['exact_initial'], 10)}{_f(r['exact_final'], 10)}{exact_d:>10}")
-    lines.append("costs are H_centroid (SPEC section 2); d = relative difference to the thesis")
+    lines.append("costs are H_centroid (the cost at the cells' centroids); d = relative difference to the thesis")
     lines.append("grid = the thesis' discrete Lloyd iteration; exact = exact cells, every agent an FMU "
                  "(configs/thesis/ch3_*.yaml; uniform_unit runs setting B)")
     return "\n".join(line.rstrip() for line in lines)
 
 
 def main(args):
-    from hetcov.errors import HetcovError
     rows = grid_rows()
     if not args.no_exact:
         for row in rows:

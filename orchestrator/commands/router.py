@@ -33,6 +33,7 @@ def check_credentials(path):
 
 
 def main(args):
+    # loaded when the command runs: see hetcov.commands
     from hetcov.agents import bus
 
     if args.auth is not None:

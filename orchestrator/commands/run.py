@@ -19,8 +19,11 @@ def register(sub):
 
 
 def main(args):
+    # loaded when the command runs: see hetcov.commands
+    from hetcov.agents.check import check_agents
     from hetcov.cosim.master import run
     from hetcov.scenario import load_scenario
+    from hetcov.viz.plots import plot_run
 
     overrides = list(args.overrides)
     if args.transport:
@@ -29,14 +32,12 @@ def main(args):
     for warning in scenario.warnings:
         print(f"hetcov: warning: {scenario.source}: {warning}", file=sys.stderr)
     if scenario.control.move != "jump":
-        from hetcov.agents.check import check_agents
         check_agents(scenario.agents, scenario.source, instantiate=scenario.transport.kind == "inprocess")
     out = args.out or scenario.output_dir
     summary = run(scenario, out_dir=out, progress=not args.quiet and sys.stderr.isatty())
     if not args.quiet:
         print_summary(summary, out)
     if args.plot and summary["status"] in ("completed", "converged", "interrupted"):
-        from hetcov.viz.plots import plot_run
         for path in plot_run(out):
             if not args.quiet:
                 print(f"  figure  {path}")

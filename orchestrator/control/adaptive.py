@@ -1,4 +1,4 @@
-"""Adaptive coverage (thesis Chapter 4, SPEC section 5): every agent learns its own estimate of the
+"""Adaptive coverage (thesis Chapter 4): every agent learns its own estimate of the
 density and steers by it.
 
 The true density is a `Basis` phi = K(q)^T a + c (c a known constant offset, possibly 0). Agent i
@@ -7,7 +7,7 @@ H_centroid is reported under the TRUE phi. The estimator (orchestrator.control.e
 integrated after every communication step from the agent's measured pose, real velocity (FMU outputs
 vx, vy) and the sensor reading phi(p_i) (+ optional Gaussian noise).
 
-Units. SPEC section 2 normalises the density over Q, phi = (K^T w + c_raw) / Z with w the scenario's
+Units. The density is normalised over Q, phi = (K^T w + c_raw) / Z with w the scenario's
 `weights`. The estimator works in the units of what the sensor measures (the normalised phi): the
 true parameter is a = w / Z, and the scenario's `a_min` and `a_hat0` (given in the units of
 `weights`, as in thesis Table 4.1) are divided by the same Z. Everything reported (a_hat, a_true,

@@ -1,4 +1,4 @@
-"""Per-agent adaptive density estimator (SPEC section 5; Schwager, Rus and Slotine 2009; thesis ch. 4).
+"""Per-agent adaptive density estimator (Schwager, Rus and Slotine 2009; thesis ch. 4).
 
 Pure numerics, no geometry: the caller supplies, for every agent, the basis features at its position
 K(p_i) (n, m), the measurement phi(p_i) (n,), the cell term Phi_i = int_{V_i} K(q) (q - p_i)^T dq

@@ -27,7 +27,6 @@ import math
 
 import numpy as np
 
-from ..errors import HetcovError
 from ..geometry.distance import boundary_distance_moments
 from .base import OuterDecision, scatter_alive
 from .excursions import ExcursionMonitor, MonitoredController
@@ -48,9 +47,9 @@ class HeuristicController(MonitoredController):
     def __init__(self, region, density, d=2.0, c=0.5, clock="seconds", tol=1e-10, max_level=4,
                  cost_resolution=0.05):
         if clock not in ("seconds", "iterations"):
-            raise HetcovError(f"nonconvex.heuristic.clock: expected 'seconds' or 'iterations', got {clock!r}")
+            raise ValueError(f"clock must be 'seconds' or 'iterations', got {clock!r}")
         if d < 0 or c < 0:
-            raise HetcovError("nonconvex.heuristic: d and c must be non-negative")
+            raise ValueError("d and c must be non-negative")
         self.region, self.density = region, density
         self.d, self.c, self.clock = float(d), float(c), clock
         self.tol, self.max_level = tol, max_level

@@ -1,4 +1,4 @@
-"""The co-simulation master (SPEC section 4).
+"""The co-simulation master.
 
 Every `comm_step` the transport advances all agent FMUs by one step with their inputs held; every
 `outer_period` the outer controller recomputes cells, masses, centroids, costs and setpoints.

@@ -34,7 +34,7 @@ class Density:
         return Sum([self], [c])
 
     def normalised(self, region) -> "Density":
-        """Scaled so that its integral over the region is 1 (SPEC section 2)."""
+        """Scaled so that its integral over the region is 1."""
         tot = self.total(region)
         if not tot > 0:
             raise ValueError(f"density has no mass over the region (integral {tot:g})")

@@ -46,9 +46,6 @@ class Basis(Density):
             out = out + polygon_moments(cells).scaled(self.constant)
         return out
 
-    def with_params(self, a, constant=None):
-        return Basis(self.centers, self.sigma, a, self.constant if constant is None else constant)
-
     def scaled(self, c):
         return Basis(self.centers, self.sigma, self.a * c, self.constant * c)
 

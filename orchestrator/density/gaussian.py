@@ -39,10 +39,6 @@ class GaussianMixture(Density):
         if np.any(~(ev > 0)):
             raise ValueError("covariance must be positive definite")
 
-    @property
-    def covariances(self):
-        return self.covs
-
     def __call__(self, q):
         return gaussian_pdf(q, self.means, self.covs) @ self.weights
 

@@ -188,7 +188,6 @@ def voronoi_cells(points, region) -> Cells:
         return _empty(0, pts, region)
     gen = _distinct(pts)                          # agent ids that own a cell
     g = pts[gen]
-    m = len(g)
     return _clipped(n, pts, region, gen, g)
 
 

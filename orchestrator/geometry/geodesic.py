@@ -32,7 +32,6 @@ import numpy as np
 import shapely
 from shapely.ops import nearest_points
 
-from ..errors import HetcovError
 
 __all__ = ["GeodesicField", "field_for", "star_shaped_cells"]
 
@@ -46,7 +45,7 @@ class GeodesicField:
 
     def __init__(self, region, resolution: float = 0.1):
         if not resolution > 0:
-            raise HetcovError(f"nonconvex.resolution: must be positive, got {resolution!r}")
+            raise ValueError(f"resolution must be positive, got {resolution!r}")
         self.region = region
         self.resolution = float(resolution)
         self.poly = region.polygon              # oriented (exterior CCW, holes CW) and prepared

@@ -1,1 +1,1 @@
-"""Reproduction of the thesis' reported numbers (SPEC section 7)."""
+"""Reproduction of the thesis' reported numbers (docs/thesis.md)."""

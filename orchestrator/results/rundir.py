@@ -88,6 +88,7 @@ class RunRecorder:
             self._outer_csv = None
 
     def event(self, t, name, **fields):
+        assert name in C.EVENTS, name
         if self.dir is not None:
             self._events.write(json.dumps(_jsonable({"t": t, "event": name, **fields})) + "\n")
             self._events.flush()

@@ -10,6 +10,6 @@ __all__ = ["RunData", "load_run", "plot_run"]
 
 def plot_run(run_dir, out_dir=None, fmt="png"):
     """Write every figure that fits the run (PNG by default); returns the paths written."""
-    from .plots import plot_run as _plot_run
+    from .plots import plot_run as _plot_run     # matplotlib loads only when figures are made
 
     return _plot_run(run_dir, out_dir, fmt)

@@ -15,6 +15,8 @@ import numpy as np  # noqa: E402
 
 from matplotlib.collections import LineCollection  # noqa: E402
 
+from hetcov.errors import HetcovError  # noqa: E402
+
 from . import fields, style  # noqa: E402
 from .rundata import RunData, load_run  # noqa: E402
 
@@ -25,8 +27,6 @@ FORMATS = ("png", "pdf", "svg")
 def plot_run(run_dir, out_dir=None, fmt="png") -> list[Path]:
     """Write the figures to `out_dir` (default RUN/plots) as png (or pdf / svg for papers)."""
     if fmt not in FORMATS:
-        from hetcov.errors import HetcovError
-
         raise HetcovError(f"plot: unknown format {fmt!r} (expected one of {', '.join(FORMATS)})")
     run = run_dir if isinstance(run_dir, RunData) else load_run(run_dir)
     out = Path(out_dir) if out_dir is not None else run.path / "plots"
@@ -84,12 +84,6 @@ def _image(ax, X, Y, Z, cmap, **kw):
     extent = (X[0, 0] - dx / 2, X[0, -1] + dx / 2, Y[0, 0] - dy / 2, Y[-1, 0] + dy / 2)
     return ax.imshow(np.ma.masked_invalid(Z), origin="lower", extent=extent, cmap=cmap,
                      interpolation="nearest", **kw)
-
-
-def _final_index(run):
-    """Last step with any finite position (lost agents' rows may be NaN)."""
-    ok = np.isfinite(run.positions).all(axis=2).any(axis=1)
-    return int(np.flatnonzero(ok)[-1]) if ok.any() else len(run.t) - 1
 
 
 def _last_positions(run):

@@ -8,7 +8,10 @@ from pathlib import Path
 import numpy as np
 
 from hetcov.errors import HetcovError
+from hetcov.geometry.cells import voronoi_cells
 from hetcov.results.reader import read_run
+from hetcov.scenario import load_scenario
+from hetcov.scenario.load import region_and_density
 
 
 @dataclass
@@ -58,8 +61,7 @@ class RunData:
 
     @cached_property
     def _scenario_obj(self):
-        """The Scenario from orchestrator.scenario, or None where it cannot be rebuilt here."""
-        from hetcov.scenario import load_scenario
+        """The Scenario, or None where it cannot be rebuilt here (e.g. its FMUs are elsewhere)."""
         try:
             return load_scenario(self.path / "scenario.yaml")
         except (HetcovError, OSError, ValueError, KeyError, TypeError):
@@ -70,7 +72,6 @@ class RunData:
         sc = self._scenario_obj
         if sc is not None:
             return sc.region, sc.density
-        from hetcov.scenario.load import region_and_density
         return region_and_density(self.scenario, self.path / "scenario.yaml")
 
     @property
@@ -93,7 +94,6 @@ class RunData:
         points = np.asarray(points, float)
         ok = np.isfinite(points).all(axis=1)
         index = np.flatnonzero(ok)
-        from hetcov.geometry.cells import voronoi_cells
         c = voronoi_cells(points[ok], self._region_obj)
         edges, owner = np.asarray(c.edges, float).reshape(-1, 4), np.asarray(c.owner, int)
         return edges, index[owner] if len(owner) else owner

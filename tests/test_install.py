@@ -1,0 +1,73 @@
+"""A plain install: the wheel adds one import name, `hetcov`, carries the C sources and scenarios, and
+works from a fresh virtual environment in another directory (FMU build, an in-process run, a zenoh
+run), with nothing of the checkout on its path."""
+
+import os
+import subprocess
+import sys
+import venv
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from hetcov import contracts as C
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory):
+    out = tmp_path_factory.mktemp("wheel")
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "-w", str(out), str(ROOT)],
+                   check=True, capture_output=True, text=True)
+    (path,) = out.glob("hetcov-*.whl")
+    return path
+
+
+@pytest.mark.slow
+def test_the_wheel_adds_exactly_one_import_name(wheel):
+    with zipfile.ZipFile(wheel) as z:
+        names = z.namelist()
+        info = next(n for n in names if n.endswith(".dist-info/top_level.txt"))
+        assert z.read(info).decode().split() == ["hetcov"]
+    tops = {n.split("/")[0] for n in names if not n.split("/")[0].endswith(".dist-info")}
+    assert tops == {"hetcov"}
+    for source in ("hetcov/fmus/common/fmi2_wrapper.c", "hetcov/fmus/common/describe.c",
+                   "hetcov/fmus/unicycle/model.c", "hetcov/configs/thesis/ch3_uniform_random.yaml"):
+        assert source in names, source
+
+
+@pytest.mark.slow
+def test_a_fresh_environment_elsewhere_builds_and_runs(wheel, tmp_path):
+    env_dir = tmp_path / "venv"
+    venv.create(env_dir, with_pip=True)
+    py = env_dir / "bin" / "python"
+    subprocess.run([str(py), "-m", "pip", "install", "--quiet", str(wheel)], check=True,
+                   capture_output=True, text=True)
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    env["HETCOV_CACHE"] = str(tmp_path / "cache")            # build the FMUs from the installed sources
+    hetcov = [str(env_dir / "bin" / "hetcov")]
+
+    def run(*args):
+        proc = subprocess.run(hetcov + list(args), cwd=work, env=env, capture_output=True, text=True,
+                              timeout=300)
+        assert proc.returncode == 0, proc.stderr
+        return proc.stdout
+
+    where = subprocess.run([str(py), "-c", "import hetcov, sys; print(hetcov.__file__); print(sys.path)"],
+                           cwd=work, env=env, capture_output=True, text=True, check=True).stdout
+    assert str(env_dir) in where.splitlines()[0] and str(ROOT) not in where
+    built = run("fmus", "build", "--out", "fmus")
+    assert all((work / "fmus" / f"{kind}.fmu").is_file() for kind in C.KINDS), built
+    scenario = work / "s.yaml"
+    scenario.write_text((ROOT / "configs" / "thesis" / "ch3_uniform_random.yaml").read_text())
+    run("run", str(scenario), "--set", "timing.stop_time=1", "--out", "local", "--quiet")
+    run("run", str(scenario), "--set", "timing.stop_time=1", "--out", "bus", "--transport", "zenoh", "--quiet")
+    import json
+    local = json.loads((work / "local" / C.SUMMARY_FILE).read_text())
+    bus = json.loads((work / "bus" / C.SUMMARY_FILE).read_text())
+    assert local["status"] == bus["status"] == "completed"
+    assert local["cost_final"] == bus["cost_final"]
