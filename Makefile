@@ -8,8 +8,8 @@ BIN := $(VENV)/bin
 
 $(BIN)/hetcov: pyproject.toml
 	$(PY) -m venv $(VENV)
-	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[test]'
+	$(BIN)/pip install -qq --upgrade pip
+	$(BIN)/pip install -qq -e '.[test]'
 	touch $(BIN)/hetcov
 
 setup: $(BIN)/hetcov

@@ -31,6 +31,9 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import fmpy
+from fmpy import read_model_description
+
 from hetcov.contracts import GAINS as STRICT_GAINS      # a gain the group sets must land
 from hetcov.contracts import INITIAL, INPUTS, OUTPUTS, PARAMETERS as GAINS
 from hetcov.errors import HetcovError
@@ -347,14 +350,12 @@ def resolve(mapping, md, parameters, interface_hint=None):
 # --- platform binary ------------------------------------------------------------------------------
 
 def binary_name(fmi_version, model_identifier):
-    import fmpy
     folder = fmpy.platform_tuple if fmi_version == "3.0" else fmpy.platform
     return f"binaries/{folder}/{model_identifier}{fmpy.sharedLibraryExtension}"
 
 
 def check_binary(fmu_path, binding):
     """One line when the FMU carries no binary for this machine."""
-    import fmpy
     wanted = binary_name(binding.fmi_version, binding.model_identifier)
     with zipfile.ZipFile(fmu_path) as zf:
         names = set(zf.namelist())
@@ -370,7 +371,6 @@ def check_binary(fmu_path, binding):
 # --- reading an FMU -------------------------------------------------------------------------------
 
 def read_description(fmu_path, field="fmu"):
-    from fmpy import read_model_description
     path = Path(fmu_path)
     if not path.is_file():
         raise MappingError(field, f"no such FMU file {path}")

@@ -2,7 +2,6 @@
 `inspect` describes real FMUs and proposes mappings that resolve."""
 
 import argparse
-import shutil
 import zipfile
 
 import numpy as np

@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import zenoh
 
 from hetcov.agents import bus, protocol as P
 from hetcov.agents.host import spec_to_json

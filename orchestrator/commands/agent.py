@@ -24,7 +24,6 @@ def register(sub):
 
 def main(args):
     # loaded when the command runs: see hetcov.commands
-    from hetcov.agents import bus
     from hetcov.agents.host import run_agent
     from hetcov.scenario import load_scenario
 

@@ -7,7 +7,6 @@ also after a fault or an interruption. A run killed outright keeps scenario.yaml
 the CSV files up to its last flush.
 """
 
-import io
 import json
 import math
 import time
