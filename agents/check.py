@@ -9,7 +9,7 @@ from hetcov.errors import HetcovError, ScenarioError
 
 
 def _where(spec, field):
-    return f"agents[{spec.group}]" + (f".mapping.{field}" if field and field != "fmu" else ".fmu")
+    return f"agents.{spec.group}" + (f".mapping.{field}" if field and field != "fmu" else ".fmu")
 
 
 def check_agent(spec, source=None, instantiate=True):

@@ -194,6 +194,14 @@ def find_run(session, key_prefix, wait):
         sub.undeclare()
 
 
+def refuse_duplicate(session, prefix, agent_id, timeout=2.0):
+    """Raise when another process already holds agent `agent_id`'s liveliness token in the run."""
+    key = P.keys(prefix)["agent"].format(id=agent_id)
+    if any(reply.ok is not None for reply in session.liveliness().get(key, timeout=timeout)):
+        raise HetcovError(f"agent {agent_id} is already in this run (another process holds "
+                          f"{key}); stop that one first, or start a different --id")
+
+
 def run_agent(spec, connect, run, key_prefix, config_file=None, wait=30.0):
     """Host one agent until the run ends; returns the process exit code."""
     stop_signal = threading.Event()
@@ -216,6 +224,7 @@ def run_agent(spec, connect, run, key_prefix, config_file=None, wait=30.0):
     host = None
     try:
         run_id = int(run, 16) if run else find_run(session, key_prefix, wait)
+        refuse_duplicate(session, P.run_prefix(key_prefix, run_id), spec.id)
         host = AgentHost(spec, session, P.run_prefix(key_prefix, run_id), run_id)
         host.serve(stop_signal.is_set, wait)
         if host.exit_code:

@@ -85,6 +85,10 @@ EXCURSIONS_FILE = "excursions.npz"
 BUS_FILE = "bus.json"                      # zenoh runs, while the run is up
 LOGS_DIR = "logs"                          # zenoh runs: agent<id>.log
 PLOTS_DIR = "plots"
+EXPORT_DIR = "export"                      # written by `hetcov export`
+REPORT_FILE = "report.html"                # written by `hetcov report`
+MANIFEST_FILE = "hetcov-files.txt"         # every file hetcov wrote here, one relative path a line
+RUN_MARKERS = (MANIFEST_FILE, SCENARIO_FILE, EVENTS_FILE)   # together: "this is a hetcov run"
 
 AGENT_COLUMNS = ("t", "id", "kind", "x", "y", "heading", "vx", "vy", "x_ref", "y_ref", "mass",
                  "alive")                  # alive: 1, or 0 from the step the agent was lost

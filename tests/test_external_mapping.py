@@ -27,7 +27,7 @@ def error_of(path, mapping, **kw):
         check_agent(spec(path, mapping, **kw))
     text = str(info.value)
     assert "\n" not in text
-    assert text.startswith("agent group 1: agents[1]")
+    assert text.startswith("agent group 1: agents.1")
     return text
 
 
@@ -46,7 +46,7 @@ def test_good_mappings_pass_the_check(fmus):
 
 def test_missing_variable_names_it_and_offers_the_closest(fmus):
     text = error_of(fmus["ExtSingleIntegrator.fmu"], with_(SI_MAP, "outputs", x="pos_xx"))
-    assert "agents[1].mapping.outputs.x" in text
+    assert "agents.1.mapping.outputs.x" in text
     assert "no variable 'pos_xx'" in text and "did you mean 'pos_x'?" in text
     assert "its outputs: pos_x, pos_y, psi_deg, steps" in text
 
@@ -79,7 +79,7 @@ def test_missing_platform_binary(fmus, tmp_path):
             if not item.filename.startswith("binaries/linux"):
                 zout.writestr(item, zin.read(item.filename))
     text = error_of(stripped, SI_MAP)
-    assert "agents[1].fmu" in text and "no binary for this machine" in text
+    assert "agents.1.fmu" in text and "no binary for this machine" in text
     assert "binaries/linux64/ExtSingleIntegrator.so is missing" in text and "win64" in text
 
 
@@ -91,7 +91,7 @@ def test_fmu_that_fails_to_instantiate(fmus, tmp_path):
             data = zin.read(item.filename)
             zout.writestr(item, b"not a shared library" if item.filename.endswith(".so") else data)
     text = error_of(broken, SI_MAP)
-    assert "agents[1].fmu" in text and "cannot load the FMU's binary" in text
+    assert "agents.1.fmu" in text and "cannot load the FMU's binary" in text
     # instantiates, but its initialisation rejects the gain
     text = error_of(fmus["ExtSingleIntegrator.fmu"], SI_MAP, k=-1.0)
     assert "failed to instantiate or initialise" in text
@@ -131,8 +131,8 @@ def test_scenario_error_form_and_missing_file(fmus, tmp_path):
     with pytest.raises(ScenarioError) as info:
         check_agent(spec(fmus["ExtSingleIntegrator.fmu"], with_(SI_MAP, "outputs", x="pos_xx")),
                     source="team.yaml")
-    assert str(info.value).startswith("team.yaml: agents[1].mapping.outputs.x: no variable 'pos_xx'")
-    with pytest.raises(HetcovError, match=r"agents\[1\]\.fmu: no such FMU file"):
+    assert str(info.value).startswith("team.yaml: agents.1.mapping.outputs.x: no variable 'pos_xx'")
+    with pytest.raises(HetcovError, match=r"agents\.1\.fmu: no such FMU file"):
         check_agent(spec(tmp_path / "nope.fmu", SI_MAP))
     bad = tmp_path / "bad.fmu"
     bad.write_text("hello")

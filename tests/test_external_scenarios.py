@@ -21,11 +21,12 @@ EXAMPLES = ("external_pythonfmu.yaml", "external_fmi3.yaml")
 
 @pytest.fixture(scope="module")
 def example_dir(tmp_path_factory):
-    """The examples copied next to freshly built FMUs (relative fmu: paths as in the repository)."""
+    """A folder laid out like the repository: the examples and freshly built FMUs in
+    configs/examples/fmus (fmu: paths are relative to the current directory, the folder itself)."""
     d = tmp_path_factory.mktemp("examples")
     for name in EXAMPLES:
         shutil.copy(ROOT / "configs/examples" / name, d / name)
-    _load_builder().build(d / "fmus")
+    _load_builder().build(d / "configs/examples/fmus")
     return d
 
 
@@ -62,7 +63,8 @@ def test_example_mappings_check_and_run(example_dir, name):
 
 
 @pytest.mark.parametrize("name", EXAMPLES)
-def test_example_scenario_runs_through_the_master(example_dir, name, tmp_path):
+def test_example_scenario_runs_through_the_master(example_dir, name, tmp_path, monkeypatch):
+    monkeypatch.chdir(example_dir)
     scenario = load_scenario(example_dir / name, ["timing.stop_time=3"])
     check_agents(scenario.agents, source=scenario.source)
     summary = run(scenario, out_dir=tmp_path / "run")
@@ -83,7 +85,7 @@ def test_external_fmus_run_the_same_through_zenoh(example_dir, tmp_path):
         out = tmp_path / kind
         proc = subprocess.run([sys.executable, "-m", "hetcov.cli", "run", str(path), "--quiet",
                                "--out", str(out), "--transport", kind, "--set", "timing.stop_time=2"],
-                              cwd=ROOT, capture_output=True, text=True, timeout=120)
+                              cwd=example_dir, capture_output=True, text=True, timeout=120)
         assert proc.returncode == 0, proc.stderr
         positions[kind] = np.load(out / "timeseries.npz")["positions"]
     assert positions["zenoh"].shape == positions["inprocess"].shape

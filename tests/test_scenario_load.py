@@ -37,7 +37,7 @@ def test_overrides_change_values_and_lists(tmp_path):
     assert s.timing.stop_time == 7.5 and s.control.mass_input == "cell" and s.name == "other"
     assert s.agents[5].parameters["k1"] == 4.0 and s.agents[6].parameters["k1"] == 4.0
     assert s.initial_poses[0, :2].tolist() == [5.0, 5.0]
-    assert s.output_dir == Path("runs/other")
+    assert s.output_dir == Path.cwd() / "runs/other"     # relative to the current directory, recorded absolute
 
 
 @pytest.mark.parametrize("text, field", [

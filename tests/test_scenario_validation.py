@@ -71,10 +71,27 @@ def test_bad_choice_suggests(tmp_path):
     assert exc.field == "agents.1.kind" and "did you mean 'unicycle'" in exc.message
 
 
-@pytest.mark.parametrize("value", ["long", True, [1], None])
+@pytest.mark.parametrize("value", ["long", True, [1]])
 def test_wrong_type(tmp_path, value):
     exc = error(tmp_path, with_(timing={"stop_time": value}))
     assert exc.field == "timing.stop_time" and "expected a number" in exc.message
+
+
+def test_null_means_not_given(tmp_path):
+    """An explicit null for an optional key, a section or a mapping is its default; for a
+    required key it is an error."""
+    default = load_scenario(write(tmp_path, BASE, "default.yaml"))
+    nulls = with_(timing=None, region=None, density=None, control=None, transport=None, output=None,
+                  adaptive=None, nonconvex=None, name=None)
+    nulls["agents"][0]["gains"] = None
+    nulls["agents"][1]["controller"] = None
+    s = load_scenario(write(tmp_path, nulls, "default.yaml"))
+    assert s.resolved == default.resolved
+    assert load_scenario(write(tmp_path, with_(timing={"stop_time": None}))).timing.stop_time == 60.0
+    exc = error(tmp_path, {"agents": None})
+    assert exc.field == "agents" and exc.message == "is required, got null"
+    exc = error(tmp_path, with_(density={"kind": "gaussian_mixture", "components": [{"mean": None, "sigma": 1}]}))
+    assert exc.field == "density.components.0.mean" and "required" in exc.message
 
 
 @pytest.mark.parametrize("key", ["comm_step", "outer_period", "stop_time", "solver_step", "rest_tolerance"])

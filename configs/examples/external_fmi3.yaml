@@ -8,7 +8,7 @@ agents:
   - kind: single_integrator
     count: 2
     positions: [[1.0, 1.0], [9.0, 1.5]]
-    fmu: fmus/ExtSiFmi3.fmu
+    fmu: configs/examples/fmus/ExtSiFmi3.fmu
     gains: {k: 3.0}
     mapping:
       inputs:
@@ -27,7 +27,7 @@ agents:
   - kind: single_integrator
     count: 2
     positions: [[2.0, 9.0], [8.0, 8.5]]
-    fmu: fmus/ExtSiMe.fmu
+    fmu: configs/examples/fmus/ExtSiMe.fmu
     gains: {k: 3.0}                                 # same name in the FMU: no mapping needed
     mapping:
       interface: model-exchange

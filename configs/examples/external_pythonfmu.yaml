@@ -12,7 +12,7 @@ agents:
   - kind: single_integrator            # its outer law: setpoint = centroid
     count: 2
     positions: [[1.0, 1.5], [8.5, 2.0]]
-    fmu: fmus/ExtSingleIntegrator.fmu
+    fmu: configs/examples/fmus/ExtSingleIntegrator.fmu
     gains: {k: 4.0}                    # contract gain, lands on the FMU's 'gain' through the mapping
     mapping:
       inputs:  {x_ref: u_x_target, y_ref: u_y_target}          # mass: not sent (no such input)

@@ -26,6 +26,7 @@ def main(args):
     # loaded when the command runs: see hetcov.commands
     from hetcov.agents.host import run_agent
     from hetcov.scenario import load_scenario
+    from hetcov.scenario.schema import key_prefix_problem
 
     connect, run, prefix = args.connect, args.run, args.key_prefix
     if args.bus is not None:
@@ -36,6 +37,10 @@ def main(args):
             prefix = prefix or info["key_prefix"].rsplit("/", 1)[0]
         except (OSError, ValueError, KeyError) as exc:
             raise HetcovError(f"{args.bus}: not a hetcov bus.json ({exc})") from None
+    if prefix is not None:
+        problem = key_prefix_problem(prefix)
+        if problem:
+            raise HetcovError(f"--key-prefix: {problem}")
     if not connect:
         raise HetcovError("hetcov agent: give --connect ENDPOINT or --bus RUN/bus.json")
     if run is not None:

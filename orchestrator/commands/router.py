@@ -30,6 +30,10 @@ def check_credentials(path):
     if bad or not entries:
         raise HetcovError(f"--auth {path}: expected lines `user:password`"
                           + (f" (line {bad[0]})" if bad else ", found none"))
+    empty = [n for n, line in enumerate(lines, 1)
+             if line and not line.startswith("#") and not line.split(":", 1)[1]]
+    if empty:
+        raise HetcovError(f"--auth {path}: line {empty[0]}: empty password; every user needs one")
 
 
 def main(args):

@@ -7,9 +7,15 @@ from hetcov.contracts import STATUS_EXIT as EXIT
 
 
 def register(sub):
-    p = sub.add_parser("run", help="run a scenario (YAML) and write its run directory")
+    p = sub.add_parser("run", help="run a scenario (YAML) and write its run directory",
+                       description="Run a scenario and write its run directory. The directory must be "
+                                   "new or empty; an earlier hetcov run there is replaced only with "
+                                   "--force (exactly the files hetcov wrote are removed).")
     p.add_argument("scenario", type=Path)
-    p.add_argument("--out", type=Path, help="run directory (default: output.dir of the scenario)")
+    p.add_argument("--out", type=Path, help="run directory (default: output.dir of the scenario, "
+                                            "runs/<name>); relative to the current directory")
+    p.add_argument("--force", action="store_true",
+                   help="replace an earlier hetcov run in the run directory (removes only its files)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
                    help="override a scenario field, e.g. --set timing.stop_time=20 (repeatable)")
     p.add_argument("--transport", choices=["inprocess", "zenoh"], help="override transport.kind")
@@ -20,30 +26,49 @@ def register(sub):
 
 def main(args):
     # loaded when the command runs: see hetcov.commands
-    from hetcov.agents.check import check_agents
-    from hetcov.cosim.master import run
+    from hetcov.results.manifest import prepare_run_dir
     from hetcov.scenario import load_scenario
-    from hetcov.viz.plots import plot_run
 
     overrides = list(args.overrides)
     if args.transport:
         overrides.append(f"transport.kind={args.transport}")
-    scenario = load_scenario(args.scenario, overrides)
+    scenario = load_scenario(args.scenario, overrides, output_dir=args.out)
     for warning in scenario.warnings:
         print(f"hetcov: warning: {scenario.source}: {warning}", file=sys.stderr)
+    shown = args.out or _relative(scenario.output_dir)
+    prepare_run_dir(shown, scenario.source, args.force, option="--out" if args.out else "run directory")
+
+    from hetcov.agents.check import check_agents
+    from hetcov.cosim.master import run
+
     if scenario.control.move != "jump":
         check_agents(scenario.agents, scenario.source, instantiate=scenario.transport.kind == "inprocess")
-    out = args.out or scenario.output_dir
-    summary = run(scenario, out_dir=out, progress=not args.quiet and sys.stderr.isatty())
+    if scenario.nonconvex is not None and scenario.nonconvex.partition == "geodesic" and not args.quiet:
+        print(f"hetcov: note: geodesic cells are computed on a {scenario.nonconvex.resolution:g} grid "
+              "every outer step; the shipped geodesic examples take about 100 s on two cores",
+              file=sys.stderr)
+    summary = run(scenario, out_dir=scenario.output_dir, progress=not args.quiet and sys.stderr.isatty())
     if not args.quiet:
-        print_summary(summary, out)
+        print_summary(summary, shown)
     if args.plot and summary["status"] in ("completed", "converged", "interrupted"):
-        for path in plot_run(out):
+        from hetcov.viz.plots import plot_run
+        for path in plot_run(scenario.output_dir):
             if not args.quiet:
-                print(f"  figure  {path}")
+                print(f"  figure  {_relative(path)}")
     if summary["status"] == "fault":
         print(f"hetcov: run ended by a fault: {summary['reason']}", file=sys.stderr)
     return EXIT.get(summary["status"], 1)
+
+
+def _relative(path):
+    """`path` as the user would type it: relative to the current directory when it lies inside."""
+    path = Path(path)
+    if not path.is_absolute():
+        return path
+    try:
+        return path.relative_to(Path.cwd())
+    except ValueError:
+        return path
 
 
 def _fmt(value):

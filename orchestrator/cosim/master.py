@@ -35,8 +35,10 @@ class _Clock:
 
 
 def converged(decision, poses, alive, tolerance, rest_tolerance):
+    """Every live agent within `tolerance` of its centroid and slower than `rest_tolerance`;
+    never with tolerance 0 (run to stop_time)."""
     live = alive & np.isfinite(decision.centroids[:, 0])
-    if not live.any():
+    if tolerance <= 0 or not live.any():
         return False
     gap = np.linalg.norm(poses[live, :2] - decision.centroids[live], axis=1)
     speed = np.linalg.norm(poses[live, 3:5], axis=1)

@@ -9,23 +9,28 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from hetcov import contracts as C
-from hetcov.errors import HetcovError
+from hetcov.errors import HetcovError, RecordedFault
+from hetcov.scenario.load import YamlError, parse_yaml
 
 
 def read_run(run_dir) -> dict:
     """The fields of a run directory (the keyword arguments of viz.rundata.RunData)."""
     path = Path(run_dir)
+    if path.is_file():
+        raise HetcovError(f"{path}: is a file, not a run directory (give the folder that holds "
+                          f"{C.SCENARIO_FILE})")
     if not path.is_dir():
         raise HetcovError(f"{path}: not a run directory (no such directory)")
     scenario_file = path / C.SCENARIO_FILE
     if not scenario_file.is_file():
         raise HetcovError(f"{path}: not a hetcov run directory (no {C.SCENARIO_FILE})")
     try:
-        scenario = yaml.safe_load(scenario_file.read_text()) or {}
-    except yaml.YAMLError as exc:
+        scenario = parse_yaml(scenario_file.read_text()) or {}
+    except (OSError, UnicodeDecodeError) as exc:
+        raise HetcovError(f"{scenario_file}: cannot read: {exc}") from None
+    except YamlError as exc:
         raise HetcovError(f"{scenario_file}: not valid YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(scenario, dict):
         raise HetcovError(f"{scenario_file}: expected a mapping")
@@ -36,14 +41,17 @@ def read_run(run_dir) -> dict:
                  if p.name not in (C.TIMESERIES_FILE, C.FINAL_ESTIMATES_FILE)
                  and (a := _read_npz(p)) is not None}
     arrays = _read_npz(path / C.TIMESERIES_FILE)
-    if arrays is not None and "positions" in arrays:
-        data, source = _from_npz(arrays), "npz"
-    elif (path / C.AGENTS_CSV).is_file():
+    data, source = (_from_npz(arrays), "npz") if arrays is not None and "positions" in arrays else (None, "")
+    if data is None and (path / C.AGENTS_CSV).is_file():
         data, source = _from_csv(path / C.AGENTS_CSV, path / C.OUTER_CSV), "csv"
-    else:
+    if data is None:
+        damaged = " (timeseries.npz is damaged)" if (path / C.TIMESERIES_FILE).exists() else ""
         raise HetcovError(f"{path}: run directory has no trajectories (neither {C.TIMESERIES_FILE} "
-                          f"nor {C.AGENTS_CSV})")
+                          f"nor {C.AGENTS_CSV}){damaged}")
     if len(data["t"]) == 0:
+        if summary.get("status") == "fault":
+            raise RecordedFault(f"{path}: nothing to show: the run ended by a fault before its first "
+                                f"step ({summary.get('reason') or 'no reason recorded'})")
         raise HetcovError(f"{path}: run directory holds no time steps yet")
     return dict(path=path, summary=summary, scenario=scenario, events=events,
                 final_estimates=final_estimates, artifacts=artifacts, source=source, **data)
@@ -53,19 +61,24 @@ def _read_json(p):
     if not p.is_file():
         return {}
     try:
-        return json.loads(p.read_text())
-    except ValueError:
+        value = json.loads(p.read_text())
+    except (ValueError, OSError):
         raise HetcovError(f"{p}: not valid JSON") from None
+    if not isinstance(value, dict):
+        raise HetcovError(f"{p}: expected a JSON object")
+    return value
 
 
 def _read_events(p):
     events = []
     if p.is_file():
-        for line in p.read_text().splitlines():
+        for line in p.read_text(errors="replace").splitlines():
             try:
-                events.append(json.loads(line))
+                event = json.loads(line)
             except ValueError:
                 continue      # a line cut off by an interruption
+            if isinstance(event, dict):
+                events.append(event)
     return events
 
 
@@ -83,7 +96,19 @@ _MAIN = C.RUN_ARRAYS + ("alive",)
 
 
 def _from_npz(z):
+    """The arrays of timeseries.npz, or None when their shapes do not fit together (a damaged
+    file: the reader falls back to the CSV files). A run with no step recorded has empty arrays."""
+    if z["positions"].size == 0:
+        return {"t": np.zeros(0)}
+    if z["positions"].ndim != 3 or z["positions"].shape[2] != 2:
+        return None
     K, n = z["positions"].shape[:2]
+    Ko = len(z.get("outer_t", ()))
+    shapes = {"t": (K,), "headings": (K, n), "velocities": (K, n, 2), "setpoints": (K, n, 2),
+              "masses": (K, n), "alive": (K, n), "ids": (n,), "kinds": (n,), "outer_t": (Ko,),
+              "H": (Ko,), "H_centroid": (Ko,), "centroids": (Ko, n, 2)}
+    if "t" not in z or any(k in z and np.shape(z[k]) != s for k, s in shapes.items()):
+        return None
     d = {
         "t": np.asarray(z["t"], float),
         "positions": np.asarray(z["positions"], float),

@@ -17,6 +17,8 @@ import yaml
 
 from hetcov import contracts as C
 
+from .manifest import record
+
 FLUSH_SECONDS = 1.0
 
 
@@ -79,6 +81,8 @@ class RunRecorder:
         self._last_flush = time.monotonic()
         if self.dir is not None:
             self.dir.mkdir(parents=True, exist_ok=True)
+            (self.dir / C.MANIFEST_FILE).touch()
+            record(self.dir, *(self.dir / name for name in (C.SCENARIO_FILE, C.EVENTS_FILE, C.AGENTS_CSV)))
             with open(self.dir / C.SCENARIO_FILE, "w") as f:
                 yaml.safe_dump(_jsonable(resolved_scenario), f, sort_keys=False)
             self._events = open(self.dir / C.EVENTS_FILE, "w")
@@ -130,6 +134,7 @@ class RunRecorder:
         if self.dir is not None:
             if self.outer_scalar_names is None:
                 self.outer_scalar_names = list(scalars)
+                record(self.dir, self.dir / C.OUTER_CSV)
                 self._outer_csv = open(self.dir / C.OUTER_CSV, "w")
                 self._outer_csv.write(",".join(list(C.OUTER_COLUMNS) + self.outer_scalar_names)
                                       + "\n")
@@ -168,6 +173,7 @@ class RunRecorder:
         if self.dir is None:
             return
         self._maybe_flush(force=True)
+        record(self.dir, *(self.dir / name for name in (C.TIMESERIES_FILE, *(artifacts or {}), C.SUMMARY_FILE)))
         np.savez_compressed(self.dir / C.TIMESERIES_FILE, **self.arrays())
         for name, content in (artifacts or {}).items():
             np.savez_compressed(self.dir / name, **content)

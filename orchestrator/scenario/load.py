@@ -5,6 +5,7 @@ as one line and exits 2. Field paths use the `--set` syntax: `agents.0.count`, `
 The checks of single keys are the schema's (schema.py); the rules between keys are here.
 """
 
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,9 +21,10 @@ from hetcov.errors import ScenarioError
 from hetcov.geometry.region import Region
 
 from . import schema
-from .placement import random_positions
+from .placement import packing_bound, random_positions
 from .schema import FieldError
 
+MAX_AGENTS = 100_000
 OVERRIDE_HELP = "expected KEY.PATH=VALUE, e.g. timing.stop_time=20 or agents.0.count=3"
 
 
@@ -94,11 +96,59 @@ _StrictLoader.add_implicit_resolver(
     list("-+0123456789"))
 
 
+YamlError = yaml.YAMLError
+MAX_VALUES = 1_000_000     # values in a YAML document with its aliases expanded
+MAX_DEPTH = 40             # nesting of lists and mappings
+
+
+class YamlLimitError(yaml.YAMLError):
+    """A document that is recursive, nested too deeply or far too large once its aliases are
+    expanded (a few lines of anchors and aliases can stand for billions of values)."""
+
+
+def _check_size(data):
+    """Count the values of `data` with every alias expanded, each shared part counted once per
+    use but walked only once; raises YamlLimitError past MAX_VALUES, MAX_DEPTH or on a cycle."""
+    sizes, open_ = {}, set()
+
+    def size(value, depth):
+        if not isinstance(value, (list, dict)):
+            return 1
+        key = id(value)
+        if key in sizes:
+            return sizes[key]
+        if key in open_:
+            raise YamlLimitError("an alias refers to the list or mapping that contains it (a "
+                                 "recursive structure)")
+        if depth > MAX_DEPTH:
+            raise YamlLimitError(f"lists and mappings are nested more than {MAX_DEPTH} levels deep")
+        open_.add(key)
+        total = 1
+        for item in (value.values() if isinstance(value, dict) else value):
+            total += size(item, depth + 1)
+            if total > MAX_VALUES:
+                raise YamlLimitError(f"more than {MAX_VALUES} values once its aliases are expanded "
+                                     "(an alias bomb?); write the values out or use fewer aliases")
+        open_.discard(key)
+        sizes[key] = total
+        return total
+
+    size(data, 0)
+    return data
+
+
 def parse_yaml(text):
-    return yaml.load(text, Loader=_StrictLoader)
+    """YAML text -> data, with duplicate keys refused and the size limits above."""
+    try:
+        return _check_size(yaml.load(text, Loader=_StrictLoader))
+    except RecursionError:
+        raise YamlLimitError(f"lists and mappings are nested more than {MAX_DEPTH} levels "
+                             "deep") from None
 
 
 def _yaml_error(file, exc):
+    if isinstance(exc, YamlLimitError):
+        return ScenarioError(file, None, str(exc))
     mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
     problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
     where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else None
@@ -138,6 +188,8 @@ def apply_override(data, text):
         raise FieldError(f"--set {text}", OVERRIDE_HELP)
     try:
         value = parse_yaml(raw) if raw.strip() else None
+    except YamlLimitError as exc:
+        raise FieldError(f"--set {key}", str(exc)) from None
     except yaml.YAMLError:
         raise FieldError(f"--set {key}", f"value is not valid YAML: {raw!r}") from None
     node = data
@@ -286,7 +338,13 @@ def _check_gains(g, kind, own_fmu, path):
     return out
 
 
-def _check_agent_group(g, i, base_dir):
+def user_path(text):
+    """A path the user gave (in a scenario file or on the command line): `~` expanded, relative
+    to the current directory, made absolute (not resolved: symbolic links stay as given)."""
+    return Path(os.path.abspath(Path(text).expanduser()))
+
+
+def _check_agent_group(g, i):
     path = f"agents.{i}"
     kind = g["kind"]
     if g["positions"] is not None:
@@ -322,11 +380,10 @@ def _check_agent_group(g, i, base_dir):
     if g["mapping"] is not None and g["fmu"] is None:
         raise FieldError(f"{path}.mapping", "a variable mapping needs 'fmu' (the external FMU it maps)")
     if g["fmu"] is not None:
-        fmu = Path(g["fmu"]).expanduser()
-        fmu = fmu if fmu.is_absolute() else (base_dir / fmu)
+        fmu = user_path(g["fmu"])
         if not fmu.is_file():
-            raise FieldError(f"{path}.fmu", f"no such file: {fmu}")
-        g["fmu"] = str(fmu.resolve())
+            raise FieldError(f"{path}.fmu", f"no such file: {fmu}" + _relative_hint(g["fmu"]))
+        g["fmu"] = str(fmu)
     g["gains"] = _check_gains(g["gains"], kind, g["fmu"] is None, f"{path}.gains")
 
 
@@ -346,13 +403,16 @@ def _check_adaptive(a, density):
                              f"non-negative numbers, got {schema.describe(a0)}")
 
 
-def _check_transport(t, base_dir):
+def _relative_hint(text):
+    return "" if Path(text).expanduser().is_absolute() else " (paths are relative to the current directory)"
+
+
+def _check_transport(t):
     if t["config"] is not None:
-        cfg = Path(t["config"]).expanduser()
-        cfg = cfg if cfg.is_absolute() else base_dir / cfg
+        cfg = user_path(t["config"])
         if not cfg.is_file():
-            raise FieldError("transport.config", f"no such file: {cfg}")
-        t["config"] = str(cfg.resolve())
+            raise FieldError("transport.config", f"no such file: {cfg}" + _relative_hint(t["config"]))
+        t["config"] = str(cfg)
 
 
 def _place(groups, polygon):
@@ -363,11 +423,21 @@ def _place(groups, polygon):
         if g["positions"] is not None:
             continue
         r = g["placement"]["random"]
-        pts = random_positions(polygon, g["count"], r["seed"], r["min_spacing"], r["margin"], taken)
-        if pts is None:
-            raise FieldError(f"agents.{i}.placement.random", f"cannot place {g['count']} agents "
-                             f"{r['min_spacing']:g} apart and {r['margin']:g} from the boundary; lower "
-                             "min_spacing or margin")
+        where = f"agents.{i}.placement.random"
+        what = (f"cannot place {g['count']} agents {r['min_spacing']:g} apart"
+                + (f" and {r['margin']:g} from the boundary" if r["margin"] else ""))
+        bound = packing_bound(polygon, r["min_spacing"], r["margin"])
+        if bound == 0:
+            raise FieldError(where, f"{what}: no room is left {r['margin']:g} from the boundary; lower margin")
+        if g["count"] + len(taken) > bound:
+            raise FieldError(where, f"{what}: at most {bound} fit in the region at that spacing"
+                             + (f", {len(taken)} places taken already" if len(taken) else "")
+                             + "; lower count or min_spacing")
+        result = random_positions(polygon, g["count"], r["seed"], r["min_spacing"], r["margin"], taken)
+        if not result.complete:
+            raise FieldError(where, f"{what}: random placement fits {len(result.points)}; lower count or "
+                             "min_spacing (or give positions)")
+        pts = result.points
         g["positions"] = pts.round(12).tolist()
         g["placement"] = None
         taken = np.concatenate([taken, pts])
@@ -422,17 +492,27 @@ def _agent_specs(spec):
     return specs, np.array(poses, dtype=float).reshape(-1, 5)
 
 
+def default_name(file):
+    """The run name of a scenario file without `name`: its file name without .yaml, with every
+    character that is not file-name safe replaced by '_'."""
+    name = re.sub(r"[^\w.+-]", "_", Path(file).stem).lstrip(".+-") or "scenario"
+    return name[:schema.NAME_LENGTH]
+
+
 def _resolve(data, file):
     """Raw YAML data -> (ScenarioFile, Region, warnings). Raises FieldError."""
     r = schema.check(data, schema.ScenarioFile)
     if not r["agents"]:
         raise FieldError("agents", "needs at least one agent group")
-    r["name"] = r["name"] or file.stem
+    r["name"] = r["name"] or default_name(file)
     warnings = _check_timing(r["timing"])
     region = build_region(r["region"])
     _check_density(r["density"])
     for i, g in enumerate(r["agents"]):
-        _check_agent_group(g, i, file.parent)
+        _check_agent_group(g, i)
+    total = sum(g["count"] for g in r["agents"])
+    if total > MAX_AGENTS:
+        raise FieldError("agents", f"{total} agents in all; hetcov runs at most {MAX_AGENTS}")
     if r["adaptive"] is not None and r["adaptive"]["enabled"]:
         _check_adaptive(r["adaptive"], r["density"])
     if r["nonconvex"] is not None:
@@ -441,8 +521,8 @@ def _resolve(data, file):
             r["nonconvex"]["heuristic"] = schema.check({}, schema.Heuristic, "nonconvex.heuristic")
         elif heur is False:
             r["nonconvex"]["heuristic"] = None
-    _check_transport(r["transport"], file.parent)
-    r["output"]["dir"] = r["output"]["dir"] or f"runs/{r['name']}"
+    _check_transport(r["transport"])
+    r["output"]["dir"] = str(user_path(r["output"]["dir"] or f"runs/{r['name']}"))
     _place(r["agents"], region.polygon)
     _check_inside(r["agents"], region.polygon)
     return schema.ScenarioFile.build(r), region, tuple(warnings)
@@ -461,14 +541,20 @@ def region_and_density(resolved, file):
         raise ScenarioError(file, exc.field, exc.message) from None
 
 
-def load_scenario(path, overrides=()):
+def load_scenario(path, overrides=(), output_dir=None):
     """Read, override, validate and build a scenario. Raises ScenarioError on any bad input; the
-    warnings (non-fatal) are in `Scenario.warnings` for the caller to show."""
+    warnings (non-fatal) are in `Scenario.warnings` for the caller to show. `output_dir` (the
+    command line's --out) replaces output.dir. Every path is relative to the current directory
+    and recorded absolute."""
     path = Path(path)
     data = read_yaml(path)
     try:
         for text in overrides:
             apply_override(data, text)
+        if output_dir is not None:
+            output = data.get("output")
+            if output is None or isinstance(output, dict):
+                data["output"] = dict(output or {}, dir=str(output_dir))
         spec, region, warnings = _resolve(data, path)
         density = _build_density(spec.density, region)
     except FieldError as exc:

@@ -10,6 +10,7 @@ re-check. Rules that involve several keys are in load.py.
 import dataclasses
 import difflib
 import math
+import re
 from dataclasses import dataclass
 
 from hetcov.contracts import CONTROLLERS, KEY_PREFIX, KINDS
@@ -23,6 +24,34 @@ DENSITY_KIND_KEYS = {     # the density keys each kind uses; the others must be 
     "basis": ("centers", "constant", "sigma", "weights"),
 }
 SPAWN_START_TIMEOUT = 60.0     # seconds to wait for spawned agents when start_timeout is not given
+NAME_LENGTH = 100
+_NAME = re.compile(r"\w[\w.+-]*")
+
+
+def name_problem(text):
+    """Why `text` is not a file-name-safe run name, or None."""
+    if len(text) > NAME_LENGTH:
+        return f"a run name has at most {NAME_LENGTH} characters, got {len(text)}"
+    if not _NAME.fullmatch(text):
+        return (f"expected a file-name-safe run name (letters, digits, '_', '.', '+', '-'; starting with "
+                f"a letter, digit or '_'), got {text!r}")
+    return None
+
+
+def key_prefix_problem(text):
+    """Why `text` is not a zenoh key prefix of plain chunks, or None."""
+    bad = sorted(set(text) & set("*$#?"))
+    if bad:
+        return (f"must not contain {' '.join(bad)} (zenoh wildcards and reserved characters); got "
+                f"{text!r}")
+    if not text or any(not chunk for chunk in text.split("/")):
+        return f"expected chunks separated by single '/', none empty (no leading or trailing '/'); got {text!r}"
+    if any(c.isspace() for c in text):
+        return f"must not contain spaces; got {text!r}"
+    return None
+
+
+FORMATS = {"name": name_problem, "key_prefix": key_prefix_problem}
 
 
 class FieldError(ValueError):
@@ -44,6 +73,7 @@ class Rule:
     nullable: bool = False       # an explicit null is allowed (for a nested section: "off")
     section: type | None = None  # nested section class (a dict, or each item of a list)
     union: tuple = ()            # alternative types, e.g. ("bool",) for `heuristic: true`
+    format: str = ""             # a key of FORMATS: a further rule for a string
     doc: str = ""
 
 
@@ -180,7 +210,7 @@ class AgentGroup(Section):
                           "v_max), default thesis Table 3.1")
     controller: str | None = setting("str", choices=tuple(CONTROLLERS), doc="unicycle inner controller "
                                      "(default polar)")
-    fmu: str | None = setting("str", doc="your own FMU (path relative to the scenario file)")
+    fmu: str | None = setting("str", doc="your own FMU (a path: see Paths above)")
     mapping: dict | None = setting("dict", doc="with fmu: its variable names for the contract variables")
 
 
@@ -257,7 +287,8 @@ class Transport(Section):
                              "e.g. tcp/10.0.0.1:7447")
     listen: tuple = setting("endpoints", [], doc="zenoh endpoint(s) the master listens on "
                             "(default: a free loopback port)")
-    config: str | None = setting("str", nullable=True, doc="zenoh JSON5 config file (user/password, TLS)")
+    config: str | None = setting("str", nullable=True, doc="zenoh JSON5 config file (user/password, TLS; "
+                                 "a path: see Paths above)")
     on_agent_loss: str = setting("str", "continue", choices=("continue", "stop"), doc="what a lost agent "
                                  "does to the run")
     timeout: float = setting("number", 0.8, positive=True, doc="seconds an agent may stay silent before it "
@@ -267,7 +298,8 @@ class Transport(Section):
     start_timeout: float | None = setting("number", nullable=True, positive=True, doc="seconds to wait for "
                                           f"every agent at the start (default {SPAWN_START_TIMEOUT:g} "
                                           "when spawning, no limit otherwise)")
-    key_prefix: str = setting("str", KEY_PREFIX, doc="zenoh key prefix; the run's keys are <prefix>/<run id>/...")
+    key_prefix: str = setting("str", KEY_PREFIX, format="key_prefix", doc="zenoh key prefix, chunks "
+                              "separated by '/', no wildcards; the run's keys are <prefix>/<run id>/...")
 
     @property
     def start_wait(self):
@@ -279,12 +311,14 @@ class Transport(Section):
 
 @section
 class Output(Section):
-    dir: str | None = setting("str", doc="run directory (default runs/<name>)")
+    dir: str | None = setting("str", doc="run directory (default runs/<name>; a path: see Paths above); "
+                              "`hetcov run --out DIR` replaces it")
 
 
 @section
 class ScenarioFile(Section):
-    name: str | None = setting("str", doc="run name (default: the file name without .yaml)")
+    name: str | None = setting("str", format="name", doc="run name, file-name safe: letters, digits, "
+                               "_ . + - (default: the file name without .yaml)")
     region: Region = setting("dict", {}, section=Region, doc="the region Q")
     density: Density = setting("dict", {}, section=Density, doc="the importance density phi")
     agents: tuple = setting("list", REQUIRED, section=AgentGroup, doc="agent groups, in id order")
@@ -321,7 +355,13 @@ Rules the table cannot show: `timing.outer_period` is a whole multiple of `timin
 (count = their number) or `placement`, and every start lies inside the region (the boundary counts)
 with no two starts equal; `gains` accepts only the gains of the group's kind unless `fmu` is given;
 `adaptive` needs `density.kind: basis`; `nonconvex.heuristic: true` means `{d: 2, c: 0.5, clock:
-seconds}`; an explicit `null` for an optional key means "not given". Numbers may be written `1e-3`.
+seconds}`; an explicit `null` for an optional key means "not given" (`timing: null` is the default
+timing, `adaptive: null` is off), for a required key it is an error. Numbers may be written `1e-3`.
+
+Paths: every path, in a scenario file (`agents.N.fmu`, `transport.config`, `output.dir`) and on the
+command line (`hetcov run --out`, `--set`, `hetcov agent --zenoh-config`, `hetcov router --auth`), is
+relative to the current directory where you start hetcov, not to the scenario file; `~` is expanded.
+The run directory's `scenario.yaml` records them absolute, so it runs again from anywhere.
 
 """
 
@@ -421,13 +461,22 @@ def suggest(key, known):
     return f"; did you mean '{close[0]}'?" if close else ""
 
 
+def _absent(rule, path):
+    """The value of a key that is not given (or given as null): its default."""
+    if rule.default is REQUIRED:
+        raise FieldError(path, "is required")
+    if isinstance(rule.default, dict) and rule.section is not None:
+        return check({}, rule.section, path)
+    if isinstance(rule.default, (dict, list)):
+        return type(rule.default)(rule.default)
+    return rule.default
+
+
 def check_value(value, rule, path):
-    if value is None:
-        if rule.nullable or rule.default is None:     # null = absent for optional keys
-            return None
-        if isinstance(rule.default, list):             # null = empty for list-valued keys
-            return []
-        raise FieldError(path, f"expected {_TYPE_NAMES.get(rule.type, rule.type)}, got null")
+    if value is None:                                  # null = not given
+        if rule.default is REQUIRED:
+            raise FieldError(path, "is required, got null")
+        return _absent(rule, path)
     if not any(is_type(t, value) for t in (rule.type,) + rule.union):
         if rule.type == "points" and isinstance(value, list):
             bad = next(i for i, p in enumerate(value) if not is_point(p))
@@ -437,6 +486,10 @@ def check_value(value, rule, path):
     if rule.choices and value not in rule.choices:
         raise FieldError(path, f"expected one of {', '.join(map(str, rule.choices))}, got {value!r}"
                          + suggest(value, rule.choices))
+    if rule.format:
+        problem = FORMATS[rule.format](value)
+        if problem:
+            raise FieldError(path, problem)
     if rule.positive and value <= 0:
         raise FieldError(path, f"must be positive, got {value}")
     if rule.nonneg and value < 0:
@@ -469,15 +522,6 @@ def check(data, cls, path=""):
     out = {}
     for key, rule in rules.items():
         where = join(path, key)
-        if key in data:
-            out[key] = check_value(data[key], rule, where)
-        elif rule.default is REQUIRED:
-            raise FieldError(where, "is required")
-        elif isinstance(rule.default, dict) and rule.section is not None:
-            out[key] = check({}, rule.section, where)
-        elif isinstance(rule.default, (dict, list)):
-            out[key] = type(rule.default)(rule.default)
-        else:
-            out[key] = rule.default
+        out[key] = check_value(data[key], rule, where) if key in data else _absent(rule, where)
     return out
 

@@ -42,6 +42,7 @@ from hetcov.agents.host import spec_to_json
 from hetcov.contracts import BUS_FILE, LOGS_DIR, AgentSpec
 from hetcov.errors import RunFault
 from hetcov.fmus.build import fmu_path
+from hetcov.results.manifest import record
 
 from .base import StepResult, Transport
 
@@ -143,6 +144,7 @@ class ZenohTransport(Transport):
         if self.run_dir is not None:
             self.run_dir.mkdir(parents=True, exist_ok=True)
             self.bus_file = self.run_dir / BUS_FILE
+            record(self.run_dir, self.bus_file)
             self.bus_file.write_text(json.dumps({
                 "endpoint": self.endpoint, "endpoints": self.endpoints, "key_prefix": self.prefix,
                 "run_id": f"{self.run_id:016x}", "protocol": P.PROTOCOL_VERSION, "keys": self.keys,
@@ -166,6 +168,7 @@ class ZenohTransport(Transport):
                 cmd += ["--zenoh-config", str(self.zenoh_config)]
             log = None
             if log_dir is not None:
+                record(self.run_dir, log_dir / f"agent{spec.id}.log")
                 log = open(log_dir / f"agent{spec.id}.log", "wb")
                 self._logs.append(log)
             # own session: a Ctrl-C in the terminal reaches only the master, which then ends the

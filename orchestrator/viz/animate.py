@@ -15,7 +15,9 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from PIL import Image  # noqa: E402
 
-from hetcov.errors import HetcovError  # noqa: E402
+from hetcov.contracts import PLOTS_DIR  # noqa: E402
+from hetcov.errors import HetcovError, writing  # noqa: E402
+from hetcov.results.manifest import record  # noqa: E402
 
 from . import style  # noqa: E402
 from .rundata import RunData, load_run  # noqa: E402
@@ -29,22 +31,24 @@ def animate_run(run_dir, out=None, fps=10, frames=100, mp4=True, dpi=80) -> list
     run = run_dir if isinstance(run_dir, RunData) else load_run(run_dir)
     if fps <= 0 or frames < 1:
         raise HetcovError("animate: --fps and --frames must be positive")
-    out = Path(out) if out is not None else run.path / "plots" / "animation.gif"
+    out = Path(out) if out is not None else run.path / PLOTS_DIR / "animation.gif"
     if out.suffix.lower() not in (".gif", ".mp4"):
         raise HetcovError(f"{out}: animation file must end in .gif or .mp4")
     ffmpeg = find_ffmpeg()
     if out.suffix.lower() == ".mp4" and not ffmpeg:
         raise HetcovError(f"{out}: writing MP4 needs ffmpeg (on PATH, or pip install imageio-ffmpeg); write a .gif instead")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    images = render_frames(run, run.frame_indices(frames), dpi)
-    written = []
-    if out.suffix.lower() == ".gif":
-        write_gif(images, out, fps)
-        written.append(out)
-        if mp4 and ffmpeg:
-            written.append(write_mp4(images, out.with_suffix(".mp4"), fps, ffmpeg))
-    else:
-        written.append(write_mp4(images, out, fps, ffmpeg))
+    with writing(out, "; write the animation elsewhere with --out FILE"):
+        out.parent.mkdir(parents=True, exist_ok=True)
+        images = render_frames(run, run.frame_indices(frames), dpi)
+        written = []
+        if out.suffix.lower() == ".gif":
+            write_gif(images, out, fps)
+            written.append(out)
+            if mp4 and ffmpeg:
+                written.append(write_mp4(images, out.with_suffix(".mp4"), fps, ffmpeg))
+        else:
+            written.append(write_mp4(images, out, fps, ffmpeg))
+        record(run.path, *written)
     return written
 
 

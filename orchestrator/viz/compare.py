@@ -1,6 +1,7 @@
 """Several runs side by side: overlaid cost curves and one table of their summaries."""
 
 import csv
+import os
 from pathlib import Path
 
 import matplotlib
@@ -9,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from hetcov.errors import HetcovError  # noqa: E402
+from hetcov.errors import HetcovError, writing  # noqa: E402
 
 from . import style  # noqa: E402
 from .rundata import load_run  # noqa: E402
@@ -72,10 +73,27 @@ def compare_runs(run_dirs, out_dir=None):
     if not run_dirs:
         raise HetcovError("compare: give at least one run directory")
     runs = [load_run(d) for d in run_dirs]
-    out = Path(out_dir) if out_dir is not None else Path(run_dirs[0]).resolve().parent / "compare"
-    out.mkdir(parents=True, exist_ok=True)
+    out = Path(out_dir) if out_dir is not None else _beside(run_dirs[0]) / "compare"
     labels = _unique_labels(runs)
     rows = [summary_row(r) | {"run": lab} for r, lab in zip(runs, labels)]
+    with writing(out, "; write elsewhere with --out DIR"):
+        out.mkdir(parents=True, exist_ok=True)
+        written = _figures(runs, labels, out)
+        with open(out / "compare.csv", "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=COLUMNS)
+            w.writeheader()
+            w.writerows(rows)
+        text = format_table(rows)
+        (out / "compare.md").write_text(text + "\n")
+    return text, written + [out / "compare.csv", out / "compare.md"]
+
+
+def _beside(run_dir):
+    """The folder that holds `run_dir`, as a path relative to the current directory."""
+    return Path(os.path.relpath(os.path.dirname(os.path.abspath(run_dir))))
+
+
+def _figures(runs, labels, out):
     written = []
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.6), layout="constrained")
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
@@ -113,14 +131,7 @@ def compare_runs(run_dirs, out_dir=None):
         fig.savefig(p, dpi=style.DPI)
         plt.close(fig)
         written.append(p)
-    with open(out / "compare.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
-        w.writeheader()
-        w.writerows(rows)
-    text = format_table(rows)
-    (out / "compare.md").write_text(text + "\n")
-    written += [out / "compare.csv", out / "compare.md"]
-    return text, written
+    return written
 
 
 def _unique_labels(runs):

@@ -6,8 +6,9 @@ from pathlib import Path
 import numpy as np
 import scipy.io
 
-from hetcov.contracts import AGENT_COLUMNS
-from hetcov.errors import HetcovError
+from hetcov.contracts import AGENT_COLUMNS, EXPORT_DIR
+from hetcov.errors import HetcovError, writing
+from hetcov.results.manifest import record
 
 from . import style
 from .rundata import RunData, load_run
@@ -75,14 +76,18 @@ def export_run(run_dir, fmt, out=None) -> list[Path]:
     run = run_dir if isinstance(run_dir, RunData) else load_run(run_dir)
     if fmt not in FORMATS:
         raise HetcovError(f"export: unknown format {fmt!r} (expected {' or '.join(FORMATS)})")
-    out = Path(out) if out is not None else run.path / "export" / f"{run.name}.{fmt}"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    if fmt == "mat":
-        if out.suffix != ".mat":
-            out = out.with_suffix(out.suffix + ".mat")
-        scipy.io.savemat(out, mat_variables(run), oned_as="column", do_compression=True)
-        return [out]
-    return _write_csv(run, out)
+    out = Path(out) if out is not None else run.path / EXPORT_DIR / f"{run.name}.{fmt}"
+    if fmt == "mat" and out.suffix != ".mat":
+        out = out.with_suffix(out.suffix + ".mat")
+    with writing(out, "; write the export elsewhere with --out FILE"):
+        out.parent.mkdir(parents=True, exist_ok=True)
+        if fmt == "mat":
+            scipy.io.savemat(out, mat_variables(run), oned_as="column", do_compression=True)
+            written = [out]
+        else:
+            written = _write_csv(run, out)
+        record(run.path, *written)
+    return written
 
 
 def _write_csv(run, out):

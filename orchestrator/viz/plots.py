@@ -15,7 +15,9 @@ import numpy as np  # noqa: E402
 
 from matplotlib.collections import LineCollection  # noqa: E402
 
-from hetcov.errors import HetcovError  # noqa: E402
+from hetcov.contracts import PLOTS_DIR  # noqa: E402
+from hetcov.errors import HetcovError, writing  # noqa: E402
+from hetcov.results.manifest import record  # noqa: E402
 
 from . import fields, style  # noqa: E402
 from .rundata import RunData, load_run  # noqa: E402
@@ -29,8 +31,13 @@ def plot_run(run_dir, out_dir=None, fmt="png") -> list[Path]:
     if fmt not in FORMATS:
         raise HetcovError(f"plot: unknown format {fmt!r} (expected one of {', '.join(FORMATS)})")
     run = run_dir if isinstance(run_dir, RunData) else load_run(run_dir)
-    out = Path(out_dir) if out_dir is not None else run.path / "plots"
-    out.mkdir(parents=True, exist_ok=True)
+    out = Path(out_dir) if out_dir is not None else run.path / PLOTS_DIR
+    with writing(out, "; write the figures elsewhere with --out DIR"):
+        out.mkdir(parents=True, exist_ok=True)
+        return _write_figures(run, out, fmt)
+
+
+def _write_figures(run, out, fmt):
     figures = [("density", fig_density), ("positions", fig_positions), ("cost_map", fig_cost_map),
                ("cost_vs_time", fig_cost_time), ("cost_vs_iteration", fig_cost_iteration)]
     if run.is_adaptive:
@@ -44,6 +51,7 @@ def plot_run(run_dir, out_dir=None, fmt="png") -> list[Path]:
             continue
         path = out / f"{name}.{fmt}"
         fig.savefig(path, dpi=style.DPI)
+        record(run.path, path)
         plt.close(fig)
         written.append(path)
     return written

@@ -3,7 +3,12 @@
 import base64
 import html
 import json
+import tempfile
 from pathlib import Path
+
+from hetcov.contracts import REPORT_FILE, SCENARIO_FILE
+from hetcov.errors import writing
+from hetcov.results.manifest import record
 
 from .plots import plot_run
 from .rundata import RunData, load_run
@@ -46,11 +51,26 @@ def _table(rows, header=None):
 
 
 def write_report(run_dir, out=None, animation=None) -> Path:
-    """Write RUN/report.html (or `out`); figures are (re)made into RUN/plots first."""
+    """Write RUN/report.html (or `out`). A report inside the run directory (re)makes the figures
+    in RUN/plots first; one written elsewhere draws them in a temporary folder (the page embeds
+    them), so a read-only run directory can be reported elsewhere."""
     run = run_dir if isinstance(run_dir, RunData) else load_run(run_dir)
-    out = Path(out) if out is not None else run.path / "report.html"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    figures = plot_run(run)
+    out = Path(out) if out is not None else run.path / REPORT_FILE
+    hint = "; write the report elsewhere with --out FILE"
+    if out.resolve().is_relative_to(run.path.resolve()):
+        with writing(run.path, hint):
+            page = _page(run, plot_run(run), animation)
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            page = _page(run, plot_run(run, tmp), animation)
+    with writing(out, hint):
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(page)
+        record(run.path, out)
+    return out
+
+
+def _page(run, figures, animation):
     s = run.summary
     status = html.escape(str(run.status))
     parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>hetcov: {html.escape(run.name)}</title>",
@@ -89,8 +109,7 @@ def write_report(run_dir, out=None, animation=None) -> Path:
         parts.append("<h2>Events</h2>" + _table([(e.get("t", ""), e.get("event", ""),
                                                    json.dumps({k: v for k, v in e.items() if k not in ("t", "event")}))
                                                   for e in ev], ["t", "event", "details"]))
-    scenario = (run.path / "scenario.yaml").read_text()
+    scenario = (run.path / SCENARIO_FILE).read_text()
     parts.append(f"<h2>Scenario</h2><pre>{html.escape(scenario)}</pre>")
     parts.append("<p><small>Written by <code>hetcov report</code>.</small></p></body></html>")
-    out.write_text("\n".join(parts))
-    return out
+    return "\n".join(parts)

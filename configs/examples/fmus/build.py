@@ -1,5 +1,7 @@
 """Build the example external FMUs next to this file (or into DEST): PythonFMU (FMI 2.0 CS) and
 pythonfmu3 (FMI 3.0 CS, FMI 3.0 ME-only). These stand for FMUs made by another tool than hetcov's.
+Needs the `examples` extra (pythonfmu, pythonfmu3): `pip install 'hetcov[examples]'`; `make setup`
+installs them into .venv.
 
     python configs/examples/fmus/build.py [DEST]
 """
@@ -34,6 +36,16 @@ def build(dest=HERE, names=None):
     return out
 
 
+MISSING = ("build.py: needs pythonfmu and pythonfmu3: pip install 'hetcov[examples]' (in a checkout "
+           "after `make setup`: .venv/bin/python configs/examples/fmus/build.py)")
+
 if __name__ == "__main__":
-    for name, path in build(sys.argv[1] if len(sys.argv) > 1 else HERE).items():
+    try:
+        built = build(sys.argv[1] if len(sys.argv) > 1 else HERE)
+    except ModuleNotFoundError as exc:
+        if exc.name not in ("pythonfmu", "pythonfmu3"):
+            raise
+        print(MISSING, file=sys.stderr)
+        sys.exit(2)
+    for name, path in built.items():
         print(path)
