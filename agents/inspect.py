@@ -142,7 +142,7 @@ def describe(path):
         out.append("    " + "  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip())
     out.append("")
     out.append("proposed scenario agent group (a guess from names and units: check every line):")
-    out.append(propose_mapping(md, path.name).rstrip())
+    out.append(propose_mapping(md, path.as_posix()).rstrip())     # paths are relative to the current directory
     return "\n".join(out) + "\n"
 
 
@@ -160,7 +160,7 @@ def main(args):
     path = Path(args.fmu)
     try:
         if args.mapping_only:
-            print(propose_mapping(read_description(path, field=str(path)), path.name), end="")
+            print(propose_mapping(read_description(path, field=str(path)), path.as_posix()), end="")
         else:
             print(describe(path), end="")
     except MappingError as exc:

@@ -51,7 +51,7 @@ def read_run(run_dir) -> dict:
     if len(data["t"]) == 0:
         if summary.get("status") == "fault":
             raise RecordedFault(f"{path}: nothing to show: the run ended by a fault before its first "
-                                f"step ({summary.get('reason') or 'no reason recorded'})")
+                                f"step: {summary.get('reason') or 'no reason recorded'}")
         raise HetcovError(f"{path}: run directory holds no time steps yet")
     return dict(path=path, summary=summary, scenario=scenario, events=events,
                 final_estimates=final_estimates, artifacts=artifacts, source=source, **data)
