@@ -35,14 +35,14 @@ def main(args):
     scenario = load_scenario(args.scenario, overrides, output_dir=args.out)
     for warning in scenario.warnings:
         print(f"hetcov: warning: {scenario.source}: {warning}", file=sys.stderr)
+    if scenario.control.move != "jump":
+        from hetcov.agents.check import check_agents
+        check_agents(scenario.agents, scenario.source, instantiate=scenario.transport.kind == "inprocess")
     shown = args.out or _relative(scenario.output_dir)
     prepare_run_dir(shown, scenario.source, args.force, option="--out" if args.out else "run directory")
 
-    from hetcov.agents.check import check_agents
     from hetcov.cosim.master import run
 
-    if scenario.control.move != "jump":
-        check_agents(scenario.agents, scenario.source, instantiate=scenario.transport.kind == "inprocess")
     if scenario.nonconvex is not None and scenario.nonconvex.partition == "geodesic" and not args.quiet:
         print(f"hetcov: note: geodesic cells are computed on a {scenario.nonconvex.resolution:g} grid "
               "every outer step; the shipped geodesic examples take about 100 s on two cores",

@@ -1,0 +1,4 @@
+# exit: 2
+# error: expected a mapping at the top level
+- kind: unicycle
+- kind: unicycle

@@ -1,0 +1,3 @@
+# exit: 2
+# error: expected a mapping at the top level
+just some text

@@ -1,0 +1,4 @@
+# exit: 2
+# error: YAML syntax error
+agents:
+	- kind: unicycle

@@ -1,0 +1,3 @@
+# exit: 2
+# error: agents: is required
+name: x

@@ -1,0 +1,3 @@
+# exit: 2
+# error: agents: needs at least one agent group
+agents: []

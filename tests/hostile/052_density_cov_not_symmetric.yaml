@@ -1,0 +1,6 @@
+# exit: 2
+# error: density.components.0.cov: must be symmetric
+agents:
+  - kind: single_integrator
+    positions: [[1, 1], [2, 2]]
+density: {kind: gaussian_mixture, components: [{mean: [5, 5], cov: [[1, 0.5], [0.2, 1]]}]}

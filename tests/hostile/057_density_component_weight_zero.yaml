@@ -1,0 +1,6 @@
+# exit: 2
+# error: density.components.0.weight: must be positive, got 0
+agents:
+  - kind: single_integrator
+    positions: [[1, 1], [2, 2]]
+density: {kind: gaussian_mixture, components: [{weight: 0, mean: [5, 5], sigma: 1}]}

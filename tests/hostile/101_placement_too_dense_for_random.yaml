@@ -1,0 +1,3 @@
+# exit: 2
+# error: random placement fits
+agents: [{kind: unicycle, count: 1000}]

@@ -1,0 +1,6 @@
+# exit: 2
+# error: timing.comm_step: expected a number, got True (bool)
+agents:
+  - kind: single_integrator
+    positions: [[1, 1], [2, 2]]
+timing: {comm_step: true}

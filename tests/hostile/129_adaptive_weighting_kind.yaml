@@ -1,0 +1,7 @@
+# exit: 2
+# error: adaptive.weighting.kind: expected one of constant, exponential, got 'linear'
+agents:
+  - kind: single_integrator
+    positions: [[1, 1], [2, 2]]
+density: {kind: basis, centers: [[2, 2], [8, 8]], weights: [10, 0.5], sigma: 1.8}
+adaptive: {weighting: {kind: linear}}

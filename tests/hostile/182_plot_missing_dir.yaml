@@ -1,0 +1,6 @@
+# exit: 2
+# error: not a run directory (no such directory)
+# args: plot {here}/no_such_run
+agents:
+  - kind: single_integrator
+    positions: [[1, 1], [2, 2]]
