@@ -15,7 +15,7 @@ $(BIN)/hetcov: pyproject.toml
 setup: $(BIN)/hetcov
 
 demo: setup
-	$(BIN)/hetcov run configs/thesis/ch3_uniform_random.yaml --out runs/ch3_uniform_random --plot
+	$(BIN)/hetcov run configs/thesis/ch3_uniform_random.yaml --out runs/ch3_uniform_random --plot --force
 
 test: setup
 	$(BIN)/python -m pytest -q

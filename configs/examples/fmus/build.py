@@ -43,7 +43,7 @@ if __name__ == "__main__":
     try:
         built = build(sys.argv[1] if len(sys.argv) > 1 else HERE)
     except ModuleNotFoundError as exc:
-        if exc.name not in ("pythonfmu", "pythonfmu3"):
+        if (exc.name or "").split(".")[0] not in ("pythonfmu", "pythonfmu3"):
             raise
         print(MISSING, file=sys.stderr)
         sys.exit(2)
