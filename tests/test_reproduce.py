@@ -79,7 +79,7 @@ def test_grid_controller_through_master_matches_thesis_grid():
                            "timing.tolerance=0"])
         summary = master.run(s, out_dir=None, progress=False)
         ref = tg.run_case(case)
-        assert summary["status"] == "converged"
+        assert summary["status"] == "completed"            # tolerance 0: on to stop_time, past the fixed point
         assert summary["cost_centroid_initial"] == pytest.approx(ref.initial, rel=1e-9)
         assert summary["cost_centroid_final"] == pytest.approx(ref.final, rel=1e-9)
 
