@@ -14,8 +14,16 @@ COMMANDS = ["run", "fmus", "reproduce", "plot", "animate", "report", "export", "
             "agent", "router", "bench"]
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse with its usage errors in one line, like every other error (subcommands' parsers are
+    of this class too)."""
+
+    def error(self, message):
+        self.exit(2, f"hetcov: error: {message} (see `{self.prog} --help`)\n")
+
+
 def build_parser():
-    parser = argparse.ArgumentParser(prog="hetcov", description=__doc__.splitlines()[0])
+    parser = Parser(prog="hetcov", description=__doc__.splitlines()[0])
     parser.add_argument("--debug", action="store_true",
                         help="show the Python traceback of an internal error (also accepted after the command)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")

@@ -49,14 +49,17 @@ def test_the_corpus_is_large_and_well_formed():
     for path in CASES:
         code, fragment, args = expectations(path)
         assert code in (1, 2) and fragment, path.name
-        assert args.split()[0] in cli.COMMANDS, path.name
+        assert args.split()[0] in cli.COMMANDS or "unknown_command" in path.name, path.name
 
 
 @pytest.mark.parametrize("path", CASES, ids=lambda p: p.stem)
 def test_hostile_input_gives_one_line(path, tmp_path, monkeypatch, capsys):
     code, fragment, _ = expectations(path)
     monkeypatch.chdir(tmp_path)            # a case that wrongly ran would write runs/ here, not in the tree
-    returned = cli.main(command(path, tmp_path))
+    try:
+        returned = cli.main(command(path, tmp_path))
+    except SystemExit as exc:             # argparse's usage errors
+        returned = exc.code
     out, err = capsys.readouterr()
     assert (returned, err.count("\n")) == (code, 1), err
     assert err.startswith("hetcov: error: ") and fragment in err, err

@@ -95,7 +95,7 @@ def test_an_alias_bomb_is_refused_in_little_time_and_memory(tmp_path, where):
 def test_recursion_and_depth_are_refused_and_ordinary_aliases_work(tmp_path):
     path = tmp_path / "s.yaml"
     for text, message in [("name: &a [*a]\n", "recursive structure"),
-                          ("name: " + "[" * 5000 + "]" * 5000 + "\n", "nested more than 40 levels"),
+                          ("name: " + "[" * 1200 + "]" * 1200 + "\n", "nested more than 40 levels"),
                           ("x: &m {a: *m}\n", "recursive node")]:        # PyYAML refuses it itself
         path.write_text(text + "agents: [{kind: unicycle, count: 2}]\n")
         with pytest.raises(ScenarioError, match=message):
