@@ -19,7 +19,7 @@ MAX_BATCHES = 400
 FULL_AFTER = 2 * BATCH    # the region is full when this many candidates in a row found no place
 
 
-class Placement:
+class Placed:
     """The outcome: `points` (k, 2) placed in order; `complete` when all `count` fit."""
 
     def __init__(self, points, count):
@@ -46,11 +46,11 @@ def packing_bound(polygon, min_spacing, margin=0.0):
 def random_positions(polygon, count, seed, min_spacing=0.0, margin=0.0, taken=None):
     """Up to `count` points uniformly in `polygon` (shapely), at least `min_spacing` from each other
     and from `taken` (k, 2), and at least `margin` from the boundary. Deterministic for a seed.
-    Returns a Placement: fewer points than `count` when the region is full."""
+    Returns a Placed: fewer points than `count` when the region is full."""
     rng = np.random.default_rng(seed)
     inner = polygon.buffer(-margin) if margin > 0 else polygon
     if inner.is_empty or count <= 0:
-        return Placement(np.empty((0, 2)), count)
+        return Placed(np.empty((0, 2)), count)
     shapely.prepare(inner)
     lo = np.array(inner.bounds[:2], float)
     hi = np.array(inner.bounds[2:], float)
@@ -74,7 +74,7 @@ def random_positions(polygon, count, seed, min_spacing=0.0, margin=0.0, taken=No
         misses = 0 if len(cand) else misses + size
         if placed == count or misses >= FULL_AFTER:
             break
-    return Placement(np.concatenate(out) if out else np.empty((0, 2)), count)
+    return Placed(np.concatenate(out) if out else np.empty((0, 2)), count)
 
 
 class _Grid:

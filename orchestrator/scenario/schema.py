@@ -70,7 +70,8 @@ class Rule:
     choices: tuple = ()
     positive: bool = False       # > 0
     nonneg: bool = False         # >= 0
-    nullable: bool = False       # an explicit null is allowed (for a nested section: "off")
+    nullable: bool = False       # null has a meaning of its own ("off", "always"); any optional key
+                                 # takes null as "not given" (its default)
     section: type | None = None  # nested section class (a dict, or each item of a list)
     union: tuple = ()            # alternative types, e.g. ("bool",) for `heuristic: true`
     format: str = ""             # a key of FORMATS: a further rule for a string
