@@ -47,8 +47,20 @@ class _Fmi2:
     def __init__(self, md, unzipdir, identifier, name, me):
         from fmpy.fmi2 import FMU2Model, FMU2Slave
         cls = FMU2Model if me else FMU2Slave
+        self.me = me
         self.fmu = cls(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=identifier,
                        instanceName=name)
+
+    def native(self):
+        """(fmi2SetReal, fmi2DoStep, fmi2GetReal, component) as addresses, for stepping this
+        Co-Simulation instance from native code (hetcov.agents.batch); None where the calls must
+        go through fmpy (Model Exchange, an FMI call logger attached, not instantiated)."""
+        fmu = self.fmu
+        if self.me or fmu.fmiCallLogger is not None or not fmu.component:
+            return None
+        address = [ctypes.cast(getattr(fmu.dll, name), ctypes.c_void_p).value
+                   for name in ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")]
+        return (*address, int(fmu.component))
 
     def instantiate(self, t0):
         self.fmu.instantiate()
@@ -134,8 +146,12 @@ class _Fmi3(_Fmi2):
     def __init__(self, md, unzipdir, identifier, name, me):
         from fmpy.fmi3 import FMU3Model, FMU3Slave
         cls = FMU3Model if me else FMU3Slave
+        self.me = me
         self.fmu = cls(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=identifier,
                        instanceName=name)
+
+    def native(self):
+        return None                      # FMI 3.0 instances are stepped through fmpy
 
     def instantiate(self, t0):
         self.fmu.instantiate()
@@ -279,6 +295,30 @@ class FmuAgent:
 
     def outputs(self):
         return self._pose.copy()
+
+    # --- stepped from native code together with other agents (hetcov.agents.batch) -------------------
+
+    def native_handle(self):
+        """What a native stepping loop needs to make exactly the calls `step` makes: (fmi2SetReal,
+        fmi2DoStep, fmi2GetReal, component) addresses, the 3 input and the 5 output value
+        references; None unless this is an initialised FMI 2.0 Co-Simulation instance whose inputs
+        are the contract inputs unscaled and whose outputs are the pose unscaled."""
+        if not (self._instantiated and self.interface == "cs" and self._in_plain and self._identity):
+            return None
+        native = self._api.native()
+        if native is None:
+            return None
+        return native, tuple(self._in_vr[:3]), tuple(self._out_vr[:5])
+
+    def share_pose(self, row):
+        """Keep the pose in `row` (a (5,) float64 view) from now on, so that native stepping writes it."""
+        row[:] = self._pose
+        self._pose = row
+
+    def native_failed(self, function, status):
+        """The native loop's `function` returned `status` (> warning) on this instance."""
+        self._status = max(self._status, status)
+        return FMICallException(function=function, status=status)
 
     def _read(self, h):
         self._api.get_reals(self._out_vr, self._n_out, self._out_val)

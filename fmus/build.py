@@ -5,7 +5,8 @@ variable table, so the table in model.c is the single source of truth), binaries
 and sources/ (wrapper + model, listed in the model description so fmpy can rebuild the binary).
 FMI headers come from the installed fmpy. `fmu_path(kind)` builds on first use and caches the result
 in hetcov's cache (hetcov.fmus.cache: $HETCOV_CACHE, default ~/.cache/hetcov), keyed by a hash of
-everything that goes into it."""
+everything that goes into it. `stepper_path()` does the same for the batch stepper
+(common/stepper.c), the shared library the in-process transport steps many FMI 2.0 instances with."""
 
 from __future__ import annotations
 
@@ -26,6 +27,7 @@ from .cache import cache_root
 FMUS_DIR = Path(__file__).resolve().parent
 COMMON = ("common/fmi2_wrapper.c", "common/fmi2_wrapper.h")
 DESCRIBE = "common/describe.c"
+STEPPER = "common/stepper.c"
 CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra"]
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 
@@ -67,10 +69,9 @@ def _inputs(kind: str) -> list[tuple[str, Path]]:
     return files
 
 
-def source_digest(kind: str) -> str:
-    _check_kind(kind)
+def _digest(files) -> str:
     h = hashlib.sha256()
-    for name, path in _inputs(kind):
+    for name, path in files:
         try:
             data = path.read_bytes()
         except OSError as exc:
@@ -78,6 +79,11 @@ def source_digest(kind: str) -> str:
         h.update(name.encode() + b"\0" + len(data).to_bytes(8, "little") + data)
     h.update(" ".join(CFLAGS).encode())
     return h.hexdigest()
+
+
+def source_digest(kind: str) -> str:
+    _check_kind(kind)
+    return _digest(_inputs(kind))
 
 
 def _run(cmd: list[str], cwd: Path, what: str) -> str:
@@ -156,4 +162,33 @@ def fmu_path(kind: str) -> Path:
     path = cache_dir() / f"{kind}-{source_digest(kind)[:16]}.fmu"
     if not path.is_file():
         build_fmu(kind, path)
+    return path
+
+
+def _stepper_inputs() -> list[tuple[str, Path]]:
+    include = fmi_include_dir()
+    return [(STEPPER, FMUS_DIR / STEPPER), ("fmpy/fmi2TypesPlatform.h", include / "fmi2TypesPlatform.h"),
+            ("fmpy/fmi2FunctionTypes.h", include / "fmi2FunctionTypes.h")]
+
+
+def stepper_path() -> Path:
+    """The cached batch stepper library (common/stepper.c), compiled first if its source changed."""
+    _, ext = _platform()
+    path = cache_dir() / f"stepper-{_digest(_stepper_inputs())[:16]}{ext}"
+    if path.is_file():
+        return path
+    cc = find_compiler()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, partial = tempfile.mkstemp(prefix=".stepper-", suffix=ext + ".part", dir=path.parent)
+    except OSError as exc:
+        raise HetcovError(f"cannot write to {path.parent}: {exc.strerror}") from None
+    os.close(fd)
+    try:
+        _run(cc + CFLAGS + ["-shared", "-fPIC", "-I", str(fmi_include_dir()), "-o", partial,
+                            str(FMUS_DIR / STEPPER)], path.parent, "compiling the batch stepper")
+        os.replace(partial, path)
+    except BaseException:
+        Path(partial).unlink(missing_ok=True)
+        raise
     return path
