@@ -180,6 +180,57 @@ def _tdiff_owens(h, sa, sb):
 
 CUTOFF = 13.0           # whitened distance beyond which a segment's Gaussian terms are < 1e-36
 
+# Gauss-Legendre rules for a segment's two line integrals (nodes, largest ell / h, largest
+# (ell / 2) max(|s_A|, |s_B|)): inside these limits each rule is at the rounding floor (relative
+# error below 1e-14 against 50-digit quadrature over h in [0.01, 16], |s| <= 13, at twice the
+# limits and more; docs/numerics.md). Outside them Owen's T and the normal CDF are used.
+_LINE_RULES = tuple((*np.polynomial.legendre.leggauss(m), tau, alpha)
+                    for m, tau, alpha in ((8, 0.25, 0.5), (12, 0.5, 1.0), (16, 1.0, 3.0)))
+_INV_SQRT_TWO_PI = 1.0 / np.sqrt(_TWO_PI)
+
+
+def _line_gl(h, sa, sb, x, w):
+    """(T(h, sb/h) - T(h, sa/h), exp(-h^2/2) (Phi(sb) - Phi(sa)) / sqrt(2 pi)) by one Gauss-Legendre
+    rule on the integrands (1/2pi) h exp(-(h^2+s^2)/2) / (h^2+s^2) and (1/2pi) exp(-(h^2+s^2)/2)."""
+    r = 0.5 * (sb - sa)
+    s2 = x[:, None] * r                                 # (nodes, pairs): long inner loops
+    s2 += 0.5 * (sa + sb)
+    s2 *= s2
+    e = np.exp(-0.5 * s2)
+    line = np.dot(w, e)
+    s2 += h * h
+    e /= s2
+    pole = np.dot(w, e)
+    eh = np.exp(-0.5 * h * h) * (r / _TWO_PI)
+    return h * eh * pole, eh * line
+
+
+def _line_integrals(h, sa, sb):
+    """(T-part difference, I0) of segments at distance h >= 0 from the origin running from s = sa to
+    sb >= sa along their line: T(h, sb/h) - T(h, sa/h) and exp(-h^2/2) (Phi(sb) - Phi(sa)) / sqrt(2 pi).
+    Short segments (relative to h and to 1/|s|) by Gauss-Legendre, the others by Owen's T."""
+    ell = sb - sa
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tau = ell / h                                   # inf or nan where h == 0: never a rule
+        alpha = 0.5 * ell * np.maximum(np.abs(sa), np.abs(sb))
+        (x, w, tau_max, alpha_max), *higher = _LINE_RULES
+        tdiff, i0 = _line_gl(h, sa, sb, x, w)           # every pair; the others are redone below
+    todo = ~((tau <= tau_max) & (alpha <= alpha_max))
+    if not todo.any():
+        return tdiff, i0
+    for x, w, tau_max, alpha_max in higher:
+        sel = todo & (tau <= tau_max) & (alpha <= alpha_max)
+        idx = np.flatnonzero(sel)
+        if len(idx):
+            tdiff[idx], i0[idx] = _line_gl(h[idx], sa[idx], sb[idx], x, w)
+            todo[idx] = False
+    idx = np.flatnonzero(todo)
+    if len(idx):
+        hr, ar, br = h[idx], sa[idx], sb[idx]
+        tdiff[idx] = _tdiff(hr, ar, br)
+        i0[idx] = np.exp(-0.5 * hr * hr) * _INV_SQRT_TWO_PI * _dPhi(ar, br)
+    return tdiff, i0
+
 
 def _chol(covs):
     covs = np.asarray(covs, dtype=float).reshape(-1, 2, 2)
@@ -189,17 +240,28 @@ def _chol(covs):
     return l00, l10, l11
 
 
-def gaussian_segment_terms(segments, means, covs, angles=False):
-    """Per-(segment, component) boundary terms of N(mu_k, Sigma_k) in ORIGINAL coordinates.
-
-    Returns a dict of (S, K) arrays: m (mass, without the winding part), fx, fy (first moment),
-    sxx, sxy, syy (second moment about the origin), and `angle` (winding angle / 2 pi) if asked."""
+def _whitened(segments, means, covs):
+    """Segment ends A, B of every (segment, component) pair in that component's whitened frame."""
     l00, l10, l11 = _chol(covs)
     mx, my = means[:, 0], means[:, 1]
-    ax = (segments[:, None, 0] - mx) / l00
-    ay = (segments[:, None, 1] - my - l10 * ax) / l11
-    bx = (segments[:, None, 2] - mx) / l00
-    by = (segments[:, None, 3] - my - l10 * bx) / l11
+    i00, i11 = 1.0 / l00, 1.0 / l11
+    ax = (segments[:, None, 0] - mx) * i00
+    ay = (segments[:, None, 1] - my - l10 * ax) * i11
+    bx = (segments[:, None, 2] - mx) * i00
+    by = (segments[:, None, 3] - my - l10 * bx) * i11
+    return ax, ay, bx, by
+
+
+BASIS = ("m", "z1x", "z1y", "p", "q", "r")
+MOMENTS = ("m", "fx", "fy", "sxx", "sxy", "syy")
+
+
+def _segment_basis(segments, means, covs):
+    """(S, K, 6) boundary terms of N(mu_k, Sigma_k) per (segment, component) in the whitened frame:
+    m (the segment's mass without its winding part), z1 = -oint z phi n ds (2), and the three
+    independent parts p, q, r of oint z n^T phi ds; `_to_moments` maps them to original coordinates.
+    Pairs farther than CUTOFF from the mean are zero."""
+    ax, ay, bx, by = _whitened(segments, means, covs)
     dx, dy = bx - ax, by - ay
     ell = np.sqrt(dx * dx + dy * dy)
     ux, uy = dx / ell, dy / ell
@@ -210,37 +272,83 @@ def gaussian_segment_terms(segments, means, covs, angles=False):
     a2 = ax * ax + ay * ay
     b2 = bx * bx + by * by
     rmin2 = np.where(sa > 0, a2, np.where(sb < 0, b2, h * h))
-    act = rmin2 < CUTOFF * CUTOFF
-    shape = h.shape
-    m = np.zeros(shape)
+    act = (rmin2 < CUTOFF * CUTOFF).ravel()
+    out = np.zeros(ax.shape + (6,))
+    flat = out.reshape(-1, 6)
+    parts = (ax, ay, ux, uy, sa, sb, c, h, a2, b2)
     if act.all():
-        m = np.sign(c) * _tdiff(h.ravel(), sa.ravel(), sb.ravel()).reshape(shape)
-    elif act.any():
-        m[act] = np.sign(c[act]) * _tdiff(h[act], sa[act], sb[act])
-    # m = -(sign of triangle) * T-part: the mass of the segment's triangle minus its angle part
-    I0 = np.exp(-0.5 * h * h) * (1.0 / np.sqrt(_TWO_PI)) * _dPhi(sa, sb)
-    I1 = (np.exp(-0.5 * a2) - np.exp(-0.5 * b2)) * (1.0 / _TWO_PI)
-    z1x, z1y = -uy * I0, ux * I0
-    fxw, fyw = ax - sa * ux, ay - sa * uy           # foot point F
-    lx, ly = fxw * I0 + ux * I1, fyw * I0 + uy * I1  # oint z phi ds
-    zaa = -uy * lx + m
-    zab = 0.5 * (-uy * ly + ux * lx)
-    zbb = ux * ly + m
-    gx = l00 * z1x
-    gy = l10 * z1x + l11 * z1y
-    out = {
-        "m": m,
-        "fx": mx * m + gx,
-        "fy": my * m + gy,
-        "sxx": l00 * l00 * zaa + 2.0 * mx * gx + m * mx * mx,
-        "sxy": l00 * (l10 * zaa + l11 * zab) + mx * gy + gx * my + m * mx * my,
-        "syy": l10 * l10 * zaa + 2.0 * l10 * l11 * zab + l11 * l11 * zbb + 2.0 * my * gy + m * my * my,
-    }
-    if angles:
-        cross_ab = ax * by - ay * bx
-        dot_ab = ax * bx + ay * by
-        out["angle"] = np.where(cross_ab == 0.0, 0.0, np.arctan2(cross_ab, dot_ab)) / _TWO_PI
+        ax, ay, ux, uy, sa, sb, c, h, a2, b2 = (v.ravel() for v in parts)
+    else:
+        idx = np.flatnonzero(act)
+        if not len(idx):
+            return out
+        ax, ay, ux, uy, sa, sb, c, h, a2, b2 = (v.ravel()[idx] for v in parts)
+    tdiff, i0 = _line_integrals(h, sa, sb)
+    m = np.sign(c) * tdiff
+    i1 = (np.exp(-0.5 * a2) - np.exp(-0.5 * b2)) * (1.0 / _TWO_PI)
+    lx = (ax - sa * ux) * i0 + ux * i1               # oint z phi ds (foot point times I0 plus I1)
+    ly = (ay - sa * uy) * i0 + uy * i1
+    cols = (m, -uy * i0, ux * i0, -uy * lx, 0.5 * (ux * lx - uy * ly), ux * ly)
+    if act.all():
+        for j, v in enumerate(cols):
+            flat[:, j] = v
+    else:
+        for j, v in enumerate(cols):
+            flat[idx, j] = v
     return out
+
+
+CHUNK_PAIRS = 8192       # (segment, component) pairs per pass: the temporaries stay in the CPU cache
+
+
+def _segment_moments(segments, means, covs, coefficients):
+    """(S, q) sum over components and basis terms of basis (S, K, 6) times coefficients (K * 6, q),
+    computed in chunks of segments."""
+    S, K = len(segments), len(means)
+    out = np.empty((S, coefficients.shape[1]))
+    step = max(1, CHUNK_PAIRS // max(K, 1))
+    for a in range(0, S, step):
+        basis = _segment_basis(segments[a:a + step], means, covs)
+        out[a:a + step] = np.dot(basis.reshape(len(basis), K * 6), coefficients)
+    return out
+
+
+def _to_moments(means, covs):
+    """(K, 6, 6): row b of component k maps basis term b to the moments (m, fx, fy, sxx, sxy, syy)
+    of N(mu_k, Sigma_k) in original coordinates (z = L^-1 (x - mu), Sigma = L L^T)."""
+    l00, l10, l11 = _chol(covs)
+    mx, my = means[:, 0], means[:, 1]
+    K = len(means)
+    f = np.zeros((K, 6, 6))
+    f[:, 0] = np.stack([np.ones(K), mx, my, l00 * l00 + mx * mx, l00 * l10 + mx * my,
+                        l10 * l10 + l11 * l11 + my * my], axis=1)
+    f[:, 1, 1:] = np.stack([l00, l10, 2 * mx * l00, mx * l10 + l00 * my, 2 * my * l10], axis=1)
+    f[:, 2, 2:] = np.stack([l11, np.zeros(K), mx * l11, 2 * my * l11], axis=1)
+    f[:, 3, 3:] = np.stack([l00 * l00, l00 * l10, l10 * l10], axis=1)
+    f[:, 4, 4:] = np.stack([l00 * l11, 2 * l10 * l11], axis=1)
+    f[:, 5, 5] = l11 * l11
+    return f
+
+
+def gaussian_segment_terms(segments, means, covs, angles=False):
+    """Per-(segment, component) boundary terms of N(mu_k, Sigma_k) in ORIGINAL coordinates.
+
+    Returns a dict of (S, K) arrays: m (mass, without the winding part), fx, fy (first moment),
+    sxx, sxy, syy (second moment about the origin), and `angle` (winding angle / 2 pi) if asked."""
+    means = np.asarray(means, dtype=float).reshape(-1, 2)
+    terms = np.einsum("skb,kbo->sko", _segment_basis(segments, means, covs), _to_moments(means, covs))
+    out = {name: terms[..., j] for j, name in enumerate(MOMENTS)}
+    if angles:
+        out["angle"] = _segment_angles(segments, means, covs)
+    return out
+
+
+def _segment_angles(segments, means, covs):
+    """(S, K) angle / 2 pi that each segment subtends at each mean (whitened; signs as the cells')."""
+    ax, ay, bx, by = _whitened(segments, np.asarray(means, dtype=float).reshape(-1, 2), covs)
+    cross_ab = ax * by - ay * bx
+    dot_ab = ax * bx + ay * by
+    return np.where(cross_ab == 0.0, 0.0, np.arctan2(cross_ab, dot_ab)) / _TWO_PI
 
 
 def _locate(region, means):
@@ -282,8 +390,8 @@ def winding(cells, means, covs):
         W[gens[near[ok]], np.flatnonzero(ok)] = 1.0
     if amb.any():
         ks = np.flatnonzero(amb)
-        t = gaussian_segment_terms(cells.segments, means[ks], np.asarray(covs)[ks], angles=True)
-        wind = _scatter(cells, t["angle"][..., None], len(ks))[..., 0]
+        angle = _segment_angles(cells.segments, means[ks], np.asarray(covs)[ks])
+        wind = _scatter(cells, angle[..., None], len(ks))[..., 0]
         r = np.round(wind)
         W[:, ks] = np.where(np.abs(wind - r) < 1e-9, r, wind)
     return W
@@ -299,9 +407,12 @@ def gaussian_component_moments(cells, means, covs, second=True):
     if len(cells.segments) == 0 or K == 0:
         z = np.zeros((n, K))
         return z, np.zeros((n, K, 2)), (np.zeros((n, K, 2, 2)) if second else None)
-    t = gaussian_segment_terms(cells.segments, means, covs)
-    keys = ("m", "fx", "fy", "sxx", "sxy", "syy") if second else ("m", "fx", "fy")
-    acc = _scatter(cells, np.stack([t[k] for k in keys], axis=-1), K)
+    q = 6 if second else 3
+    f = _to_moments(means, covs)[..., :q]                          # (K, 6, q)
+    blocks = np.zeros((K, 6, K, q))                                 # component k's terms -> its own columns
+    blocks[np.arange(K), :, np.arange(K), :] = f
+    terms = _segment_moments(cells.segments, means, covs, blocks.reshape(K * 6, K * q))
+    acc = _scatter(cells, terms.reshape(-1, K, q), K)
     W = winding(cells, means, covs)
     M = acc[..., 0] + W
     first = acc[..., 1:3] + W[..., None] * means[None]
@@ -322,8 +433,9 @@ def gaussian_mixture_moments(cells, weights, means, covs) -> Moments:
     n = cells.n
     if len(cells.segments) == 0 or len(w) == 0:
         return Moments.zeros(n)
-    t = gaussian_segment_terms(cells.segments, means, covs)
-    vals = np.stack([t[k] @ w for k in ("m", "fx", "fy", "sxx", "sxy", "syy")], axis=-1)
+    K = len(w)
+    vals = _segment_moments(cells.segments, means, covs,
+                            (w[:, None, None] * _to_moments(means, covs)).reshape(K * 6, 6))
     acc = _scatter(cells, vals)[:, 0, :]
     Ww = winding(cells, means, covs) * w[None]                     # (n, K)
     mm = covs + means[:, :, None] * means[:, None, :]
