@@ -28,6 +28,45 @@ _EPS = 1e-12
 MERGE = 1e-8            # generators closer than this (relative to the scene) count as one
 
 
+class _Derived:
+    """A Cells attribute computed from the segments on first use unless given (None: not yet)."""
+
+    def __init__(self, name, compute):
+        self.slot, self.compute = "_" + name, compute
+
+    def __get__(self, cells, owner=None):
+        if cells is None:
+            return self
+        value = cells.__dict__.get(self.slot)
+        if value is None:
+            value = cells.__dict__[self.slot] = self.compute(cells)
+        return value
+
+    def __set__(self, cells, value):
+        cells.__dict__[self.slot] = value
+
+
+def _edges_and_owner(cells):
+    inner = cells.right >= 0
+    cells.owner = np.concatenate([cells.left, cells.right[inner]])
+    return np.concatenate([cells.segments, cells.segments[inner][:, [2, 3, 0, 1]]])
+
+
+def _owner(cells):
+    cells.edges                                  # sets the owner too
+    return cells.__dict__["_owner"]
+
+
+def _neighbours(cells):
+    inner = cells.right >= 0
+    lr = np.sort(np.stack([cells.left[inner], cells.right[inner]], axis=1), axis=1)
+    if not len(lr):
+        return np.zeros((0, 2), dtype=int)
+    n = cells.n
+    code = np.unique(lr[:, 0] * n + lr[:, 1])
+    return np.stack([code // n, code % n], axis=1)
+
+
 @dataclass
 class Cells:
     n: int
@@ -67,6 +106,12 @@ class Cells:
                 geoms[0] = self.region.polygon            # the whole region as one cell
             self._geoms = list(geoms)
         return self._geoms
+
+
+# edges, owner and neighbours passed as None are derived from segments, left, right when first read
+Cells.edges = _Derived("edges", _edges_and_owner)
+Cells.owner = _Derived("owner", _owner)
+Cells.neighbours = _Derived("neighbours", _neighbours)
 
 
 def _empty(n, pts, region):
@@ -111,6 +156,9 @@ def _distinct(pts):
 
 
 VORONOI_MAX = 600       # below this many generators qhull's own Voronoi output is faster
+# scipy's default for 2-d is "Qbb Qc Qz Q12"; Qbb (rescaling the lifted coordinate) costs a fifth of
+# the time and is not needed: the points are centred and scaled by _frame, the ghosts at 3x the scene
+QHULL_DELAUNAY = "Qc Qz Q12"
 
 
 def _ridges(local, m):
@@ -143,7 +191,7 @@ def _ridges_delaunay(local, m):
 
     Returns (ra, rb, P, r, used): ridge from P to P + r with point ra on its left and rb on its
     right (ra < m or rb < m); `used` marks the points qhull kept."""
-    tri = Delaunay(local)
+    tri = Delaunay(local, qhull_options=QHULL_DELAUNAY)
     simp, nbr = tri.simplices, tri.neighbors
     used = np.zeros(len(local), dtype=bool)
     used[simp.ravel()] = True
@@ -163,17 +211,8 @@ def _ridges_delaunay(local, m):
 def _finish(n, pts, region, gen, centre, segments, left, right, vor, used):
     segments = segments + np.concatenate([centre, centre])
     left = gen[left]
-    inner = right >= 0
-    right = np.where(inner, gen[np.maximum(right, 0)], -1)
-    edges = np.concatenate([segments, segments[inner][:, [2, 3, 0, 1]]])
-    owner = np.concatenate([left, right[inner]])
-    lr = np.sort(np.stack([left[inner], right[inner]], axis=1), axis=1)
-    if len(lr):
-        code = np.unique(lr[:, 0] * n + lr[:, 1])
-        neighbours = np.stack([code // n, code % n], axis=1)
-    else:
-        neighbours = np.zeros((0, 2), dtype=int)
-    return Cells(n, edges, owner, neighbours, pts, segments, left, right, region, gen[used[:len(gen)]],
+    right = np.where(right >= 0, gen[np.maximum(right, 0)], -1)
+    return Cells(n, None, None, None, pts, segments, left, right, region, gen[used[:len(gen)]],
                  vor + (gen, centre))
 
 
