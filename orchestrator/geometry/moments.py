@@ -276,7 +276,8 @@ def _segment_basis(segments, means, covs):
     out = np.zeros(ax.shape + (6,))
     flat = out.reshape(-1, 6)
     parts = (ax, ay, ux, uy, sa, sb, c, h, a2, b2)
-    if act.all():
+    every = act.mean() > 0.5                         # then all pairs, the far ones zeroed after
+    if every:
         ax, ay, ux, uy, sa, sb, c, h, a2, b2 = (v.ravel() for v in parts)
     else:
         idx = np.flatnonzero(act)
@@ -289,9 +290,10 @@ def _segment_basis(segments, means, covs):
     lx = (ax - sa * ux) * i0 + ux * i1               # oint z phi ds (foot point times I0 plus I1)
     ly = (ay - sa * uy) * i0 + uy * i1
     cols = (m, -uy * i0, ux * i0, -uy * lx, 0.5 * (ux * lx - uy * ly), ux * ly)
-    if act.all():
+    if every:
         for j, v in enumerate(cols):
             flat[:, j] = v
+        flat[~act] = 0.0
     else:
         for j, v in enumerate(cols):
             flat[idx, j] = v
