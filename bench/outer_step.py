@@ -17,6 +17,7 @@ from hetcov.geometry.region import Region
 
 SIZES = (15, 32, 128, 512, 2000)
 GRID = 1024
+FLOORS_MS = {(128, "mixture16"): 6.0, (2000, "mixture16"): 25.0}
 
 
 def scene(seed=11):
@@ -83,7 +84,9 @@ def run(quick=False):
             ok = np.isfinite(ref[:, 0])
             err = float(np.max(np.abs(st.centroid[ok] - ref[ok]))) / region.diameter
             t = median_ms(lambda: outer_step(p, region, d), repeat=repeat)
-            rows.append(row("outer_step", n, f"exact {kind}", t, err))
+            floor = FLOORS_MS.get((n, kind))
+            extra = {} if floor is None else {"floor_ms": floor, "within_floor": bool(t <= floor)}
+            rows.append(row("outer_step", n, f"exact {kind}", t, err, **extra))
             ras = rasters[kind]
             _, C, _, _ = ras.step(p)
             rerr = float(np.nanmax(np.abs(C[ok] - ref[ok]))) / region.diameter

@@ -3,7 +3,8 @@
 import importlib
 import platform
 
-SUITES = ["hetcov.bench.outer_step", "hetcov.bench.fmu_step", "hetcov.bench.cosim", "hetcov.bench.lockstep"]
+SUITES = ["hetcov.bench.outer_step", "hetcov.bench.fmu_step", "hetcov.bench.cosim", "hetcov.bench.lockstep",
+          "hetcov.bench.coveragecontrol"]
 
 
 def machine():
@@ -34,7 +35,12 @@ def run_all(quick=False, only=None, progress=print):
 def table(rows):
     lines = [f"{'benchmark':<22} {'n':>5} {'method':<34} {'median_ms':>11} {'error':>10}"]
     for r in rows:
+        if r.get("skipped"):
+            lines.append(f"{r['benchmark']:<22} {r['n']:>5} {r['method']:<34} skipped: {r['skipped']}")
+            continue
         err = "" if r.get("error") is None else f"{r['error']:.1e}"
+        floor = "" if r.get("floor_ms") is None else \
+            f"  floor {r['floor_ms']:g}: {'holds' if r['within_floor'] else 'MISSED'}"
         lines.append(f"{r['benchmark']:<22} {r['n']:>5} {r['method']:<34} {r['median_ms']:>11.4g} "
-                     f"{err:>10}")
+                     f"{err:>10}{floor}")
     return "\n".join(lines)
