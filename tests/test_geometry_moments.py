@@ -142,3 +142,54 @@ def test_gaussian_mean_on_ridges_vertices_boundary_outside(mean):
     np.testing.assert_allclose(m.mass, q.mass, atol=1e-12)
     np.testing.assert_allclose(m.first, q.first, atol=1e-11)
     assert m.mass.sum() == pytest.approx(G.total(region), abs=1e-13)
+
+
+def test_gauss_legendre_line_integrals_against_adaptive_quadrature():
+    """Short segments take a Gauss-Legendre rule (8, 12 or 16 nodes), the others Owen's T: both line
+    integrals against scipy's adaptive quadrature, relative to the value, in every rule. (Where
+    both |s| and h are large or h is tiny, Owen's T differences lose up to 1e-8 relative; the rules
+    keep full precision there.)"""
+    from scipy.integrate import quad
+
+    from hetcov.geometry.moments import _LINE_RULES, _line_integrals
+    rng = np.random.default_rng(4)
+    k = 20000
+    h = 10 ** rng.uniform(-2, 1.1, k)
+    ell = h * 10 ** rng.uniform(-3, 0.3, k)
+    sa = rng.uniform(-10, 10, k)
+    sb = sa + ell
+    alpha = 0.5 * ell * np.maximum(np.abs(sa), np.abs(sb))
+    tau = ell / h
+    taken = np.zeros(k, dtype=bool)
+    picks = []
+    for _, _, tau_max, alpha_max in _LINE_RULES:
+        rule = (tau <= tau_max) & (alpha <= alpha_max) & ~taken
+        taken |= rule
+        picks.append(rng.choice(np.flatnonzero(rule), 60, replace=False))
+    picks = np.concatenate(picks)
+    tdiff, i0 = _line_integrals(h[picks], sa[picks], sb[picks])
+    for j, i in enumerate(picks):
+        H, A, B = h[i], sa[i], sb[i]
+        t_ref = quad(lambda s: H * np.exp(-0.5 * (H * H + s * s)) / (H * H + s * s), A, B,
+                     epsabs=0, epsrel=2e-14)[0] / (2 * np.pi)
+        i_ref = quad(lambda s: np.exp(-0.5 * (H * H + s * s)), A, B, epsabs=0, epsrel=2e-14)[0] / (2 * np.pi)
+        assert tdiff[j] == pytest.approx(t_ref, rel=1e-12, abs=1e-300)
+        assert i0[j] == pytest.approx(i_ref, rel=1e-12, abs=1e-300)
+
+
+@pytest.mark.slow
+def test_mixture_on_many_small_cells_against_quadrature():
+    """Many cells (most segments by Gauss-Legendre): centroids against refined quadrature."""
+    region = Region.from_preset("square")
+    rng = np.random.default_rng(8)
+    G = GaussianMixture(rng.uniform(0.5, 1.5, 6), rng.uniform(1, 9, (6, 2)), sigma=rng.uniform(0.6, 2, 6))
+    cells = voronoi_cells(rng.uniform(0, 10, (250, 2)), region)
+    m = G.moments(cells)
+    q = quadrature.integrate(G, cells, order=14, refine=1)
+    np.testing.assert_allclose(m.mass, q.mass, rtol=1e-11, atol=1e-16)
+    ok = q.mass > 1e-12 * q.mass.sum()
+    assert np.abs(m.centroid[ok] - q.centroid[ok]).max() < 1e-11 * region.diameter
+    comp_mass, comp_first, _ = G.component_moments(cells)
+    np.testing.assert_allclose(comp_mass @ G.weights, m.mass, rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(np.einsum("nkd,k->nd", comp_first, G.weights), m.first, rtol=1e-12,
+                               atol=1e-18)
