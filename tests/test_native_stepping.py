@@ -104,3 +104,24 @@ def test_agents_before_a_failed_one_were_stepped_and_keep_their_state():
             assert np.array_equal(before[i], reference.agents[i].step(0.0, 0.05, sp[i, 0], sp[i, 1], m[i]))
     finally:
         reference.close()
+
+
+def test_a_diverging_fmu_fails_in_do_step_with_the_same_fault():
+    """solver_step 20 for agent 2 makes its RK4 unstable: fmi2DoStep reports the non-finite state."""
+    specs = [AgentSpec(i, "double_integrator", 0, None,
+                       {"x0": 1.0 + i, "y0": 1.0, "solver_step": 20.0 if i == 2 else 0.01}) for i in range(4)]
+    outcome = []
+    for native in (True, False):
+        transport = InProcessTransport(native=native)
+        transport.start(specs, 0.0)
+        try:
+            with pytest.raises(RunFault) as info:
+                for k in range(500):
+                    transport.step(k, k * 20.0, 20.0, np.full((4, 2), 5.0), np.ones(4))
+            outcome.append((k, str(info.value), [agent.time for agent in transport.agents]))
+        finally:
+            transport.close()
+    assert outcome[0] == outcome[1]
+    k, message, times = outcome[0]
+    assert message == f"agent 2 (double_integrator) FMU failed at t={k * 20:g}: fmi2DoStep failed with status 3 (error)."
+    assert times == [(k + 1) * 20.0] * 2 + [k * 20.0] * 2
