@@ -125,3 +125,20 @@ def test_a_diverging_fmu_fails_in_do_step_with_the_same_fault():
     k, message, times = outcome[0]
     assert message == f"agent 2 (double_integrator) FMU failed at t={k * 20:g}: fmi2DoStep failed with status 3 (error)."
     assert times == [(k + 1) * 20.0] * 2 + [k * 20.0] * 2
+
+
+def test_without_a_compiler_for_the_stepper_agents_are_stepped_one_by_one(monkeypatch, tmp_path):
+    from hetcov.agents import batch, fmu_agent
+    from hetcov.fmus import build
+
+    specs = team(4)
+    reference = trajectory(specs, True, steps=10)[0]
+    built = {kind: build.fmu_path(kind) for kind in KINDS}
+    monkeypatch.setattr(fmu_agent, "fmu_path", built.__getitem__)        # the FMUs as built
+    monkeypatch.setattr(batch, "_function", None)
+    monkeypatch.setattr(build, "cache_dir", lambda: tmp_path / "fmus")   # but no stepper yet
+    monkeypatch.setenv("CC", "no-such-compiler-hetcov")
+    poses, stats, _ = trajectory(specs, True, steps=10)
+    assert stats["native_stepped"] == 0
+    assert stats["native_stepping"].startswith("off: the C compiler CC='no-such-compiler-hetcov' was not found")
+    assert np.array_equal(poses, reference)
