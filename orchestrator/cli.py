@@ -10,7 +10,7 @@ import sys
 from .errors import HetcovError
 
 COMMANDS = ["run", "fmus", "reproduce", "plot", "animate", "report", "export", "compare",
-            "agent", "router", "bench"]
+            "view", "agent", "router", "bench"]
 
 
 def build_parser():

@@ -4,6 +4,7 @@ import sys
 from pathlib import Path
 
 from hetcov.contracts import STATUS_EXIT as EXIT
+from hetcov.errors import HetcovError
 
 
 def register(sub):
@@ -15,6 +16,10 @@ def register(sub):
     p.add_argument("--transport", choices=["inprocess", "zenoh"], help="override transport.kind")
     p.add_argument("--plot", action="store_true", help="write the figures when the run ends")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no result table")
+    p.add_argument("--view", action="store_true",
+                   help="watch the run in the browser while it runs; afterwards the page shows it "
+                        "until Ctrl-C (see hetcov view)")
+    p.add_argument("--listen", metavar="HOST:PORT", help="with --view: where the page is served")
     p.set_defaults(func=main)
 
 
@@ -34,7 +39,14 @@ def main(args):
     if scenario.control.move != "jump":
         check_agents(scenario.agents, scenario.source, instantiate=scenario.transport.kind == "inprocess")
     out = args.out or scenario.output_dir
-    summary = run(scenario, out_dir=out, progress=not args.quiet and sys.stderr.isatty())
+    if args.listen and not args.view:
+        raise HetcovError("--listen: only with --view")
+    viewer = None
+    if args.view:
+        from hetcov.view.live import LiveView      # the viewer loads only when asked for
+        viewer = LiveView(scenario, args.listen)
+    summary = run(scenario, out_dir=out, progress=not args.quiet and sys.stderr.isatty(),
+                  on_step=viewer and viewer.feed)
     if not args.quiet:
         print_summary(summary, out)
     if args.plot and summary["status"] in ("completed", "converged", "interrupted"):
@@ -43,6 +55,8 @@ def main(args):
                 print(f"  figure  {path}")
     if summary["status"] == "fault":
         print(f"hetcov: run ended by a fault: {summary['reason']}", file=sys.stderr)
+    if viewer is not None:
+        viewer.finish(out, linger=summary["status"] != "interrupted")
     return EXIT.get(summary["status"], 1)
 
 

@@ -66,8 +66,10 @@ def _outer(controller, t, poses, alive, scenario):
         raise RunFault(f"outer controller failed at t={t:.6g}: {type(exc).__name__}: {exc}") from exc
 
 
-def run(scenario, out_dir=None, progress=False, transport=None):
-    """Run a scenario; returns the summary dict (also written to out_dir/summary.json)."""
+def run(scenario, out_dir=None, progress=False, transport=None, on_step=None):
+    """Run a scenario; returns the summary dict (also written to out_dir/summary.json).
+    `on_step(k, t, poses, decision, alive)`, if given, is called after every communication step is
+    recorded (e.g. by a live viewer); it must return at once and must not change its arguments."""
     wall0 = time.perf_counter()
     timing, control = scenario.timing, scenario.control
     h = float(timing.comm_step)
@@ -109,9 +111,13 @@ def run(scenario, out_dir=None, progress=False, transport=None):
                 if converged(decision, poses, alive, timing.tolerance, timing.rest_tolerance):
                     status, reason = "converged", f"every agent within {timing.tolerance} of its centroid and at rest"
                     recorder.agents_sample(t, poses, decision.setpoints, masses_in, alive)
+                    if on_step is not None:
+                        on_step(k, t, poses, decision, alive)
                     break
             tick = clock.add("bookkeeping_s", tick)
             recorder.agents_sample(t, poses, decision.setpoints, masses_in, alive)
+            if on_step is not None:
+                on_step(k, t, poses, decision, alive)
             tick = clock.add("output_s", tick)
             if k == n_steps:
                 break

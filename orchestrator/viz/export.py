@@ -1,4 +1,5 @@
-"""Export a run as CSV (long format, one row per agent and step) or as a MATLAB .mat file."""
+"""Export a run as CSV (long format, one row per agent and step), as a MATLAB .mat file or as MCAP
+(Foxglove's schemas; viz/export_mcap.py)."""
 
 import re
 from pathlib import Path
@@ -10,9 +11,10 @@ from hetcov.contracts import AGENT_COLUMNS
 from hetcov.errors import HetcovError
 
 from . import style
+from .export_mcap import write_mcap
 from .rundata import RunData, load_run
 
-FORMATS = ("csv", "mat")
+FORMATS = ("csv", "mat", "mcap")
 _MATLAB_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,62}$")
 
 
@@ -71,12 +73,14 @@ def _flat_struct(d):
     return out
 
 
-def export_run(run_dir, fmt, out=None) -> list[Path]:
+def export_run(run_dir, fmt, out=None, progress=False) -> list[Path]:
     run = run_dir if isinstance(run_dir, RunData) else load_run(run_dir)
     if fmt not in FORMATS:
-        raise HetcovError(f"export: unknown format {fmt!r} (expected {' or '.join(FORMATS)})")
+        raise HetcovError(f"export: unknown format {fmt!r} (expected {', '.join(FORMATS)})")
     out = Path(out) if out is not None else run.path / "export" / f"{run.name}.{fmt}"
     out.parent.mkdir(parents=True, exist_ok=True)
+    if fmt == "mcap":
+        return [write_mcap(run, out, progress)]
     if fmt == "mat":
         if out.suffix != ".mat":
             out = out.with_suffix(out.suffix + ".mat")

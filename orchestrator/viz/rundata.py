@@ -78,6 +78,11 @@ class RunData:
     def _region_obj(self):
         return self._region_and_density[0]
 
+    @property
+    def region_geometry(self):
+        """The hetcov.geometry Region (the cells and distances work on it)."""
+        return self._region_obj
+
     @cached_property
     def region(self):
         """The region as a shapely polygon (holes included)."""

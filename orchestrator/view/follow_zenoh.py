@@ -1,0 +1,152 @@
+"""Following a distributed run on its zenoh bus: a read-only subscriber of the run's keys.
+
+It connects as a zenoh client to the endpoint in the run's bus.json and subscribes to
+`<prefix>/pose/*` (each agent's state after every step) and `<prefix>/step` (the master's setpoints
+for every live agent). STEP k is sent once every live agent's pose of state k is in, so on STEP k
+the subscriber has the whole frame k: the poses of state k, the setpoints of step k and the live set
+(the agents the STEP lists). It publishes nothing and declares no liveliness token: the run does
+not know it is watched. The costs come from the run directory's outer.csv (sources.FileFollower).
+
+Every payload goes through `message_decoder`, the one place where a run key would verify it.
+"""
+
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import zenoh
+
+from hetcov.agents import bus, protocol as P
+from hetcov.errors import HetcovError
+
+from .sources import read_bus
+
+_KEEP_STATES = 3          # poses kept per agent: states k-2..k (the STEP of k may trail the pose)
+
+
+def read_key(path):
+    """The run key from a key file (its bytes, surrounding whitespace removed)."""
+    try:
+        key = Path(path).read_bytes().strip()
+    except OSError as exc:
+        raise HetcovError(f"{path}: cannot read the key file ({exc.strerror})") from None
+    if not key:
+        raise HetcovError(f"{path}: the key file is empty")
+    return key
+
+
+def message_decoder(run_id, key=None):
+    """decode(payload) -> protocol.Message of this run; raises protocol.ProtocolError for anything
+    else. With a run key the message is authenticated first."""
+    if key is not None:
+        raise HetcovError("--key-file: this hetcov's wire protocol (version "
+                          f"{P.PROTOCOL_VERSION}) carries no message authentication to check")
+
+    def decode(payload):
+        return P.decode(payload, run_id)
+
+    return decode
+
+
+class ZenohFeed:
+    """The latest complete frame of a distributed run, for sources.Pump (same interface as
+    sources.MasterFeed: `latest`, `take_rows()`)."""
+
+    def __init__(self, bus_file, scene, key=None, zenoh_config=None, wait=10.0):
+        info = read_bus(bus_file)
+        self.scene = scene
+        self.run_id = int(info["run_id"], 16)
+        self.prefix = info["key_prefix"]
+        self.decode = message_decoder(self.run_id, key)
+        n = len(scene.ids)
+        self.index = {int(i): j for j, i in enumerate(scene.ids)}
+        self.poses = np.full((n, 5), np.nan)
+        self.setpoints = np.full((n, 2), np.nan)
+        self.recent = [dict() for _ in range(n)]
+        self.latest = None
+        self.dropped = 0
+        self.ended = threading.Event()
+        self._gen = None
+        self._lock = threading.Lock()
+        endpoints = info.get("endpoints") or [info["endpoint"]]
+        config = bus.make_config("client", connect=endpoints, config_file=zenoh_config)
+        where = ", ".join(endpoints)
+        deadline = time.monotonic() + wait
+        while True:
+            try:
+                self.session = bus.open_session(config, f"viewer: cannot reach the run's bus at {where}")
+                break
+            except HetcovError:
+                if time.monotonic() >= deadline:
+                    raise
+                time.sleep(0.3)
+        keys = P.keys(self.prefix)
+        self._subs = [
+            self.session.declare_subscriber(keys["pose"].format(id="*"), bus.callback(self._on_pose)),
+            self.session.declare_subscriber(keys["step"], bus.callback(self._on_step)),
+            self.session.liveliness().declare_subscriber(keys["master"], bus.callback(self._on_master),
+                                                         history=True),
+        ]
+
+    def take_rows(self):
+        return []
+
+    # zenoh's threads: short, no I/O
+    def _on_pose(self, sample):
+        try:
+            msg = self.decode(sample.payload.to_bytes())
+            i = self.index[msg.id]
+        except (P.ProtocolError, KeyError):
+            self.dropped += 1
+            return
+        if msg.type != P.POSE:
+            return
+        with self._lock:
+            recent = self.recent[i]
+            recent[msg.k] = msg.pose
+            if len(recent) > _KEEP_STATES:
+                del recent[min(recent)]
+
+    def _on_step(self, sample):
+        try:
+            msg = self.decode(sample.payload.to_bytes())
+        except P.ProtocolError:
+            self.dropped += 1
+            return
+        if msg.type == P.BYE:
+            self.ended.set()
+            return
+        if msg.type != P.STEP:
+            return
+        entries = msg.entries
+        alive = np.zeros(len(self.index), bool)
+        with self._lock:
+            for agent_id, x_ref, y_ref in zip(entries["id"].tolist(), entries["x_ref"], entries["y_ref"]):
+                i = self.index.get(agent_id)
+                if i is None:
+                    continue
+                alive[i] = True
+                self.setpoints[i] = (x_ref, y_ref)
+                pose = self.recent[i].get(msg.k)
+                if pose is not None:
+                    self.poses[i] = pose
+            poses = self.poses.copy()
+        if self._gen is None or msg.k % self.scene.outer_every == 0:
+            self._gen = (msg.k, poses[:, :2].copy(), alive.copy())
+        self.latest = (msg.k, msg.t, poses, self.setpoints.copy(), alive, self._gen, None, time.time())
+
+    def _on_master(self, sample):
+        if sample.kind == zenoh.SampleKind.DELETE:
+            self.ended.set()
+
+    def close(self):
+        for sub in self._subs:
+            try:
+                sub.undeclare()
+            except Exception:
+                pass
+        try:
+            self.session.close()
+        except Exception:
+            pass
