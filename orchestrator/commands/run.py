@@ -30,6 +30,8 @@ def main(args):
     from hetcov.scenario import load_scenario
     from hetcov.viz.plots import plot_run
 
+    if args.listen and not args.view:
+        raise HetcovError("--listen: only with --view")
     overrides = list(args.overrides)
     if args.transport:
         overrides.append(f"transport.kind={args.transport}")
@@ -39,8 +41,6 @@ def main(args):
     if scenario.control.move != "jump":
         check_agents(scenario.agents, scenario.source, instantiate=scenario.transport.kind == "inprocess")
     out = args.out or scenario.output_dir
-    if args.listen and not args.view:
-        raise HetcovError("--listen: only with --view")
     viewer = None
     if args.view:
         from hetcov.view.live import LiveView      # the viewer loads only when asked for

@@ -25,7 +25,7 @@ from hetcov.viz.rundata import load_run
 from .scene import Scene
 from .timeline import Timeline, make_frame
 
-DISPLAY_HZ = 20
+DISPLAY_HZ = 30
 MAX_VALUES = 2_000_000           # numbers a finished run's frames send to the page, at most
 
 
