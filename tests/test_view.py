@@ -312,6 +312,15 @@ def test_zenoh_feed_assembles_frames_from_the_bus(tmp_path):
         np.testing.assert_array_equal(setpoints[[0, 2]], [[9.0, 1.0], [9.0, 1.0]])
         assert gen[0] == 0 and gen[1][1, 0] == 1.0        # cells from the outer step 0
         assert feed.dropped == 2
+        step(2, [0, 2])                                  # the STEP before the poses it was made from
+        time.sleep(0.3)
+        assert feed.latest[0] == 1
+        state(2, [0, 2])
+        wait = time.monotonic() + 5
+        while feed.latest[0] < 2 and time.monotonic() < wait:
+            time.sleep(0.02)
+        assert feed.latest[0] == 2 and feed.latest[2][:, 0].tolist() == [0.2, 1.0, 2.2]
+        assert feed.latest[5][0] == 2 and feed.incomplete == 0      # an outer step: new cells
         master.put(keys["step"], P.encode_bye(run_id, 2))
         assert feed.ended.wait(5)
     finally:

@@ -2,10 +2,11 @@
 
 It connects as a zenoh client to the endpoint in the run's bus.json and subscribes to
 `<prefix>/pose/*` (each agent's state after every step) and `<prefix>/step` (the master's setpoints
-for every live agent). STEP k is sent once every live agent's pose of state k is in, so on STEP k
+for every live agent). STEP k is sent once every live agent's pose of state k is in, so with STEP k
 the subscriber has the whole frame k: the poses of state k, the setpoints of step k and the live set
-(the agents the STEP lists). It publishes nothing and declares no liveliness token: the run does
-not know it is watched. The costs come from the run directory's outer.csv (sources.FileFollower).
+(the agents the STEP lists). Messages from different senders may arrive in either order: a frame
+whose poses are not all in yet waits for them. The subscriber publishes nothing and declares no
+liveliness token: the run does not know it is watched. The costs come from the run directory's outer.csv (sources.FileFollower).
 
 Every payload goes through `message_decoder`, the one place where a run key would verify it.
 """
@@ -66,6 +67,8 @@ class ZenohFeed:
         self.recent = [dict() for _ in range(n)]
         self.latest = None
         self.dropped = 0
+        self.incomplete = 0               # frames given up because a pose never arrived
+        self._waiting = None              # (k, t, alive, ids whose pose of state k is missing)
         self.ended = threading.Event()
         self._gen = None
         self._lock = threading.Lock()
@@ -107,6 +110,12 @@ class ZenohFeed:
             recent[msg.k] = msg.pose
             if len(recent) > _KEEP_STATES:
                 del recent[min(recent)]
+            waiting = self._waiting
+            if waiting is not None and msg.k == waiting[0] and i in waiting[3]:
+                self.poses[i] = msg.pose
+                waiting[3].discard(i)
+                if not waiting[3]:
+                    self._publish()
 
     def _on_step(self, sample):
         try:
@@ -122,6 +131,9 @@ class ZenohFeed:
         entries = msg.entries
         alive = np.zeros(len(self.index), bool)
         with self._lock:
+            if self._waiting is not None:
+                self.incomplete += 1           # a pose of the previous state never came
+            missing = set()
             for agent_id, x_ref, y_ref in zip(entries["id"].tolist(), entries["x_ref"], entries["y_ref"]):
                 i = self.index.get(agent_id)
                 if i is None:
@@ -129,12 +141,26 @@ class ZenohFeed:
                 alive[i] = True
                 self.setpoints[i] = (x_ref, y_ref)
                 pose = self.recent[i].get(msg.k)
-                if pose is not None:
+                if pose is None:
+                    missing.add(i)             # its pose of state k is still on its way
+                else:
                     self.poses[i] = pose
-            poses = self.poses.copy()
-        if self._gen is None or msg.k % self.scene.outer_every == 0:
-            self._gen = (msg.k, poses[:, :2].copy(), alive.copy())
-        self.latest = (msg.k, msg.t, poses, self.setpoints.copy(), alive, self._gen, None, time.time())
+            for i in np.flatnonzero(~alive):   # not stepped: its last pose, as the master keeps it
+                states = [state for state in self.recent[i] if state <= msg.k]
+                if states:
+                    self.poses[i] = self.recent[i][max(states)]
+            self._waiting = (msg.k, msg.t, alive, missing)
+            if not missing:
+                self._publish()
+
+    def _publish(self):
+        """Frame k is complete: hand it to the pump (under the lock)."""
+        k, t, alive, _ = self._waiting
+        self._waiting = None
+        poses = self.poses.copy()
+        if self._gen is None or k % self.scene.outer_every == 0:
+            self._gen = (k, poses[:, :2].copy(), alive.copy())
+        self.latest = (k, t, poses, self.setpoints.copy(), alive, self._gen, None, time.time())
 
     def _on_master(self, sample):
         if sample.kind == zenoh.SampleKind.DELETE:

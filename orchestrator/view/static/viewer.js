@@ -17,7 +17,7 @@ const S = {
   live: false, status: "", index: 0, playing: false, speed: 1, follow: true, simTime: 0,
   lastWall: null, layers: { density: true, cells: true, trails: true, setpoints: true, ids: false },
   density: null, cellsInFlight: null, source: null, dirty: true, chartsDirty: true,
-  estimateAgent: 0, estimateAt: 0, estimateKey: null, trailSeconds: 10,
+  estimateAgent: 0, estimateAt: -1e9, estimateKey: null, estimateTimer: null, trailSeconds: 10,
 };
 
 // ---- the test hook -------------------------------------------------------------------------
@@ -99,8 +99,9 @@ function connect() {
   S.source = null;
   if (!S.live) return;
   const lastK = S.frames.length ? S.frames[S.frames.length - 1].k : -1;
-  const st = S.series.t, lastT = st.length ? st[st.length - 1] : -1e300;
-  const es = new EventSource(`/api/events?k=${lastK}&t=${lastT}&epoch=${S.epoch}`);
+  const st = S.series.t, lastT = st.length ? st[st.length - 1] : -1;
+  const q = new URLSearchParams({ k: lastK, t: lastT, epoch: S.epoch });
+  const es = new EventSource(`/api/events?${q}`);
   es.onmessage = (e) => onUpdate(JSON.parse(e.data));
   es.addEventListener("reload", () => { es.close(); S.source = null; loadRun(); });
   S.source = es;
@@ -327,7 +328,7 @@ function drawMap() {
     ctx.stroke();
     ctx.beginPath();
     for (let i = 0; i < n; i++) {
-      if (lost.has(i) || F.sx[i] === null) continue;
+      if (lost.has(i) || F.sx[i] === null || F.x[i] === null) continue;
       ctx.moveTo(T.X(F.x[i]), T.Y(F.y[i])); ctx.lineTo(T.X(F.sx[i]), T.Y(F.sy[i]));
     }
     ctx.strokeStyle = "rgba(194,24,91,0.35)";
@@ -336,6 +337,7 @@ function drawMap() {
   }
   const groups = new Map();
   for (let i = 0; i < n; i++) {
+    if (F.x[i] === null) continue;                     // not seen yet (a distributed run's late agent)
     const key = lost.has(i) ? "lost" : sc.kinds[i];
     if (!groups.has(key)) groups.set(key, []);
     groups.get(key).push(i);
@@ -354,6 +356,7 @@ function drawMap() {
   }
   ctx.beginPath();                             // headings
   for (let i = 0; i < n; i++) {
+    if (F.x[i] === null) continue;
     const X = T.X(F.x[i]), Y = T.Y(F.y[i]), h = F.h[i] || 0;
     ctx.moveTo(X, Y); ctx.lineTo(X + 2.2 * r * Math.cos(h), Y - 2.2 * r * Math.sin(h));
   }
@@ -363,6 +366,7 @@ function drawMap() {
   if (lost.size) {
     ctx.beginPath();
     for (const i of lost) {
+      if (F.x[i] === null) continue;
       const X = T.X(F.x[i]), Y = T.Y(F.y[i]), d = 1.3 * r;
       ctx.moveTo(X - d, Y - d); ctx.lineTo(X + d, Y + d); ctx.moveTo(X - d, Y + d); ctx.lineTo(X + d, Y - d);
     }
@@ -372,7 +376,7 @@ function drawMap() {
   }
   if (out.size) {
     ctx.beginPath();
-    for (const i of out) { const X = T.X(F.x[i]), Y = T.Y(F.y[i]); ctx.moveTo(X + 2 * r, Y); ctx.arc(X, Y, 2 * r, 0, 2 * Math.PI); }
+    for (const i of out) { if (F.x[i] === null) continue; const X = T.X(F.x[i]), Y = T.Y(F.y[i]); ctx.moveTo(X + 2 * r, Y); ctx.arc(X, Y, 2 * r, 0, 2 * Math.PI); }
     ctx.strokeStyle = "#d50000";
     ctx.lineWidth = Math.max(1.5, 0.2 * r);
     ctx.stroke();
@@ -408,7 +412,7 @@ function drawTrails(ctx, T, r) {
         if (first) { ctx.moveTo(T.X(f.x[i]), T.Y(f.y[i])); first = false; }
         else ctx.lineTo(T.X(f.x[i]), T.Y(f.y[i]));
       }
-      if (!first) ctx.lineTo(T.X(F[end].x[i]), T.Y(F[end].y[i]));
+      if (!first && F[end].x[i] !== null) ctx.lineTo(T.X(F[end].x[i]), T.Y(F[end].y[i]));
     }
     ctx.strokeStyle = (KINDS[kind] || OTHER).trail;       // opaque: cheaper to draw than alpha
     ctx.stroke();
@@ -532,11 +536,15 @@ function updateReadouts() {
   hook.age = F.w !== undefined ? Date.now() / 1000 - F.w : null;
 }
 
-function updateEstimate(F) {
+function updateEstimate(F) {              // at most every 400 ms; the latest request always goes out
   const key = `${S.estimateAgent}:${F.k}:${S.epoch}`;
-  const now = performance.now();
-  if (key === S.estimateKey || now - S.estimateAt < 400) return;
-  S.estimateKey = key; S.estimateAt = now;
+  const wait = S.estimateAt + 400 - performance.now();
+  if (key === S.estimateKey) return;
+  if (wait > 0) {
+    if (!S.estimateTimer) S.estimateTimer = setTimeout(() => { S.estimateTimer = null; updateEstimate(S.frames[S.index]); }, wait);
+    return;
+  }
+  S.estimateKey = key; S.estimateAt = performance.now();
   $("est-agent").src = `/api/estimate.png?agent=${S.estimateAgent}&k=${F.k}&e=${S.epoch}`;
   $("est-caption").textContent = `agent ${S.scene.ids[S.estimateAgent] + 1}, t = ${F.t.toFixed(1)} s`;
 }
@@ -597,7 +605,7 @@ $("play").addEventListener("click", () => setPlaying(!S.playing));
 $("speed").addEventListener("change", (e) => { S.speed = +e.target.value; });
 $("scrub").addEventListener("input", (e) => { setPlaying(false); scrubTo(+e.target.value); });
 $("live").addEventListener("click", () => { setPlaying(false); scrubTo(S.frames.length - 1); S.follow = true; });
-$("agent").addEventListener("change", (e) => { S.estimateAgent = +e.target.value; S.estimateKey = null; S.estimateAt = 0; updateReadouts(); });
+$("agent").addEventListener("change", (e) => { S.estimateAgent = +e.target.value; updateReadouts(); });
 for (const box of document.querySelectorAll("#layers input")) {
   box.addEventListener("change", (e) => { S.layers[e.target.dataset.layer] = e.target.checked; S.dirty = true; });
 }
