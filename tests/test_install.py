@@ -3,8 +3,10 @@ works from a fresh virtual environment in another directory (FMU build, an in-pr
 run), with nothing of the checkout on its path."""
 
 import os
+import signal
 import subprocess
 import sys
+import urllib.request
 import venv
 import zipfile
 from pathlib import Path
@@ -34,7 +36,9 @@ def test_the_wheel_adds_exactly_one_import_name(wheel):
     tops = {n.split("/")[0] for n in names if not n.split("/")[0].endswith(".dist-info")}
     assert tops == {"hetcov"}
     for source in ("hetcov/fmus/common/fmi2_wrapper.c", "hetcov/fmus/common/describe.c",
-                   "hetcov/fmus/unicycle/model.c", "hetcov/configs/thesis/ch3_uniform_random.yaml"):
+                   "hetcov/fmus/unicycle/model.c", "hetcov/configs/thesis/ch3_uniform_random.yaml",
+                   "hetcov/view/static/index.html", "hetcov/view/static/viewer.js",
+                   "hetcov/view/static/viewer.css"):
         assert source in names, source
 
 
@@ -71,3 +75,12 @@ def test_a_fresh_environment_elsewhere_builds_and_runs(wheel, tmp_path):
     bus = json.loads((work / "bus" / C.SUMMARY_FILE).read_text())
     assert local["status"] == bus["status"] == "completed"
     assert local["cost_final"] == bus["cost_final"]
+    viewer = subprocess.Popen(hetcov + ["view", "local", "--listen", "127.0.0.1:0"], cwd=work, env=env,
+                              stderr=subprocess.PIPE, text=True)
+    try:                                                     # the page is served from the installed package
+        url = viewer.stderr.readline().split(" at ")[1].split()[0]
+        with urllib.request.urlopen(url + "static/viewer.js", timeout=10) as r:
+            assert b"__hetcov" in r.read()
+    finally:
+        viewer.send_signal(signal.SIGINT)
+        assert viewer.wait(30) == 0

@@ -170,8 +170,17 @@ def test_estimate_image_of_the_true_weights_equals_an_agent_with_them(runs):
     run = load_run(runs["adaptive"])
     scene = Scene(run.scenario, run.path / "scenario.yaml", run.ids, run.kinds)
     weights = np.asarray(run.scenario["density"]["weights"], float)
-    assert scene.estimate_png(None) == scene.estimate_png(weights)
-    assert scene.estimate_png(weights * 0.5) != scene.estimate_png(weights)
+    png, peak = scene.estimate_png(None)
+    assert (png, peak) == scene.estimate_png(weights)
+    half, half_peak = scene.estimate_png(weights * 0.5)
+    same = np.abs(imread(io.BytesIO(half)) - imread(io.BytesIO(png))).max()
+    assert same <= 1.01 / 255 and half_peak == pytest.approx(peak / 2)   # own scale: the shape, and its peak
+    one_peak = weights.copy()
+    one_peak[0] = 0.1
+    assert scene.estimate_png(one_peak)[0] != png
+    X, Y, inside, _ = raster(scene.region.polygon, HEAT_RES)
+    q = np.column_stack([X[inside], Y[inside]])
+    assert peak == pytest.approx((run.density.features(q) @ weights).max())
 
 
 # ---- sources ---------------------------------------------------------------------------------------
@@ -307,7 +316,7 @@ def test_zenoh_feed_assembles_frames_from_the_bus(tmp_path):
             time.sleep(0.02)
         k, t, poses, setpoints, alive, gen, _, _ = feed.latest
         assert k == 1 and t == pytest.approx(0.1)
-        np.testing.assert_array_equal(poses[:, 0], [0.1, 1.0, 2.1])    # a lost agent keeps its last pose
+        np.testing.assert_array_equal(poses[:, 0], [0.1, 1.1, 2.1])    # a lost agent: its last pose, as the master keeps it
         np.testing.assert_array_equal(alive, [True, False, True])
         np.testing.assert_array_equal(setpoints[[0, 2]], [[9.0, 1.0], [9.0, 1.0]])
         assert gen[0] == 0 and gen[1][1, 0] == 1.0        # cells from the outer step 0
@@ -319,7 +328,7 @@ def test_zenoh_feed_assembles_frames_from_the_bus(tmp_path):
         wait = time.monotonic() + 5
         while feed.latest[0] < 2 and time.monotonic() < wait:
             time.sleep(0.02)
-        assert feed.latest[0] == 2 and feed.latest[2][:, 0].tolist() == [0.2, 1.0, 2.2]
+        assert feed.latest[0] == 2 and feed.latest[2][:, 0].tolist() == [0.2, 1.1, 2.2]
         assert feed.latest[5][0] == 2 and feed.incomplete == 0      # an outer step: new cells
         master.put(keys["step"], P.encode_bye(run_id, 2))
         assert feed.ended.wait(5)
@@ -358,6 +367,9 @@ def test_server_serves_the_page_the_run_and_its_pictures(runs):
         assert cells["g"] == 30 and len(cells["lines"]) >= 5
         for path in ("api/density.png", "api/estimate.png?agent=-1", "api/estimate.png?agent=2&k=30"):
             assert get(url + path)[2][:8] == b"\x89PNG\r\n\x1a\n"
+        with urllib.request.urlopen(url + "api/estimate.png?agent=2&k=30") as r:
+            a_hat = tl.frame_at_k(30).a_hat[2]
+            assert float(r.headers["X-Hetcov-Peak"]) == tl.scene.estimate_png(a_hat)[1]
         for path, code in (("api/cells?g=999", 404), ("api/cells?g=x", 400), ("nothing", 404),
                            ("static/../x", 404), ("api/estimate.png?agent=99&k=3", 404)):
             with pytest.raises(urllib.error.HTTPError) as err:

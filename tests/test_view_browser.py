@@ -259,10 +259,12 @@ def test_adaptive_and_nonconvex_pages(browser, tmp_path):
         run = load_run(adaptive)
         assert number(page, "#param-error") == pytest.approx(run.extras["param_error"][-1], rel=1e-5)
         p.select_option("#agent", "2")
-        p.wait_for_function("() => document.getElementById('est-agent').complete && "
-                            "document.getElementById('est-agent').naturalWidth > 0 && "
-                            "document.getElementById('est-agent').src.includes('agent=2')")
-        assert p.evaluate("() => document.getElementById('est-true').naturalWidth") > 0
+        p.wait_for_function("() => document.getElementById('est-agent').dataset.agent === '2' && "
+                            "document.getElementById('est-agent').naturalWidth > 0")
+        p.wait_for_function("() => document.getElementById('est-true').naturalWidth > 0")
+        scene = finished_timeline(adaptive).scene
+        peak = float(page.text("#est-caption").rsplit("peak", 1)[1])
+        assert peak == pytest.approx(scene.estimate_png(run.extras["a_hat"][-1][2])[1], rel=1e-5)
         drawing_check(p.locator("#map").screenshot())
         page.close()
     # the thesis' notch with plain clipping: agents leave the region early in the run

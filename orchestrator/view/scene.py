@@ -15,7 +15,7 @@ from hetcov.viz.fields import raster
 from hetcov.viz.outlines import outlines_for
 
 HEAT_RES = 160           # heat-map pixels along the longer side
-CMAP = "YlGnBu"
+CMAP = "Purples"
 
 
 def _flat(coords):
@@ -64,7 +64,6 @@ class Scene:
             self.basis = self.density.features(self._q)
             self._constant = float(dens.get("constant") or 0.0)
             self._weights = np.asarray(dens["weights"], float)
-            self._estimate_max = float(np.nanmax(self.basis @ self._weights + self._constant))
 
     def as_json(self):
         polygon = self.region.polygon
@@ -85,15 +84,16 @@ class Scene:
 
     def density_png(self):
         values = self._heat[np.isfinite(self._heat)]
-        return _png(self._heat, values.min(), values.max(), light=(0.02, 0.7))   # light under the agents
+        return _png(self._heat, values.min(), values.max(), light=(0.02, 0.6))   # light under the agents
 
     def estimate_png(self, a_hat):
-        """One agent's estimated density K(q)^T a_hat + constant (None: the true weights), on the
-        true density's colour scale."""
+        """One agent's estimated density K(q)^T a_hat + constant (None: the true weights) as an
+        image on its own scale (the shape decides the centroids), and its peak value."""
         Z = np.full(self._heat.shape, np.nan)
         a = self._weights if a_hat is None else np.asarray(a_hat, float)
         Z[self._inside] = self.basis @ a + self._constant
-        return _png(Z, 0.0, self._estimate_max, "viridis")
+        peak = float(np.nanmax(Z))
+        return _png(Z, 0.0, peak, "viridis"), peak
 
     def outside(self, points):
         """(n,) bool: agents outside the region (non-convex runs: the time-outside figures)."""

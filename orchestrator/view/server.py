@@ -8,7 +8,8 @@ updates as Server-Sent Events. Standard library only; one thread per request.
     /api/events?k=&t=&epoch=   live updates after frame step k and cost time t
     /api/cells?g=G         the cell outlines drawn from the positions of step G
     /api/density.png       the density as a heat map
-    /api/estimate.png?agent=I&k=K   adaptive runs: agent I's estimated density at step K (I = -1: the true one)
+    /api/estimate.png?agent=I&k=K   adaptive runs: agent I's estimated density at step K (I = -1: the
+                           true one), on its own colour scale; its peak in the X-Hetcov-Peak header
 """
 
 import json
@@ -112,8 +113,10 @@ class _Handler(BaseHTTPRequestHandler):
             return self._error(HTTPStatus.BAD_REQUEST, f"bad request: {exc}")
 
     # ---- responses ----------------------------------------------------------------------------
-    def _send(self, body, ctype, status=HTTPStatus.OK):
+    def _send(self, body, ctype, status=HTTPStatus.OK, headers=()):
         self.send_response(status)
+        for name, value in headers:
+            self.send_header(name, value)
         self.send_header("Content-Type", ctype)
         self.send_header("Content-Length", str(len(body)))
         self.send_header("Cache-Control", "no-store")
@@ -167,11 +170,13 @@ class _Handler(BaseHTTPRequestHandler):
         if scene.basis is None:
             return self._error(HTTPStatus.NOT_FOUND, "not an adaptive run")
         if agent < 0:
-            return self._send(scene.estimate_png(None), "image/png")
-        frame = tl.frame_at_k(int(query["k"])) if "k" in query else tl.frame(len(tl.frames) - 1)
-        if frame is None or frame.a_hat is None or not 0 <= agent < len(frame.a_hat):
-            return self._error(HTTPStatus.NOT_FOUND, "no estimate for that agent and step")
-        self._send(scene.estimate_png(frame.a_hat[agent]), "image/png")
+            png, peak = scene.estimate_png(None)
+        else:
+            frame = tl.frame_at_k(int(query["k"])) if "k" in query else tl.frame(len(tl.frames) - 1)
+            if frame is None or frame.a_hat is None or not 0 <= agent < len(frame.a_hat):
+                return self._error(HTTPStatus.NOT_FOUND, "no estimate for that agent and step")
+            png, peak = scene.estimate_png(frame.a_hat[agent])
+        self._send(png, "image/png", headers=[("X-Hetcov-Peak", repr(peak))])
 
     def events(self, query):
         tl = self.view.timeline

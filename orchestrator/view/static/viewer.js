@@ -72,7 +72,7 @@ async function loadScene() {
       sel.appendChild(o);
     });
     sel.value = String(S.estimateAgent);
-    $("est-true").src = "/api/estimate.png?agent=-1";
+    loadEstimate("/api/estimate.png?agent=-1", $("est-true"), $("true-caption"), "true", -1);
   }
   buildLegend();
 }
@@ -545,8 +545,24 @@ function updateEstimate(F) {              // at most every 400 ms; the latest re
     return;
   }
   S.estimateKey = key; S.estimateAt = performance.now();
-  $("est-agent").src = `/api/estimate.png?agent=${S.estimateAgent}&k=${F.k}&e=${S.epoch}`;
-  $("est-caption").textContent = `agent ${S.scene.ids[S.estimateAgent] + 1}, t = ${F.t.toFixed(1)} s`;
+  const agent = S.estimateAgent;
+  loadEstimate(`/api/estimate.png?agent=${agent}&k=${F.k}&e=${S.epoch}`, $("est-agent"), $("est-caption"),
+               `agent ${S.scene.ids[agent] + 1}, t = ${F.t.toFixed(1)} s`, agent);
+}
+
+// an estimate image (own colour scale) and its peak value for the caption
+function loadEstimate(url, img, caption, label, agent) {
+  fetch(url, { cache: "no-store" }).then((r) => {
+    if (!r.ok) throw new Error(String(r.status));
+    const peak = +r.headers.get("X-Hetcov-Peak");
+    return r.blob().then((b) => {
+      if (img.dataset.url) URL.revokeObjectURL(img.dataset.url);
+      img.dataset.url = URL.createObjectURL(b);
+      img.onload = () => { img.dataset.agent = String(agent); };
+      img.src = img.dataset.url;
+      caption.textContent = `${label}, peak ${fmt(peak)}`;
+    });
+  }).catch(() => { caption.textContent = `${label}: no estimate`; });
 }
 
 function buildLegend() {
