@@ -45,7 +45,7 @@ class Page:
         return self.page.evaluate("""() => { const h = window.__hetcov;
             return {ready: h.ready, live: h.live, index: h.index, count: h.count, k: h.k, t: h.t,
                     positions: h.positions, H: h.H, Hc: h.Hc, age: h.age, fps: h.fps,
-                    status: h.status, lost: h.lost || []}; }""")
+                    status: h.status, lost: h.lost || [], now: Date.now() / 1000}; }""")
 
     def wait(self, condition, timeout=20000):
         self.page.wait_for_function(f"() => {{ const h = window.__hetcov; return {condition}; }}",

@@ -61,8 +61,9 @@ def url_from(proc, marker, timeout=60):
 
 
 def sample(page):
+    """What the page shows, and the (machine's) time at which the page showed it."""
     h = page.hook()
-    h["wall"] = time.time()
+    h["wall"] = h["now"]
     return h
 
 

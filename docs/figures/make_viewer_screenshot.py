@@ -3,8 +3,8 @@
     .venv/bin/python docs/figures/make_viewer_screenshot.py [--scenario S] [--at SECONDS] [--out FILE]
 
 Runs the scenario (default: the thesis' adaptive experiment, configs/thesis/ch4_adaptive_random.yaml,
-60 s) into a temporary run directory, serves it as `hetcov view` does, scrubs the page to --at
-seconds, shows agent 3's estimate and saves a screenshot. Needs chromium (apt-get install chromium)
+300 s) into a temporary run directory, serves it as `hetcov view` does, scrubs the page to --at
+seconds (default 8), shows agent 11's estimate and saves a screenshot. Needs chromium (apt-get install chromium)
 and playwright (the test extra).
 """
 
@@ -20,9 +20,9 @@ ROOT = Path(__file__).resolve().parents[2]
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", type=Path, default=ROOT / "configs/thesis/ch4_adaptive_random.yaml")
-    ap.add_argument("--stop-time", type=float, default=60.0)
-    ap.add_argument("--at", type=float, default=6.0, help="time shown (s)")
-    ap.add_argument("--agent", type=int, default=2, help="whose estimate is shown (0-based)")
+    ap.add_argument("--stop-time", type=float, default=300.0)
+    ap.add_argument("--at", type=float, default=8.0, help="time shown (s)")
+    ap.add_argument("--agent", type=int, default=10, help="whose estimate is shown (0-based)")
     ap.add_argument("--out", type=Path, default=ROOT / "docs/figures/viewer.png")
     ap.add_argument("--chromium", default="/usr/bin/chromium")
     args = ap.parse_args(argv)

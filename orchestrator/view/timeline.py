@@ -174,12 +174,12 @@ class Timeline:
 
     def cells(self, gen_key, budget=False):
         """The cell outlines for the generators of `gen_key` (JSON polylines), cached. With `budget`,
-        None instead of computing while outlines cost more than a fifth of the wall time."""
+        None instead of computing while outlines would take more than a tenth of the wall time."""
         with self._cells_lock:
             if gen_key in self._cells:
                 self._cells.move_to_end(gen_key)
                 return self._cells[gen_key]
-        if budget and time.monotonic() - self._cells_at < 4 * self._cells_cost:
+        if budget and time.monotonic() - self._cells_at < 9 * self._cells_cost:
             return None
         frame = self.frame_by_gen(gen_key)
         if frame is None:

@@ -97,7 +97,8 @@ def write_mcap(run, out, progress=False):
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(total=K, unit="step", desc=f"mcap {run.name}", leave=False, mininterval=0.25)
+        bar = tqdm(total=K + len(run.outer_t), unit="step", desc=f"mcap {run.name}", leave=False,
+                   mininterval=0.25)
     with foxglove.open_mcap(str(out), allow_overwrite=True, context=ctx):
         poses_ch = fc.PosesInFrameChannel("/agents/poses", context=ctx)
         setpoints_ch = fc.PosesInFrameChannel("/agents/setpoints", context=ctx)
@@ -140,6 +141,8 @@ def write_mcap(run, out, progress=False):
                 timestamp=stamp(t), frame_id=FRAME, id="cells", lines=[fm.LinePrimitive(
                     type=fm.LinePrimitiveLineType.LineList, pose=identity, thickness=0.03,
                     points=points, color=color((0.15, 0.15, 0.15)))])]), log_time=_ns(t))
+            if bar is not None:
+                bar.update(1)
         for row in cost_rows(run):
             costs_ch.log(row, log_time=_ns(row["t"]))
         for event in run.events:

@@ -381,6 +381,12 @@ function drawMap() {
     ctx.lineWidth = Math.max(1.5, 0.2 * r);
     ctx.stroke();
   }
+  if (sc.adaptive && F.x[S.estimateAgent] !== null) {   // whose estimate is shown
+    const i = S.estimateAgent, X = T.X(F.x[i]), Y = T.Y(F.y[i]);
+    ctx.beginPath(); ctx.arc(X, Y, 2.3 * r, 0, 2 * Math.PI);
+    ctx.strokeStyle = "#6a1b9a"; ctx.lineWidth = Math.max(1.5, 0.25 * r); ctx.setLineDash([4, 3]);
+    ctx.stroke(); ctx.setLineDash([]);
+  }
   if (S.layers.ids) {
     ctx.fillStyle = "#000";
     ctx.font = `${Math.max(9, Math.round(1.3 * r))}px system-ui, sans-serif`;
@@ -621,7 +627,7 @@ $("play").addEventListener("click", () => setPlaying(!S.playing));
 $("speed").addEventListener("change", (e) => { S.speed = +e.target.value; });
 $("scrub").addEventListener("input", (e) => { setPlaying(false); scrubTo(+e.target.value); });
 $("live").addEventListener("click", () => { setPlaying(false); scrubTo(S.frames.length - 1); S.follow = true; });
-$("agent").addEventListener("change", (e) => { S.estimateAgent = +e.target.value; updateReadouts(); });
+$("agent").addEventListener("change", (e) => { S.estimateAgent = +e.target.value; S.dirty = true; updateReadouts(); });
 for (const box of document.querySelectorAll("#layers input")) {
   box.addEventListener("change", (e) => { S.layers[e.target.dataset.layer] = e.target.checked; S.dirty = true; });
 }
