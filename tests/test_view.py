@@ -275,6 +275,9 @@ def test_file_follower_reads_a_run_directory_as_the_writer_fills_it(tmp_path, ru
     assert len(tl.frames) == 15
     np.testing.assert_allclose(tl.frames[14].data["y"], src.positions[14, :, 1], atol=1e-5)
     np.testing.assert_array_equal(tl.series["H"], src.H[:15])
+    follower.STALL_S = 0.0                          # nothing new since: the page says so
+    follower.poll()
+    assert tl.status.startswith("no new data")
     rec.finish({"name": "growing", "status": "completed", "reason": "test"})
     follower.poll()
     assert follower.finished.is_set() and not tl.live and tl.epoch == 1
@@ -457,3 +460,25 @@ def test_master_calls_on_step_with_every_recorded_step(tmp_path):
     np.testing.assert_array_equal(np.array([s[2] for s in seen]), data.positions)
     np.testing.assert_array_equal([s[1] for s in seen], data.t)
     assert [s[3] for s in seen][::2] == data.H.tolist()[:6]
+
+
+@pytest.mark.slow
+def test_a_stale_bus_json_falls_back_to_the_files(tmp_path):
+    """A distributed run whose master died: bus.json is left behind, nothing listens there. The
+    viewer says so and shows what the files hold."""
+    import signal
+
+    run_dir = make_run_dir(tmp_path / "killed", n=5, steps=20, write_npz=False)
+    (run_dir / "bus.json").write_text(json.dumps({"endpoint": bus.free_endpoint(), "run_id": "00000000000000ab",
+                                                  "key_prefix": "hetcov/00000000000000ab"}))
+    proc = subprocess.Popen([sys.executable, "-m", "hetcov.cli", "view", str(run_dir), "--listen", "127.0.0.1:0"],
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        warning = proc.stderr.readline()
+        assert "cannot reach the run's bus" in warning and "following the run's files instead" in warning
+        url = proc.stderr.readline().split(" at ")[1].split()[0]
+        snap = json.loads(get(url + "api/run")[2])
+        assert snap["live"] and snap["frame_count"] == 21
+    finally:
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(30) == 0

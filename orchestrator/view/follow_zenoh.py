@@ -54,7 +54,7 @@ class ZenohFeed:
     """The latest complete frame of a distributed run, for sources.Pump (same interface as
     sources.MasterFeed: `latest`, `take_rows()`)."""
 
-    def __init__(self, bus_file, scene, key=None, zenoh_config=None, wait=10.0):
+    def __init__(self, bus_file, scene, key=None, zenoh_config=None, wait=3.0):
         info = read_bus(bus_file)
         self.scene = scene
         self.run_id = int(info["run_id"], 16)

@@ -89,15 +89,21 @@ def serve_run_dir(run_dir, listen=None, key_file=None, zenoh_config=None):
         timeline = Timeline(sources.live_scene(run_dir), live=True)
         files = sources.FileFollower(run_dir, timeline, frames=True)
         files.poll()                                 # what the run has written so far
+        what = "the run, following its files (updates about once a second)"
         if state == "zenoh" and not files.finished.is_set():
             from .follow_zenoh import ZenohFeed       # zenoh loads only for a distributed run
-            feed = ZenohFeed(Path(run_dir) / C.BUS_FILE, timeline.scene, key, zenoh_config)
-            files.frames = False                     # frames from the bus from now on
-            pump = sources.Pump(feed, timeline)
-            pump.start()
-            what = "the distributed run, live (zenoh)"
-        else:
-            what = "the run, following its files (updates about once a second)"
+            try:
+                feed = ZenohFeed(Path(run_dir) / C.BUS_FILE, timeline.scene, key, zenoh_config)
+            except HetcovError as exc:
+                if key is not None or zenoh_config is not None:
+                    raise
+                _say(f"warning: {exc}; following the run's files instead")
+            else:
+                files.frames = False                 # frames from the bus from now on
+                pump = sources.Pump(feed, timeline)
+                pump.start()
+                timeline.set_status("running (live from the zenoh bus)")
+                what = "the distributed run, live (zenoh)"
         files.start()
     server = open_server(timeline, listen)
     _say(f"{what} at {server.url} (Ctrl-C to stop)")

@@ -105,17 +105,16 @@ class Pump(threading.Thread):
     def run(self):
         last_k = None
         while not self.stopping.wait(1.0 / DISPLAY_HZ):
-            self.once(last_k)
-            sample = self.feed.latest
-            last_k = sample[0] if sample is not None else last_k
+            last_k = self.once(last_k)
 
     def once(self, last_k=None):
+        """Move the cost rows and the latest frame (unless it is step `last_k`); returns its step."""
         rows = self.feed.take_rows()
         if rows:
             self.timeline.add_series(rows)
         sample = self.feed.latest
         if sample is None or sample[0] == last_k:
-            return
+            return last_k
         k, t, poses, setpoints, alive, gen, a_hat, wall = sample
         gen_k, gen_points, gen_alive = gen
         frame = make_frame(self.timeline.scene, k, t, poses[:, :2], poses[:, 2], setpoints, alive,
@@ -123,6 +122,7 @@ class Pump(threading.Thread):
         self.timeline.add_frames([frame])
         if self.timeline.status.startswith("waiting"):
             self.timeline.set_status("running")
+        return k
 
     def stop(self):
         self.stopping.set()
@@ -161,6 +161,7 @@ class FileFollower(threading.Thread):
     live timeline."""
 
     POLL_S = 0.2
+    STALL_S = 10.0
 
     def __init__(self, run_dir, timeline, frames=True):
         super().__init__(daemon=True, name="hetcov-view-files")
@@ -175,6 +176,8 @@ class FileFollower(threading.Thread):
         self._outer = _Tail(self.dir / C.OUTER_CSV)
         self._pending = {}
         self._gen = None
+        self._grew = time.monotonic()
+        self._said_stalled = False
         self.finished = threading.Event()
 
     def run(self):
@@ -188,9 +191,17 @@ class FileFollower(threading.Thread):
 
     def poll(self):
         done = (self.dir / C.SUMMARY_FILE).is_file()
+        size = self._outer.offset + self._agents.offset
         self._read_outer()
         if self.frames:
             self._read_agents()
+        now = time.monotonic()
+        if self._agents.offset + self._outer.offset > size:
+            self._grew = now
+        elif self.frames and not done and now - self._grew > self.STALL_S and not self._said_stalled:
+            self._said_stalled = True
+            self.timeline.set_status(f"no new data for {self.STALL_S:g} s: the run may have stopped "
+                                     "without finishing its directory")
         if done:
             self.timeline.replace(finished_timeline(self.dir))
             self.finished.set()

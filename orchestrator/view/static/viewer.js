@@ -435,7 +435,7 @@ function requestCells(g) {
 // ---- charts ---------------------------------------------------------------------------------
 function fmt(v) {
   if (v === null || v === undefined || !isFinite(v)) return "–";
-  return Math.abs(v) >= 1e5 || (Math.abs(v) < 1e-3 && v !== 0) ? v.toExponential(4) : v.toPrecision(6);
+  return Math.abs(v) >= 1e5 || (Math.abs(v) < 1e-3 && v !== 0) ? v.toExponential(4) : String(+v.toPrecision(6));
 }
 
 function drawChart(canvas, curves, opts) {
