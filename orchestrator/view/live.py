@@ -79,34 +79,14 @@ def serve_run_dir(run_dir, listen=None, key_file=None, zenoh_config=None):
     state = sources.run_state(run_dir)
     key = None
     if key_file is not None:
-        from .follow_zenoh import read_key          # zenoh loads only for a distributed run
+        from .follow_zenoh import read_key          # loads zenoh: only when a key is given
         key = read_key(key_file)
-    feed = pump = files = None
     if state == "finished":
         timeline = sources.finished_timeline(run_dir)
-        what = "the finished run"
     else:
         timeline = Timeline(sources.live_scene(run_dir), live=True)
-        files = sources.FileFollower(run_dir, timeline, frames=True)
-        files.poll()                                 # what the run has written so far
-        what = "the run, following its files (updates about once a second)"
-        if state == "zenoh" and not files.finished.is_set():
-            from .follow_zenoh import ZenohFeed       # zenoh loads only for a distributed run
-            try:
-                feed = ZenohFeed(Path(run_dir) / C.BUS_FILE, timeline.scene, key, zenoh_config)
-            except HetcovError as exc:
-                if key is not None or zenoh_config is not None:
-                    raise
-                _say(f"warning: {exc}; following the run's files instead")
-            else:
-                files.frames = False                 # frames from the bus from now on
-                pump = sources.Pump(feed, timeline)
-                pump.start()
-                timeline.set_status("running (live from the zenoh bus)")
-                what = "the distributed run, live (zenoh)"
-        files.start()
     server = open_server(timeline, listen)
-    _say(f"{what} at {server.url} (Ctrl-C to stop)")
+    feed = pump = files = None
     ended = {}
 
     def check():
@@ -118,6 +98,27 @@ def serve_run_dir(run_dir, listen=None, key_file=None, zenoh_config=None):
             timeline.set_status("the master left the bus without finishing the run directory")
 
     try:
+        what = "the finished run"
+        if state != "finished":
+            files = sources.FileFollower(run_dir, timeline, frames=True)
+            files.poll()                             # what the run has written so far
+            what = "the run, following its files (updates about once a second)"
+            if state == "zenoh" and not files.finished.is_set():
+                from .follow_zenoh import ZenohFeed   # zenoh loads only for a distributed run
+                try:
+                    feed = ZenohFeed(Path(run_dir) / C.BUS_FILE, timeline.scene, key, zenoh_config)
+                except HetcovError as exc:
+                    if key is not None or zenoh_config is not None:
+                        raise
+                    _say(f"warning: {exc}; following the run's files instead")
+                else:
+                    files.frames = False             # frames from the bus from now on
+                    pump = sources.Pump(feed, timeline)
+                    pump.start()
+                    timeline.set_status("running (live from the zenoh bus)")
+                    what = "the distributed run, live (zenoh)"
+            files.start()
+        _say(f"{what} at {server.url} (Ctrl-C to stop)")
         wait_for_interrupt(check)
     finally:
         for part in (pump, files):

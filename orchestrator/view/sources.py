@@ -75,7 +75,6 @@ class MasterFeed:
         self._taken = 0
         self._decision = None
         self._gen = None
-        self.done = False
 
     def __call__(self, k, t, poses, decision, alive):
         if decision is not self._decision:          # a new outer step: its positions make the cells
