@@ -70,7 +70,7 @@ def main(args):
     if summary["status"] == "fault":
         print(f"hetcov: run ended by a fault: {summary['reason']}", file=sys.stderr)
     if viewer is not None:
-        viewer.finish(out, linger=summary["status"] != "interrupted")
+        viewer.finish(scenario.output_dir, linger=summary["status"] != "interrupted")
     return EXIT.get(summary["status"], 1)
 
 
