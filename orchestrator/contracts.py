@@ -16,7 +16,7 @@ from pathlib import Path
 SINGLE_INTEGRATOR, DOUBLE_INTEGRATOR, UNICYCLE = "single_integrator", "double_integrator", "unicycle"
 KINDS = (SINGLE_INTEGRATOR, DOUBLE_INTEGRATOR, UNICYCLE)
 
-# Thesis Table 3.1. v_max = 0 means unlimited.
+# Thesis Table 3.1. A limit omega_max or v_max of 0 means unlimited.
 GAIN_DEFAULTS = {"k": 6.0, "k1": 3.0, "k2": 2.0, "k3": 1.0, "gamma": 3.0, "h": 1.0,
                  "omega_max": 3.141592653589793, "v_max": 0.0}
 KIND_GAINS = {
@@ -24,9 +24,18 @@ KIND_GAINS = {
     DOUBLE_INTEGRATOR: ("k1", "k2"),
     UNICYCLE: ("k3", "gamma", "h", "omega_max", "v_max"),
 }
-POSITIVE_GAINS = ("k", "k1", "gamma", "omega_max")     # the others may be 0
-CONTROLLERS = {"polar": 0, "projection": 1}             # the unicycle's `controller` parameter
+POSITIVE_GAINS = ("k", "k1", "gamma")                  # the others may be 0
+CONTROLLERS = {"polar": 0, "projection": 1, "simulink": 2}   # the unicycle's `controller` parameter
 DEFAULT_CONTROLLER = "polar"
+
+# `control.agent_models`: the unicycle as the thesis' equations state it (eq. 3.7 with Table 3.1:
+# polar law, |omega| <= pi, speed unlimited) or as its Simulink model ran it (the chart's law with
+# 2 k3 alpha and alpha unwrapped; the kinematic block's wheel radius 0.1 m and wheel-speed range
+# +-pi rad/s, i.e. |v| <= 0.1 pi m/s, and no turn-rate limit). The Simulink values are what a unicycle
+# group gets unless it sets the key itself.
+AGENT_MODELS = ("equations", "simulink")
+DEFAULT_AGENT_MODELS = "equations"
+SIMULINK_UNICYCLE = {"controller": "simulink", "omega_max": 0.0, "v_max": 0.1 * 3.141592653589793}
 
 # ---- the FMU variable contract -------------------------------------------------------------------
 INPUTS = ("x_ref", "y_ref", "mass")

@@ -131,3 +131,61 @@ def test_model_exchange_cvode_matches_co_simulation(controller):
     t, out = s.run(0.1, 40, extra=("phi",))
     me = np.column_stack([r["x"], r["y"], r["phi"]])
     assert np.max(np.abs(me - out[:, [0, 1, 5]])) < 1e-6
+
+
+SIMULINK = 2
+V_WHEEL = 0.1 * np.pi       # the Simulink block: wheel radius 0.1 m x wheel-speed range pi rad/s
+
+
+def simulink_chart(t_end, start, heading0, goal, v_max=V_WHEEL):
+    """The thesis' Simulink unicycle written out from its charts, integrated by scipy (an independent
+    method): alpha = -phi + atan2(.) unwrapped, v = gamma cos(alpha) rho, omega = 2 k alpha + gamma
+    cos(alpha) sin(alpha) (alpha + h theta) / alpha with [k; gamma; h] = [1; 3; 1], v clipped through
+    the wheel speed."""
+    from scipy.integrate import solve_ivp
+
+    def f(t, z):
+        x, y, ph = z
+        rho = np.hypot(goal[0] - x, goal[1] - y)
+        th = np.arctan2(goal[1] - y, goal[0] - x)
+        al = -ph + th
+        v = float(np.clip(3 * np.cos(al) * rho, -v_max, v_max))
+        w = 2 * 1 * al + 3 * np.cos(al) * np.sin(al) * (al + 1 * th) / al
+        return [v * np.cos(ph), v * np.sin(ph), w]
+
+    def near(t, z):                     # the chart is rough where the bearing of the goal is noise
+        return np.hypot(goal[0] - z[0], goal[1] - z[1]) - 1e-3
+    near.terminal = True
+    return solve_ivp(f, (0, t_end), [start[0], start[1], heading0], rtol=1e-10, atol=1e-12,
+                     dense_output=True, events=near)
+
+
+@pytest.mark.parametrize("start, heading0", [((1.0, 2.0), 0.3), ((8.0, 8.5), 2.0 * np.pi + 0.4),
+                                             ((5.2, 4.1), -4.0), ((0.5, 9.0), np.pi - 0.1)])
+def test_simulink_law_matches_the_thesis_chart(start, heading0):
+    params = {"x0": start[0], "y0": start[1], "heading0": heading0, "controller": SIMULINK,
+              "omega_max": 0.0, "v_max": V_WHEEL, "solver_step": 1e-3}
+    t, out = run(params, h=0.1, n=300, goal=GOAL)
+    sol = simulink_chart(30.0, start, heading0, GOAL)
+    upto = t <= sol.t[-1]
+    ref = sol.sol(t[upto])
+    assert np.max(np.abs(out[upto, :2] - ref[:2].T)) < 1e-5    # RK4 across the kinks of the clip
+    assert np.max(np.abs(out[upto, 7] - ref[2])) < 1e-5       # phi, unwrapped as in the chart
+    assert np.max(np.abs(out[:, 6])) <= V_WHEEL * (1 + 1e-15)  # |v| <= 0.314 m/s
+    assert np.hypot(*(out[-1, :2] - GOAL)) < 1e-3
+
+
+def test_simulink_law_differs_from_eq_3_7():
+    """Unwrapped alpha: from heading 2 pi the chart turns a full circle back; eq. 3.7 (wrapped) does not.
+    And the turn rate is not limited."""
+    common = {"x0": 2.0, "y0": 5.0, "heading0": 2 * np.pi, "omega_max": 0.0, "v_max": V_WHEEL}
+    _, sim = run({**common, "controller": SIMULINK}, h=0.05, n=400)
+    _, pol = run({**common, "controller": POLAR}, h=0.05, n=400)
+    assert abs(sim[-1, 7]) < 0.1 and abs(pol[-1, 7] - 2 * np.pi) < 0.1
+    assert np.max(np.abs(sim[:, 5])) > np.pi                   # omega beyond Table 3.1's pi
+
+
+def test_simulink_law_turns_on_the_spot_at_the_goal():
+    t, out = run({"x0": 5.0, "y0": 5.0, "heading0": 1.0, "controller": SIMULINK}, n=200)
+    assert np.all(out[:, :2] == GOAL) and np.all(np.isfinite(out))
+    assert abs(out[-1, 2]) < 1e-6                               # atan2(0, 0) = 0: heading -> 0

@@ -19,13 +19,13 @@ def _uniform(region):
 
 def test_notch_distances_hand_computed():
     f = GeodesicField(Region.from_preset("notch"), 0.2)
-    assert sorted(map(tuple, f.reflex)) == [(3.33, 5.0), (6.67, 5.0)]
+    assert np.allclose(sorted(map(tuple, f.reflex)), [(10 / 3, 5.0), (20 / 3, 5.0)])
     d, hop = f.distances(np.array([2.0, 8.0]), np.array([[8.0, 8.0], [2.0, 1.0], [5.0, 2.0]]))
-    around = np.hypot(1.33, 3.0) + 3.34 + np.hypot(1.33, 3.0)   # via both reflex corners
+    around = 2 * np.hypot(4 / 3, 3.0) + 10 / 3                 # via both reflex corners
     assert d[0] == pytest.approx(around, abs=1e-12)
     assert d[1] == pytest.approx(7.0, abs=1e-12)                # in sight
-    assert d[2] == pytest.approx(np.hypot(1.33, 3.0) + np.hypot(1.67, 3.0), abs=1e-12)
-    assert np.allclose(hop, [[3.33, 5.0], [2.0, 1.0], [3.33, 5.0]])
+    assert d[2] == pytest.approx(np.hypot(4 / 3, 3.0) + np.hypot(5 / 3, 3.0), abs=1e-12)
+    assert np.allclose(hop, [[10 / 3, 5.0], [2.0, 1.0], [10 / 3, 5.0]])
 
 
 def test_hole_distances_hand_computed():

@@ -10,9 +10,9 @@ def test_presets_area_and_orientation():
     assert sq.area == pytest.approx(100.0) and sq.bounds == (0.0, 0.0, 10.0, 10.0)
     assert sq.diameter == pytest.approx(np.sqrt(200))
     notch = Region.from_preset("notch")
-    assert notch.area == pytest.approx(100 - 3.34 * 5)
+    assert notch.area == pytest.approx(100 - 10 / 3 * 5)
     lob = Region.from_preset("L-obstacle")
-    assert lob.area == pytest.approx(100 - 3.33 * 1.67 - 2.5 * 5)
+    assert lob.area == pytest.approx(100 - (10 / 3) * (5 - 10 / 3) - 2.5 * 5)
     for r in (sq, notch, lob):
         assert r.polygon.exterior.is_ccw
     assert sq.is_convex and not notch.is_convex and not lob.is_convex

@@ -6,15 +6,16 @@ import shapely
 
 from hetcov.geometry.region import Region
 
+T1, T2 = 10 / 3, 20 / 3                                 # the notch's corners (the thesis code's)
 NOTCH_POINTS = [
     ((5.0, 2.5), 2.5),                                  # bottom and notch floor equally near
     ((1.0, 1.0), 1.0),
-    ((2.0, 4.5), np.hypot(3.33 - 2.0, 5.0 - 4.5)),      # nearest: the reflex corner (3.33, 5)
+    ((2.0, 4.5), np.hypot(T1 - 2.0, 5.0 - 4.5)),        # nearest: the reflex corner (10/3, 5)
     ((5.0, 4.0), 1.0),                                  # notch floor below
-    ((8.0, 8.0), 1.33),                                 # right arm: notch wall x = 6.67
+    ((8.0, 8.0), 8.0 - T2),                              # right arm: notch wall x = 20/3
     ((1.5, 9.0), 1.0),                                  # left arm: top edge
-    ((3.33, 7.0), 0.0),                                 # on the notch wall
-    ((7.0, 4.9), np.hypot(0.33, 0.1)),                  # below the corner (6.67, 5), right of it
+    ((T1, 7.0), 0.0),                                   # on the notch wall
+    ((7.0, 4.9), np.hypot(7.0 - T2, 0.1)),              # below the corner (20/3, 5), right of it
 ]
 
 HOLE = [(3.0, 3.0), (7.0, 3.0), (7.0, 7.0), (3.0, 7.0)]

@@ -113,7 +113,7 @@ def test_grid_controller_region_nodes_and_lost_agents():
     density = make_density(Density.parse({"kind": "uniform", "normalise": True}), region)
     ctl = grid.GridController(region, density, spacing=0.1)
     assert np.asarray(region.contains(ctl.nodes)).all()
-    # the notch removes (3.33, 6.67) x (5, 10]: 33 columns x 50 rows of the 101 x 101 nodes
+    # the notch removes (10/3, 20/3) x (5, 10]: 33 columns x 50 rows of the 101 x 101 nodes
     assert len(ctl.nodes) == 10201 - 33 * 50 and ctl.masses.sum() == pytest.approx(1.0)
     poses = np.zeros((4, 5))
     poses[:, :2] = [[1, 1], [9, 9], [5, 2], [1, 9]]

@@ -1,4 +1,4 @@
-# Geodesic partition on the "L-obstacle" preset (square minus [0,3.33]x[3.33,5] and [0,2.5]x[5,10],
+# Geodesic partition on the "L-obstacle" preset (square minus [0,10/3]x[10/3,5] and [0,2.5]x[5,10],
 # docs/regions.md), unit-square start and the Chapter 5 team. Plain clipping on this region:
 # `--set 'nonconvex={heuristic: {d: 0}}'` (the thesis heuristic: `{heuristic: {d: 2}}`).
 name: geodesic_L_obstacle

@@ -1,12 +1,17 @@
-/* Unicycle: x' = v cos(phi), y' = v sin(phi), phi' = omega, with one of two inner controllers:
+/* Unicycle: x' = v cos(phi), y' = v sin(phi), phi' = omega, with one of three inner controllers:
  *   controller 0, polar (thesis eq. 3.7, after Aicardi et al.):
  *     rho = |C - p|, theta = atan2(C_y - y, C_x - x), alpha = wrap(theta - phi),
  *     v = gamma cos(alpha) rho, omega = k3 alpha + gamma cos(alpha) (sin(alpha)/alpha) (alpha + h theta)
  *   controller 1, projection (thesis eq. 3.5-3.6): f = C - p, v = (cos phi, sin phi) . f,
  *     omega = (-sin phi, cos phi) . f
+ *   controller 2, simulink: the polar law as the thesis' Simulink chart computes it, alpha = theta - phi
+ *     NOT wrapped (phi is the unwrapped heading) and omega = 2 k3 alpha + gamma cos(alpha)
+ *     (sin(alpha)/alpha) (alpha + h theta); within REST_RADIUS theta = atan2(0, 0) = 0, so the agent
+ *     turns on the spot towards heading 0 as the chart does. sin(alpha)/alpha -> 1 at alpha = 0 (the
+ *     chart divides by alpha).
  * then |omega| <= omega_max and |v| <= v_max (a limit <= 0 means unlimited). Within REST_RADIUS of the
- * setpoint v = omega = 0. The state phi is the unwrapped heading; the output heading is phi wrapped
- * to (-pi, pi]. */
+ * setpoint v = omega = 0 (polar, projection). The state phi is the unwrapped heading; the output
+ * heading is phi wrapped to (-pi, pi]. */
 #include "fmi2_wrapper.h"
 
 #define REST_RADIUS 1e-9
@@ -31,8 +36,8 @@ static const VarInfo vars[N_VARS] = {
     [OMEGA_MAX]   = {"omega_max", T_REAL, "parameter", "fixed", HC_PI, 0, -1, 0, 0,
                      "turn-rate limit (rad/s); <= 0: unlimited"},
     [V_MAX]       = {"v_max", T_REAL, "parameter", "fixed", 0, 0, -1, 0, 0, "speed limit (m/s); 0: unlimited"},
-    [CONTROLLER]  = {"controller", T_INTEGER, "parameter", "fixed", 0, 0, -1, 0, 1,
-                     "inner controller: 0 polar, 1 projection"},
+    [CONTROLLER]  = {"controller", T_INTEGER, "parameter", "fixed", 0, 0, -1, 0, 2,
+                     "inner controller: 0 polar, 1 projection, 2 simulink (the thesis' Simulink chart)"},
     [X0]          = {"x0", T_REAL, "parameter", "fixed", 0, 0, -1, 0, 0, "initial x (m)"},
     [Y0]          = {"y0", T_REAL, "parameter", "fixed", 0, 0, -1, 0, 0, "initial y (m)"},
     [HEADING0]    = {"heading0", T_REAL, "parameter", "fixed", 0, 0, -1, 0, 0, "initial heading (rad)"},
@@ -53,16 +58,25 @@ static void start(const double *v, double *x, double *mem) {
     *mem = 0.0;
 }
 
+static double sinc(double a) {
+    return a == 0.0 ? 1.0 : sin(a) / a;
+}
+
 static void control(const double *v, const double *x, double *speed, double *omega) {
     double fx = v[X_REF] - x[0], fy = v[Y_REF] - x[1], phi = x[2];
     double rho = hypot(fx, fy);
+    int law = (int)v[CONTROLLER];
     double u, w;
-    if (!(rho > REST_RADIUS)) {  /* also catches NaN */
-        *speed = 0.0;
-        *omega = 0.0;
-        return;
-    }
-    if ((int)v[CONTROLLER] == 1) {
+    if (law == 2) {
+        double theta = rho > REST_RADIUS ? atan2(fy, fx) : 0.0;   /* also catches NaN */
+        double alpha = theta - phi;
+        double ca = cos(alpha);
+        u = rho > REST_RADIUS ? v[GAMMA] * ca * rho : 0.0;
+        w = 2.0 * v[K3] * alpha + v[GAMMA] * ca * sinc(alpha) * (alpha + v[H] * theta);
+    } else if (!(rho > REST_RADIUS)) {  /* also catches NaN */
+        u = 0.0;
+        w = 0.0;
+    } else if (law == 1) {
         double c = cos(phi), s = sin(phi);
         u = c * fx + s * fy;
         w = -s * fx + c * fy;
@@ -70,9 +84,8 @@ static void control(const double *v, const double *x, double *speed, double *ome
         double theta = atan2(fy, fx);
         double alpha = hc_wrap_angle(theta - phi);
         double ca = cos(alpha);
-        double sinc = alpha == 0.0 ? 1.0 : sin(alpha) / alpha;
         u = v[GAMMA] * ca * rho;
-        w = v[K3] * alpha + v[GAMMA] * ca * sinc * (alpha + v[H] * theta);
+        w = v[K3] * alpha + v[GAMMA] * ca * sinc(alpha) * (alpha + v[H] * theta);
     }
     *speed = hc_clamp(u, v[V_MAX]);
     *omega = hc_clamp(w, v[OMEGA_MAX]);
@@ -107,13 +120,14 @@ static void update_memory(const double *v, const double *x, double *mem) {
 }
 
 static const char *check(const double *v) {
-    if (v[CONTROLLER] != 0.0 && v[CONTROLLER] != 1.0) return "controller must be 0 (polar) or 1 (projection)";
+    if (v[CONTROLLER] != 0.0 && v[CONTROLLER] != 1.0 && v[CONTROLLER] != 2.0)
+        return "controller must be 0 (polar), 1 (projection) or 2 (simulink)";
     if (!(v[V_MAX] >= 0.0)) return "v_max must be >= 0 (0: unlimited)";
     if (!(v[K3] >= 0.0 && v[GAMMA] >= 0.0 && v[H] >= 0.0)) return "k3, gamma and h must be >= 0";
     return hc_check_solver_step(v[SOLVER_STEP]);
 }
 
 const Model MODEL = {
-    "unicycle", "hetcov unicycle agent with polar (Aicardi) or projection inner controller",
+    "unicycle", "hetcov unicycle agent with polar (Aicardi), projection or Simulink-chart inner controller",
     N_VARS, vars, 3, state_vr, deriv_vr, start, derivatives, outputs, update_memory, check,
 };

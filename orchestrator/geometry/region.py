@@ -8,7 +8,9 @@ from shapely.geometry import Polygon
 
 from .distance import boundary_segments, segment_distance
 
-_NOTCH = [(0, 0), (10, 0), (10, 10), (6.67, 10), (6.67, 5), (3.33, 5), (3.33, 10), (0, 10)]
+# The thesis code's regions, with its corners 1/3 and 2/3 of the side exactly (`1/3*xrange`).
+THIRD, TWO_THIRDS = 10 / 3, 20 / 3
+_NOTCH = [(0, 0), (10, 0), (10, 10), (TWO_THIRDS, 10), (TWO_THIRDS, 5), (THIRD, 5), (THIRD, 10), (0, 10)]
 PRESETS = ("square", "notch", "L-obstacle")
 
 
@@ -19,8 +21,7 @@ def _preset_polygon(name):
     if name == "notch":
         return Polygon(_NOTCH)
     if name == "L-obstacle":
-        # the thesis' code uses 3.33, not 10/3
-        cut = shapely.union(shapely.box(0, 3.33, 3.33, 5), shapely.box(0, 5, 2.5, 10))
+        cut = shapely.union(shapely.box(0, THIRD, THIRD, 5), shapely.box(0, 5, 2.5, 10))
         return shapely.difference(square, cut)
     raise ValueError(f"unknown region preset {name!r}; expected one of {', '.join(PRESETS)}")
 

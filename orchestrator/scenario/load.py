@@ -14,7 +14,7 @@ import shapely
 import yaml
 
 from hetcov.contracts import CONTROLLERS, DEFAULT_CONTROLLER, DOUBLE_INTEGRATOR, KIND_GAINS, POSITIVE_GAINS
-from hetcov.contracts import UNICYCLE, AgentSpec, kind_gains
+from hetcov.contracts import SIMULINK_UNICYCLE, UNICYCLE, AgentSpec, kind_gains
 from hetcov.density import DensitySpecError, make_density
 from hetcov.errors import ScenarioError
 from hetcov.geometry.region import Region
@@ -286,7 +286,7 @@ def _check_gains(g, kind, own_fmu, path):
     return out
 
 
-def _check_agent_group(g, i, base_dir):
+def _check_agent_group(g, i, base_dir, agent_models):
     path = f"agents.{i}"
     kind = g["kind"]
     if g["positions"] is not None:
@@ -318,7 +318,7 @@ def _check_agent_group(g, i, base_dir):
     if g["controller"] is not None and kind != UNICYCLE:
         raise FieldError(f"{path}.controller", f"only {UNICYCLE} agents have an inner-controller choice, not {kind}")
     if kind == UNICYCLE and g["controller"] is None:
-        g["controller"] = DEFAULT_CONTROLLER
+        g["controller"] = SIMULINK_UNICYCLE["controller"] if agent_models == "simulink" else DEFAULT_CONTROLLER
     if g["mapping"] is not None and g["fmu"] is None:
         raise FieldError(f"{path}.mapping", "a variable mapping needs 'fmu' (the external FMU it maps)")
     if g["fmu"] is not None:
@@ -403,6 +403,8 @@ def _agent_specs(spec):
     specs, poses = [], []
     for gi, g in enumerate(spec.agents):
         gains = kind_gains(g.kind) if g.fmu is None else {}
+        if g.kind == UNICYCLE and g.fmu is None and spec.control.agent_models == "simulink":
+            gains.update({k: v for k, v in SIMULINK_UNICYCLE.items() if k in gains})
         gains.update(g.gains)
         for j in range(g.count):
             x, y = map(float, g.positions[j])
@@ -432,7 +434,7 @@ def _resolve(data, file):
     region = build_region(r["region"])
     _check_density(r["density"])
     for i, g in enumerate(r["agents"]):
-        _check_agent_group(g, i, file.parent)
+        _check_agent_group(g, i, file.parent, r["control"]["agent_models"])
     if r["adaptive"] is not None and r["adaptive"]["enabled"]:
         _check_adaptive(r["adaptive"], r["density"])
     if r["nonconvex"] is not None:

@@ -12,7 +12,7 @@ import difflib
 import math
 from dataclasses import dataclass
 
-from hetcov.contracts import CONTROLLERS, KEY_PREFIX, KINDS
+from hetcov.contracts import AGENT_MODELS, CONTROLLERS, DEFAULT_AGENT_MODELS, KEY_PREFIX, KINDS
 from hetcov.geometry.region import PRESETS
 
 REQUIRED = dataclasses.MISSING
@@ -179,7 +179,7 @@ class AgentGroup(Section):
     gains: dict = setting("dict", {}, doc="FMU gains of the kind (k; k1, k2; k3, gamma, h, omega_max, "
                           "v_max), default thesis Table 3.1")
     controller: str | None = setting("str", choices=tuple(CONTROLLERS), doc="unicycle inner controller "
-                                     "(default polar)")
+                                     "(default: polar, or simulink under control.agent_models: simulink)")
     fmu: str | None = setting("str", doc="your own FMU (path relative to the scenario file)")
     mapping: dict | None = setting("dict", doc="with fmu: its variable names for the contract variables")
 
@@ -206,6 +206,9 @@ class Control(Section):
     move: str = setting("str", "dynamics", choices=("dynamics", "jump"), doc="agents follow their FMU "
                         "dynamics or jump to the setpoint (discrete Lloyd)")
     grid_spacing: float = setting("number", 0.1, positive=True, doc="thesis-grid node spacing")
+    agent_models: str = setting("str", DEFAULT_AGENT_MODELS, choices=AGENT_MODELS, doc="unicycles as the "
+                                "thesis' equations state them (eq. 3.7, |omega| <= pi) or as its Simulink "
+                                "model ran them (chart law, |v| <= 0.1 pi, omega unlimited); see docs/thesis.md")
 
 
 @section
