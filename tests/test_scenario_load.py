@@ -107,6 +107,35 @@ def test_agent_specs_parameters():
     assert proj.agents[10].parameters["controller"] == 1
 
 
+@pytest.mark.parametrize("name", sorted(p.stem for p in THESIS.glob("*.yaml")))
+def test_agent_models_switch_gives_the_simulink_unicycle(name):
+    """One switch turns every thesis config's unicycles into the thesis' Simulink model: the chart's
+    law, |v| <= wheel radius 0.1 m x wheel speed pi rad/s, no turn-rate limit; the rest is unchanged."""
+    from hetcov.contracts import CONTROLLERS
+    eq = load_scenario(THESIS / f"{name}.yaml")
+    sim = load_scenario(THESIS / f"{name}.yaml", ["control.agent_models=simulink"])
+    assert eq.control.agent_models == "equations"
+    for a, b in zip(eq.agents, sim.agents):
+        if a.kind == "unicycle":
+            assert a.parameters["controller"] == CONTROLLERS["polar"]
+            assert a.parameters["omega_max"] == pytest.approx(np.pi) and a.parameters["v_max"] == 0.0
+            assert b.parameters["controller"] == CONTROLLERS["simulink"] == 2
+            assert b.parameters["omega_max"] == 0.0 and b.parameters["v_max"] == pytest.approx(0.1 * np.pi)
+            assert {k: v for k, v in a.parameters.items() if k not in ("controller", "omega_max", "v_max")} \
+                == {k: v for k, v in b.parameters.items() if k not in ("controller", "omega_max", "v_max")}
+        else:
+            assert a.parameters == b.parameters
+
+
+def test_agent_models_explicit_group_values_win(tmp_path):
+    path = THESIS / "ch3_uniform_random.yaml"
+    s = load_scenario(path, ["control.agent_models=simulink", "agents.2.controller=polar",
+                             "agents.2.gains.v_max=0.5"])
+    uni = s.agents[10].parameters
+    assert uni["controller"] == 0 and uni["v_max"] == 0.5 and uni["omega_max"] == 0.0
+    assert load_scenario(path, ["agents.2.gains.omega_max=0"]).agents[10].parameters["omega_max"] == 0.0
+
+
 def test_resolved_round_trip(tmp_path):
     s = load_scenario(write(tmp_path, RANDOM))
     again = tmp_path / "resolved.yaml"

@@ -24,8 +24,7 @@ agents:                       # agents 1-5 single, 6-10 double, 11-15 unicycle (
   - kind: unicycle
     positions: [[3.8, 6.1], [9.4, 0.2], [2.9, 4.7], [4.4, 8.7], [3.2, 4.5]]
     headings: [0, 0, 0, 0, 0]
-    controller: polar         # eq. (3.7); the thesis found it better than projection (section 3.5)
-    gains: {k3: 1, gamma: 3, h: 1, omega_max: 3.141592653589793}
+    gains: {k3: 1, gamma: 3, h: 1}   # inner law and limits: control.agent_models below
 timing:
   comm_step: 0.05
   outer_period: 0.05          # short outer period: the continuous-time law of the stability proof
@@ -34,8 +33,11 @@ timing:
   tolerance: 1.0e-2           # converged: every agent within 1 cm of its centroid ...
   rest_tolerance: 1.0e-2      # ... and slower than 1 cm/s
 control:
-  # The thesis' Simulink double integrator used M = 1; `--set control.mass_input=cell`
-  # gives the mass-weighted law of the stability proof (much slower in low-density cells).
+  # The thesis' Simulink double integrator used M = 1, under which k1 H + 1/2 sum |v|^2 is not a
+  # Lyapunov function; `--set control.mass_input=cell` gives the law of the stability proof (eq. 3.11).
   mass_input: one
   integration: exact
   move: dynamics
+  # Unicycles: `equations` = the thesis' polar law (eq. 3.7, Table 3.1: |omega| <= pi, speed free);
+  # `simulink` = its Simulink model (chart law 2 k3 alpha, |v| <= 0.1 pi m/s, omega free).
+  agent_models: equations

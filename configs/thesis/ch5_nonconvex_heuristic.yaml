@@ -16,11 +16,16 @@ agents:
   - kind: unicycle
     positions: [[0.3, 0.2], [0, 0.3], [0.1, 0.3], [0.2, 0.3], [0.3, 0.3]]
     headings: [0, 0, 0, 0, 0]
-    controller: polar
-    gains: {k3: 1, gamma: 3, h: 1, omega_max: 3.141592653589793}
+    gains: {k3: 1, gamma: 3, h: 1}   # inner law and limits: control.agent_models below
 timing: {comm_step: 0.05, outer_period: 0.05, solver_step: 0.01, stop_time: 60,
          tolerance: 1.0e-3, rest_tolerance: 1.0e-3}
-control: {mass_input: one, integration: exact, move: dynamics}   # thesis Simulink: M = 1
+control:
+  mass_input: one             # the thesis' Simulink double integrator (M = 1); the proof needs `cell`
+  integration: exact
+  move: dynamics
+  # Unicycles: `equations` = the thesis' polar law (eq. 3.7, Table 3.1: |omega| <= pi, speed free);
+  # `simulink` = its Simulink model (chart law 2 k3 alpha, |v| <= 0.1 pi m/s, omega free).
+  agent_models: equations
 nonconvex:
   heuristic: {d: 2, c: 0.5, clock: seconds}   # Table 5.1
   partition: euclidean
