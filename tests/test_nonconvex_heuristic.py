@@ -29,7 +29,8 @@ def test_weight_and_clock():
     poses[:, :2] = unit_square_start()
     alive = np.ones(15, bool)
     ws = [ctrl.step(100.0 * k, poses, alive).extras["heuristic_weight"] for k in range(3)]
-    assert ws == pytest.approx([2.0, 2.0 * math.exp(-0.5), 2.0 * math.exp(-1.0)])
+    # iterations count 1, 2, ... as the thesis code's Lloyd counter: the first weight is d e^-0.5
+    assert ws == pytest.approx([2.0 * math.exp(-0.5), 2.0 * math.exp(-1.0), 2.0 * math.exp(-1.5)])
     with pytest.raises(ValueError):
         HeuristicController(region, density, clock="hours")
 

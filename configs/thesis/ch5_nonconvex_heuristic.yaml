@@ -27,5 +27,5 @@ control:
   # `simulink` = its Simulink model (chart law 2 k3 alpha, |v| <= 0.1 pi m/s, omega free).
   agent_models: equations
 nonconvex:
-  heuristic: {d: 2, c: 0.5, clock: seconds}   # Table 5.1
+  heuristic: {d: 2052.24, c: 0.5, clock: seconds}   # Table 5.1 in our units (see the comment above)
   partition: euclidean

@@ -7,18 +7,24 @@ agents steer to with
 
     phi'(q, t) = phi(q) + d exp(-c tau) D(q),     D(q) = distance from q to the boundary of Q,
 
-tau = the time in seconds or the outer-iteration count (`clock`), d = 2, c = 0.5 (thesis Table 5.1).
-The cost figures H and H_centroid stay under the true phi, over the region only. phi is the normalised
-density (integral 1 over Q), so d is in units of 1/area per unit length. The thesis' own code adds
-d exp(-c k) D in grid pixels (spacing 0.1) to a per-node density that sums to 1 over the nodes; in the
-units used here that is d_here = 1000 d_thesis. With d = 2 here the D term already outweighs a uniform
-phi by about two orders of magnitude at t = 0, which is the regime the heuristic needs.
+tau = the time in seconds, or the outer step's number k = 1, 2, ... (`clock: iterations`, the thesis
+code's Lloyd `counter`), c = 0.5 (thesis Table 5.1). The cost figures H and H_centroid stay under the
+true phi, over the region only.
 
-The D moments come from geometry.distance.boundary_distance_moments (exact D, adaptive triangle
-quadrature, accuracy measured there). Its default max_level 4 (centroid error about 1e-5 region units)
-is far inside the inner loop's convergence tolerance (1e-3), and the D term's weight decays anyway;
-the cost figures never use it. d = 0 is plain clipping (plain Lloyd on the clipped cells), with the
-same excursion metrics.
+Units of d. phi is the normalised density (integral 1 over Q) and D is in metres, so d is in units of
+1/area per unit length. Table 5.1's d = 2 is the thesis code's: its `M1 = M + d exp(-0.5 k) D_px` adds
+D in grid pixels (h = 0.1) to a per-node density M that sums to 1 over the N nodes in Q. Since the
+centroid does not change when the weights are scaled, M_j + d e D_px,j = (phi_j + d' e D_j) / S with
+S = sum_nodes phi and D = h D_px, i.e.
+
+    d_here = d_code * S / h = d_code * N / (|Q| h)  (uniform phi),
+
+2040 on the square and 2052 on the notch for d_code = 2 (`thesis_code_strength`). d = 2 in hetcov's
+units is about 1/1000 of the thesis' strength.
+
+The D moments come from geometry.distance.boundary_distance_moments, exact up to rounding (D is
+integrated piecewise between its kinks); the cost figures never use them. d = 0 is plain clipping
+(plain Lloyd on the clipped cells), with the same excursion metrics.
 """
 
 from __future__ import annotations
@@ -30,8 +36,9 @@ import numpy as np
 from ..geometry.distance import boundary_distance_moments
 from .base import OuterDecision, scatter_alive
 from .excursions import ExcursionMonitor, MonitoredController
+from .grid import grid_nodes
 
-__all__ = ["HeuristicController", "heuristic_weight"]
+__all__ = ["HeuristicController", "heuristic_weight", "thesis_code_strength"]
 
 
 def heuristic_weight(tau, d=2.0, c=0.5):
@@ -39,20 +46,26 @@ def heuristic_weight(tau, d=2.0, c=0.5):
     return float(d) * math.exp(-float(c) * float(tau))
 
 
+def thesis_code_strength(d_code, region, density, spacing=0.1):
+    """The d in hetcov's units (normalised phi, D in metres) that weights D as the thesis code's d
+    does on its node grid (spacing h, nodes in the region, boundary included): d_code * sum phi / h."""
+    nodes = grid_nodes(region.bounds, spacing)
+    nodes = nodes[np.asarray(region.contains(nodes), bool)]
+    return float(d_code) * float(np.sum(density(nodes))) / float(spacing)
+
+
 class HeuristicController(MonitoredController):
     """Euclidean cells clipped to Q, setpoints = centroids under phi' = phi + d exp(-c tau) D.
 
     d = 0 is plain clipping (plain Lloyd on the clipped cells), with the same excursion metrics."""
 
-    def __init__(self, region, density, d=2.0, c=0.5, clock="seconds", tol=1e-10, max_level=4,
-                 cost_resolution=0.05):
+    def __init__(self, region, density, d=2.0, c=0.5, clock="seconds", cost_resolution=0.05):
         if clock not in ("seconds", "iterations"):
             raise ValueError(f"clock must be 'seconds' or 'iterations', got {clock!r}")
         if d < 0 or c < 0:
             raise ValueError("d and c must be non-negative")
         self.region, self.density = region, density
         self.d, self.c, self.clock = float(d), float(c), clock
-        self.tol, self.max_level = tol, max_level
         self.monitor = ExcursionMonitor(region)
         self.iteration = 0
         self.cost_resolution = cost_resolution
@@ -66,7 +79,7 @@ class HeuristicController(MonitoredController):
         return cls(scenario.region, scenario.density, d=heur.d, c=heur.c, clock=heur.clock)
 
     def weight(self, t):
-        tau = t if self.clock == "seconds" else self.iteration
+        tau = t if self.clock == "seconds" else self.iteration + 1
         return heuristic_weight(tau, self.d, self.c)
 
     def step(self, t, poses, alive):
@@ -77,9 +90,7 @@ class HeuristicController(MonitoredController):
         w = self.weight(t)
         m_h, f_h = mass, first
         if w > 0.0:
-            # the D moments enter scaled by w: their error budget grows as w decays
-            md, fd = boundary_distance_moments(out.cells.geometries(), self.region,
-                                               min(1e-3, self.tol / w), self.max_level)
+            md, fd = boundary_distance_moments(out.cells.geometries(), self.region)
             m_h, f_h = mass + w * md, first + w * fd
         target = pts[idx].copy()
         ok = m_h > 1e-300
