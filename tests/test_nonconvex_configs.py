@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.mark.parametrize("path, cls, d", [
     ("configs/thesis/ch5_nonconvex.yaml", HeuristicController, 0.0),
-    ("configs/thesis/ch5_nonconvex_heuristic.yaml", HeuristicController, 2.0),
+    ("configs/thesis/ch5_nonconvex_heuristic.yaml", HeuristicController, 2052.24),
     ("configs/examples/geodesic_notch.yaml", GeodesicController, None),
     ("configs/examples/geodesic_L_obstacle.yaml", GeodesicController, None),
 ])
@@ -33,3 +33,15 @@ def test_config_builds_its_controller(path, cls, d):
     assert np.allclose(sc.initial_poses[:, :2], start)
     dec = ctrl.step(0.0, sc.initial_poses, np.ones(15, bool))
     assert sc.region.contains(dec.setpoints).all()
+
+
+def test_heuristic_config_has_the_thesis_codes_strength():
+    """Table 5.1's d = 2 is the thesis code's, on a per-node density summing to 1 with D in pixels;
+    the config carries it converted to hetcov's units (2052.24 on the notch, 2040.2 on the square)."""
+    from hetcov.control.heuristic import thesis_code_strength
+    sc = load_scenario(ROOT / "configs/thesis/ch5_nonconvex_heuristic.yaml")
+    assert sc.nonconvex.heuristic.d == pytest.approx(thesis_code_strength(2.0, sc.region, sc.density),
+                                                     rel=1e-6)
+    assert thesis_code_strength(2.0, sc.region, sc.density) == pytest.approx(2 * 8551 / (250 / 3 * 0.1))
+    square = load_scenario(ROOT / "configs/thesis/ch3_uniform_random.yaml")
+    assert thesis_code_strength(2.0, square.region, square.density) == pytest.approx(2040.2)

@@ -124,3 +124,43 @@ def test_grid_controller_region_nodes_and_lost_agents():
     assert d.masses[2] == 0 and d.masses.sum() == pytest.approx(1.0)
     assert np.allclose(d.setpoints[2], [5, 2]) and d.H == pytest.approx(ref.H)
     assert d.H_centroid < d.H and d.cells is None
+
+
+def test_grid_heuristic_and_guard_are_the_thesis_codes():
+    """thesis-grid with the heuristic: the code's M1 = M + d exp(-0.5 k) bwdist(obstacles) (pixels)
+    at iteration k = 1, centroids as node sums, and no move to a centroid outside Q."""
+    from hetcov.control.heuristic import thesis_code_strength
+    region = Region.from_preset("notch")
+    density = make_density(Density.parse({"kind": "uniform", "normalise": True}), region)
+    all_nodes = grid.grid_nodes()
+    valid = np.asarray(region.contains(all_nodes), bool)
+    border = (all_nodes.min(1) < 1e-9) | (all_nodes.max(1) > 10 - 1e-9)
+    obst = all_nodes[~valid | border] / 0.1
+    px = np.rint(all_nodes[valid] / 0.1)
+    D_px = np.sqrt(((px[:, None, :] - obst[None]) ** 2).sum(-1)).min(1)       # bwdist, brute force
+    ctl = grid.GridController(region, density, 0.1,
+                              heuristic=(thesis_code_strength(2.0, region, density), 0.5, "iterations"))
+    assert np.allclose(ctl.nodes, all_nodes[valid]) and np.allclose(ctl.D, 0.1 * D_px, atol=1e-12)
+    rng = np.random.default_rng(5)
+    pts = rng.uniform(0, 10, (40, 2))
+    pts = pts[region.contains(pts)][:12]
+    poses = np.zeros((12, 5))
+    poses[:, :2] = pts
+    dec = ctl.step(0.0, poses, np.ones(12, bool))
+    M = np.full(len(px), 1.0 / len(px))
+    M1 = M + 2.0 * np.exp(-0.5 * 1) * D_px
+    labels = grid.partition(pts, ctl.nodes, ctl.masses).labels
+    goal = np.array([[np.sum(M1[labels == i] * ctl.nodes[labels == i, k]) / M1[labels == i].sum()
+                      for k in (0, 1)] for i in range(12)])
+    inside = np.asarray(region.contains(goal), bool)
+    assert np.allclose(dec.setpoints[inside], goal[inside], atol=1e-12)
+    assert np.allclose(dec.setpoints[~inside], pts[~inside])
+    assert dec.extras["heuristic_weight"] == pytest.approx(thesis_code_strength(2.0, region, density)
+                                                           * np.exp(-0.5))
+    # the guard: the cell of an agent just below the notch wraps round it; its centroid is in the notch
+    plain = grid.GridController(region, density, 0.1)
+    two = np.zeros((2, 5))
+    two[:, :2] = [[5.0, 4.9], [5.0, 0.5]]
+    d = plain.step(0.0, two, np.ones(2, bool))
+    assert not region.contains(d.centroids[:1])[0] and np.allclose(d.setpoints[0], [5.0, 4.9])
+    assert np.allclose(d.setpoints[1], d.centroids[1])
