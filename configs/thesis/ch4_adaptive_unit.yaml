@@ -1,6 +1,7 @@
 # Thesis section 4.4.2, Experiment 2: adaptive coverage, bimodal density unknown to the agents,
-# unit-square start (docs/thesis.md); same team, start and density as ch3_bimodal_unit.
-# Thesis: "94.2% reduction" of the cost; average parameter error decreasing.
+# unit-square start (docs/thesis.md), agent i on point i, with the adaptive script's kinds (unicycles
+# first). Thesis: "94.2% reduction" of the cost (the true density at the agents' estimated centroids:
+# summary.json's cost_estimated_initial/final).
 name: ch4_adaptive_unit
 region: {preset: square}       # Q = [0, 10]^2
 density:                      # Chapter 4 basis density, Table 4.1 (the thesis' code for 3.4.3/3.4.4)
@@ -14,24 +15,24 @@ density:                      # Chapter 4 basis density, Table 4.1 (the thesis' 
   # K_j = exp(-|q-c_j|^2 / (2 sigma^2)) / (2 pi sigma^2) the same shape needs 0.1/(10201 sqrt(2 pi) 1.8).
   constant: 2.1727e-06
   normalise: true
-agents:                       # agents 1-5 single, 6-10 double, 11-15 unicycle (section 3.4); gains Table 3.1
-  - kind: single_integrator
+agents:                       # the adaptive script's numbering: 1-5 unicycle, 6-10 double, 11-15 single
+                              # integrators (point i of the unit square); gains Table 4.1
+  - kind: unicycle
     positions: [[0.1, 0], [0.2, 0], [0.3, 0], [0, 0.1], [0.1, 0.1]]
-    gains: {k: 6}
+    headings: [0, 0, 0, 0, 0]
+    gains: {k3: 1, gamma: 3, h: 1}   # inner law and limits: control.agent_models below
   - kind: double_integrator
     positions: [[0.2, 0.1], [0.3, 0.1], [0, 0.2], [0.1, 0.2], [0.2, 0.2]]
     gains: {k1: 3, k2: 2}
-  - kind: unicycle
+  - kind: single_integrator
     positions: [[0.3, 0.2], [0, 0.3], [0.1, 0.3], [0.2, 0.3], [0.3, 0.3]]
-    headings: [0, 0, 0, 0, 0]
-    gains: {k3: 1, gamma: 3, h: 1}   # inner law and limits: control.agent_models below
-timing:
-  comm_step: 0.05
-  outer_period: 0.05          # short outer period: the continuous-time law of the stability proof
+    gains: {k: 6}
+timing:                       # the thesis' iteration view: 100 outer steps of T = 10 s, each a move to
+  comm_step: 0.05             # the (estimated) centroid; the costs of steps 1..100 are at t = 0..990
+  outer_period: 10
   solver_step: 0.01
-  stop_time: 120
-  tolerance: 1.0e-2           # converged: every agent within 1 cm of its (estimated) centroid ...
-  rest_tolerance: 1.0e-2      # ... and slower than 1 cm/s
+  stop_time: 990
+  tolerance: 0                # run all 100 iterations, as the thesis' script does
 control:
   # The thesis' Simulink double integrator used M = 1, under which k1 H + 1/2 sum |v|^2 is not a
   # Lyapunov function; `--set control.mass_input=cell` gives the law of the stability proof (eq. 3.11).
@@ -41,14 +42,16 @@ control:
   # Unicycles: `equations` = the thesis' polar law (eq. 3.7, Table 3.1: |omega| <= pi, speed free);
   # `simulink` = its Simulink model (chart law 2 k3 alpha, |v| <= 0.1 pi m/s, omega free).
   agent_models: equations
-adaptive:                     # gains thesis Table 4.1, no consensus
-  enabled: true
-  gamma_a: 20
-  Gamma: 4.1                  # Table 4.1's Gamma = 1e-2 I is for a basis of unit peak; the same law on
-                              # our K_j (the N(c_j, sigma^2) pdf, peak 1/(2 pi sigma^2)) has Gamma
-                              # scaled by (2 pi sigma^2)^2: 1e-2 * 410 = 4.1
-  a_min: 0.1                  # in the units of density.weights (divided by the normalisation internally)
+adaptive:                     # Table 4.1's gains converted to hetcov's units (derivation: the docstring of
+  enabled: true               # hetcov.control.adaptive; numbers: hetcov.reproduce.thesis_adaptive.thesis_gains)
+  estimate_constant: true     # the constant is estimated too: m + 1 = 10 parameters, as in the thesis' code
+  memory: instantaneous       # Table 4.1's alpha = 1: Lambda, lambda hold the latest sample only
+  gamma_a: 122.22             # gamma_code dA Z / T = 20 x 0.01 x 6111.03 / 10 s
+  Gamma: [3.3313e-3, 3.3313e-3, 3.3313e-3, 3.3313e-3, 3.3313e-3, 3.3313e-3, 3.3313e-3, 3.3313e-3,
+          3.3313e-3, 1.5725e-8]   # Gamma_code c_j^2 / (dA Z): Gaussians, then the constant
+  a_min: [0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 2.1727e-4]   # weight units; the constant's
+                              # weight is density.constant x area (the code's 0.1 per 10201 nodes)
   # a_hat0 defaults to a_min in every component (the thesis' code: a_mat = a_min everywhere)
-  weighting: {kind: constant} # w(t) = 1 for the whole run
+  weighting: {kind: constant}
   zeta: 0                     # no consensus (the thesis)
   noise: {std: 0, seed: 0}

@@ -330,20 +330,46 @@ def _check_agent_group(g, i, base_dir, agent_models):
     g["gains"] = _check_gains(g["gains"], kind, g["fmu"] is None, f"{path}.gains")
 
 
-def _check_adaptive(a, density):
+def _check_adaptive(a, density, area):
+    """Returns the warnings."""
     if density["kind"] != "basis":
         raise FieldError("adaptive", "needs density.kind: basis (the estimated parameters are the basis weights)")
-    lowest = min(density["weights"])
-    if a["a_min"] > lowest * (1 + 1e-12):
-        raise FieldError("adaptive.a_min", f"{a['a_min']:g} is above the lowest true weight {lowest:g} "
-                         "(the estimate is kept >= a_min, so every true weight must be >= a_min)")
+    truth = list(density["weights"]) + ([density["constant"] * area] if a["estimate_constant"] else [])
+    m = len(truth)
+    for key, positive in (("Gamma", True), ("a_min", False)):
+        value = a[key]
+        values = value if isinstance(value, list) else [value]
+        if isinstance(value, list) and len(value) != m:
+            raise FieldError(f"adaptive.{key}", f"has {len(value)} entries for {m} estimated parameters"
+                             + (" (the weights and the constant)" if a["estimate_constant"] else ""))
+        for j, v in enumerate(values):
+            where = f"adaptive.{key}" + (f".{j}" if isinstance(value, list) else "")
+            if not schema.is_number(v) or v < 0 or (positive and v == 0):
+                raise FieldError(where, f"expected a {'positive' if positive else 'non-negative'} number, "
+                                 f"got {schema.describe(v)}")
+    a_min = a["a_min"] if isinstance(a["a_min"], list) else [a["a_min"]] * m
+    for j, (lo, true) in enumerate(zip(a_min, truth)):
+        if lo > true * (1 + 1e-12):
+            what = "the constant's weight (constant x area)" if j == len(density["weights"]) else \
+                f"the true weight {j}"
+            raise FieldError("adaptive.a_min" + (f".{j}" if isinstance(a["a_min"], list) else ""),
+                             f"{lo:g} is above {what}, {true:g} (the estimate is kept >= a_min, so every "
+                             "true weight must be >= a_min)")
     a0 = a["a_hat0"]
     if a0 is not None:
         values = a0 if isinstance(a0, list) else [a0]
         if not all(schema.is_number(v) and v >= 0 for v in values) or \
-                (isinstance(a0, list) and len(a0) != len(density["weights"])):
-            raise FieldError("adaptive.a_hat0", f"expected a number or a list of {len(density['weights'])} "
+                (isinstance(a0, list) and len(a0) != m):
+            raise FieldError("adaptive.a_hat0", f"expected a number or a list of {m} "
                              f"non-negative numbers, got {schema.describe(a0)}")
+    if a["memory"] == "forgetting" and not a["forgetting"] > 0:
+        raise FieldError("adaptive.forgetting", "memory: forgetting needs a positive forgetting rate")
+    w = a["weighting"]
+    if a["memory"] == "integral" and w["kind"] == "constant" and w["until"] is None:
+        return ["adaptive.weighting: w(t) = 1 for the whole run is not integrable, so Lambda grows "
+                "without bound and the convergence proof does not apply; set weighting.until, "
+                "weighting.kind: exponential, or adaptive.memory: forgetting"]
+    return []
 
 
 def _check_transport(t, base_dir):
@@ -436,7 +462,7 @@ def _resolve(data, file):
     for i, g in enumerate(r["agents"]):
         _check_agent_group(g, i, file.parent, r["control"]["agent_models"])
     if r["adaptive"] is not None and r["adaptive"]["enabled"]:
-        _check_adaptive(r["adaptive"], r["density"])
+        warnings += _check_adaptive(r["adaptive"], r["density"], region.area)
     if r["nonconvex"] is not None:
         heur = r["nonconvex"]["heuristic"]
         if heur is True:

@@ -213,7 +213,8 @@ class Control(Section):
 
 @section
 class Weighting(Section):
-    kind: str = setting("str", "constant", choices=("constant", "exponential"), doc="data weighting w(t)")
+    kind: str = setting("str", "constant", choices=("constant", "exponential"), doc="data weighting w(t); "
+                        "with memory: integral the convergence proof needs it integrable")
     until: float | None = setting("number", nullable=True, nonneg=True, doc="constant: w = 1 up to this "
                                   "time (null: always)")
     rate: float = setting("number", 1.0, positive=True, doc="exponential: w = exp(-rate t)")
@@ -228,11 +229,22 @@ class Noise(Section):
 @section
 class Adaptive(Section):
     enabled: bool = setting("bool", True, doc="estimate the basis weights online (Chapter 4)")
-    gamma_a: float = setting("number", 20.0, positive=True, doc="adaptation gain")
-    Gamma: float = setting("number", 1e-2, positive=True, doc="adaptation gain matrix Gamma = this * I")
-    a_min: float = setting("number", 0.1, nonneg=True, doc="lower bound of every estimated weight")
+    gamma_a: float = setting("number", 20.0, positive=True, doc="adaptation gain of the sensor term")
+    Gamma: object = setting("number", 1e-2, union=("list",), doc="adaptation gain matrix: Gamma = this * I, "
+                            "or its diagonal (one positive number per estimated parameter)")
+    a_min: object = setting("number", 0.1, union=("list",), doc="lower bound of the estimated weights: "
+                            "one for all, or one per parameter (in the units of density.weights)")
     a_hat0: object = setting("any", doc="initial estimate: a number or a list (default a_min)")
-    weighting: Weighting = setting("dict", {}, section=Weighting, doc="integrable data weighting")
+    estimate_constant: bool = setting("bool", False, doc="estimate density.constant too, as the weight of "
+                                      "the basis function 1/area (weight = constant x area; the thesis "
+                                      "code's m + 1 parameters)")
+    memory: str = setting("str", "integral", choices=("integral", "forgetting", "instantaneous"),
+                          doc="the data term: integral of w K K^T (the thesis' eqs. 4.9-4.10), with "
+                          "forgetting rate `forgetting`, or the latest sample only (the thesis code's "
+                          "forgetting factor alpha = 1)")
+    forgetting: float = setting("number", 0.0, nonneg=True, doc="memory forgetting: rate beta (1/s) in "
+                                "Lambda' = -beta Lambda + w K K^T")
+    weighting: Weighting = setting("dict", {}, section=Weighting, doc="data weighting w(t)")
     zeta: float = setting("number", 0.0, nonneg=True, doc="consensus gain over Voronoi neighbours (0: off)")
     noise: Noise = setting("dict", {}, section=Noise, doc="sensor noise")
 

@@ -104,11 +104,15 @@ class RunData:
         if "centers" in fe and "sigma" in fe:
             centers = np.asarray(fe["centers"], float).reshape(-1, 2)
             sigma = float(np.asarray(fe["sigma"]).ravel()[0])
+            constant_basis = float(np.asarray(fe.get("constant_basis", 0.0)).ravel()[0])
 
             def features(q):
                 q = np.asarray(q, float).reshape(-1, 2)
                 d2 = ((q[:, None, :] - centers[None]) ** 2).sum(-1)
-                return np.exp(-d2 / (2 * sigma**2)) / (2 * np.pi * sigma**2)
+                K = np.exp(-d2 / (2 * sigma**2)) / (2 * np.pi * sigma**2)
+                if constant_basis:                      # the estimated constant's basis function
+                    K = np.hstack([K, np.full((len(K), 1), constant_basis)])
+                return K
             return features
         return getattr(self.density, "features", None)
 
