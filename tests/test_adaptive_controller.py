@@ -110,3 +110,41 @@ def test_summary_and_artifacts(setup):
     art = ctl.artifacts()["final_estimates.npz"]
     assert art["a_hat"].shape == (n, 9) and art["centers"].shape == (9, 2)
     np.testing.assert_allclose(art["a_true"], SPEC["weights"], rtol=1e-9)
+
+
+def test_estimated_constant_is_one_more_basis_function(setup):
+    """estimate_constant: parameters [a_1..a_9, a_0], a_0 the weight of 1/|Q| (constant x area);
+    knowing them all is the known-density controller, the sensor's phi includes the constant, and
+    H_estimated is the true cost at the estimated centroids."""
+    region, density, unit = setup
+    n = len(RANDOM)
+    a_full = np.append(np.asarray(density.a), density.constant * region.area) * unit
+    ctl = AdaptiveController(region, density, n, unit=unit, estimate_constant=True, a_hat0=a_full,
+                             a_min=np.append(np.full(9, 0.1), 2.1727e-4), memory="instantaneous")
+    assert ctl.m == 10 and ctl.a_true[9] * unit == pytest.approx(2.1727e-06 * 100)
+    alive = np.ones(n, bool)
+    got = ctl.step(0.0, poses_of(RANDOM), alive)
+    ref = EuclideanController(region, density).step(0.0, poses_of(RANDOM), alive)
+    np.testing.assert_allclose(got.centroids, ref.centroids, rtol=0, atol=1e-9)
+    assert got.extras["H_estimated"] == pytest.approx(ref.H_centroid, rel=1e-9)
+    K = ctl.features(RANDOM)
+    assert K.shape == (n, 10) and np.allclose(K[:, 9], 1 / region.area)
+    np.testing.assert_allclose(K @ ctl.a_true, density(RANDOM), rtol=1e-12)
+    # the true phi measured at rest: a_hat stays at the truth
+    ctl.observe(0.05, 0.05, poses_of(RANDOM), alive)
+    np.testing.assert_allclose(ctl.est.a_hat, np.tile(ctl.a_true, (n, 1)), rtol=1e-12)
+    # from a_min the steering estimate differs, and H_estimated is the cost at those centroids
+    low = AdaptiveController(region, density, n, unit=unit, estimate_constant=True,
+                             a_min=np.append(np.full(9, 0.1), 2.1727e-4))
+    d = low.step(0.0, poses_of(RANDOM), alive)
+    H_at = sum(0.5 * _cost_of(region, density, c, RANDOM, i) for i, c in enumerate(d.centroids))
+    assert d.extras["H_estimated"] == pytest.approx(H_at, rel=1e-4) and d.extras["H_estimated"] > ref.H_centroid
+
+
+def _cost_of(region, density, x, points, i):
+    """int over agent i's cell of |q - x|^2 phi by midpoint sums on a fine grid (independent)."""
+    g = (np.arange(400) + 0.5) * 10 / 400
+    X, Y = np.meshgrid(g, g)
+    q = np.column_stack([X.ravel(), Y.ravel()])
+    own = np.argmin(((q[:, None, :] - points[None]) ** 2).sum(-1), axis=1) == i
+    return float(np.sum(((q[own] - x) ** 2).sum(1) * density(q[own])) * (10 / 400) ** 2)

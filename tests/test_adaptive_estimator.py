@@ -166,3 +166,46 @@ def test_weighting_kinds():
     assert w(1.9) == 1.0 and w(2.1) == 0.0
     e = Weighting("exponential", rate=0.5)
     assert e(0.0) == 1.0 and abs(e(2.0) - np.exp(-1.0)) < 1e-15
+
+
+def test_memory_forms_against_their_closed_forms():
+    """Lambda' = -beta Lambda + w K K^T: with K held, Lambda(t) = (1 - e^-beta t)/beta K K^T (forgetting);
+    beta -> inf: Lambda = K K^T of the latest sample (instantaneous, the thesis code's alpha = 1);
+    beta = 0: t K K^T (integral). lambda alike, so lambda = Lambda a for a noise-free sensor."""
+    rng = np.random.default_rng(11)
+    n, m, h, steps, beta = 2, 4, 0.05, 40, 0.7
+    a_true = np.array([2.0, 0.2, 0.5, 1.0])
+    ests = {mem: AdaptiveEstimator(n, m, 0.2, 0.2, gamma_a=1.0, Gamma=1e-9, memory=mem, forgetting=beta)
+            for mem in ("integral", "forgetting", "instantaneous")}
+    P = rng.uniform(1, 9, (n, 2))
+    K = features(P)
+    for k in range(steps):
+        for est in ests.values():
+            est.step((k + 1) * h, h, K, K @ a_true, np.zeros((n, m, 2)), np.zeros((n, 2)))
+    T = steps * h
+    KK = K[:, :, None] * K[:, None, :]
+    np.testing.assert_allclose(ests["integral"].Lam, T * KK, rtol=1e-12)
+    np.testing.assert_allclose(ests["forgetting"].Lam, -np.expm1(-beta * T) / beta * KK, rtol=1e-12)
+    np.testing.assert_allclose(ests["instantaneous"].Lam, KK, rtol=1e-15)
+    for est in ests.values():
+        np.testing.assert_allclose(est.lam, np.einsum("imj,j->im", est.Lam, a_true), rtol=1e-12)
+    # a new sample replaces the old one entirely in the instantaneous form
+    Q = rng.uniform(1, 9, (n, 2))
+    ests["instantaneous"].step(T + h, h, features(Q), features(Q) @ a_true, np.zeros((n, m, 2)), np.zeros((n, 2)))
+    np.testing.assert_allclose(ests["instantaneous"].Lam, features(Q)[:, :, None] * features(Q)[:, None, :])
+    with pytest.raises(ValueError):
+        AdaptiveEstimator(n, m, 0.2, 0.2, memory="forgetting")          # needs a rate
+
+
+def test_per_parameter_gains_and_bounds():
+    """A diagonal Gamma scales each component's rate; each component has its own bound."""
+    n, m = 1, 3
+    a_min = np.array([0.1, 0.2, 0.3])
+    est = AdaptiveEstimator(n, m, 1.0, a_min, gamma_a=0.0, Gamma=np.array([1.0, 2.0, 1e-6]))
+    Phi = np.zeros((n, m, 2))
+    Phi[0, :, 0] = 1.0                                           # drive -Phi p' = -v_x on every component
+    est.step(0.0, 0.1, np.zeros((n, m)), np.zeros(n), Phi, np.array([[1.0, 0.0]]))
+    np.testing.assert_allclose(est.a_hat[0], [1.0 - 0.1, 1.0 - 0.2, 1.0 - 1e-7], rtol=1e-12)
+    for _ in range(100):
+        est.step(0.0, 0.1, np.zeros((n, m)), np.zeros(n), Phi, np.array([[1.0, 0.0]]))
+    assert est.a_hat[0].tolist() == [0.1, 0.2, pytest.approx(1.0 - 101e-7)]

@@ -21,7 +21,7 @@ def run_cli(*args):
 def test_consensus_example_writes_estimates(tmp_path):
     out = tmp_path / "run"
     res = run_cli("run", "configs/examples/ch4_adaptive_consensus.yaml", "--out", str(out),
-                  "--set", "timing.stop_time=3", "--quiet")
+                  "--set", "timing.stop_time=20", "--quiet")
     assert res.returncode == 0, res.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "completed"
@@ -32,11 +32,15 @@ def test_consensus_example_writes_estimates(tmp_path):
     err = np.array([float(r["param_error"]) for r in rows])
     assert len(err) == s["outer_steps"] and err[-1] < err[0]
     ts = np.load(out / "timeseries.npz")
-    assert ts["a_hat"].shape == (len(rows), 15, 9)
+    assert ts["a_hat"].shape == (len(rows), 15, 10)            # 9 Gaussians and the constant
     fe = np.load(out / "final_estimates.npz")
     np.testing.assert_allclose(fe["a_hat"], ts["a_hat"][-1])
-    assert fe["a_true"][0] == pytest.approx(1000.0) and fe["a_hat"].min() >= 0.1
+    assert fe["a_true"][0] == pytest.approx(1000.0) and fe["a_hat"][:, :9].min() >= 0.1
+    assert fe["a_true"][9] == pytest.approx(2.1727e-6 * 100) and fe["a_hat"][:, 9].min() >= 2.1727e-4
     assert fe["centers"].shape == (9, 2) and float(fe["sigma"]) == 1.8
+    assert float(fe["constant_basis"]) == pytest.approx(0.01) and float(fe["constant"]) == 0.0
+    assert {"H_estimated"} <= set(rows[0]) and s["cost_estimated_final"] == pytest.approx(
+        float(rows[-1]["H_estimated"]))
 
 
 def test_bad_adaptive_input_is_one_line_exit_2(tmp_path):

@@ -261,12 +261,37 @@ def test_adaptive_needs_basis_density(tmp_path):
     assert exc.field == "adaptive.weighting.kind"
 
 
+def test_adaptive_per_parameter_gains_and_bounds(tmp_path):
+    dens = {"kind": "basis", "centers": [[5, 5], [2, 2]], "weights": [1, 0.5], "sigma": 1.8,
+            "constant": 0.001}
+    s = load_scenario(write(tmp_path, with_(density=dens, adaptive={
+        "estimate_constant": True, "Gamma": [1e-3, 1e-3, 1e-8], "a_min": [0.1, 0.1, 0.1], "memory": "instantaneous"})))
+    assert s.adaptive.Gamma == (1e-3, 1e-3, 1e-8) and s.adaptive.estimate_constant
+    cases = [({"Gamma": [1e-3, 1e-3]}, "adaptive.Gamma", "2 entries for 3"),
+             ({"Gamma": [1e-3, 0, 1e-3]}, "adaptive.Gamma.1", "positive"),
+             ({"a_min": [0.1, 0.1, 0.2]}, "adaptive.a_min.2", "constant's weight"),
+             ({"a_min": 0.2}, "adaptive.a_min", "above"),
+             ({"memory": "forgetting"}, "adaptive.forgetting", "positive"),
+             ({"a_hat0": [1, 1]}, "adaptive.a_hat0", "3 non-negative")]
+    for extra, field, text in cases:
+        exc = error(tmp_path, with_(density=dens, adaptive={"estimate_constant": True, "a_min": [0.1, 0.1, 0.1],
+                                                            **extra}))
+        assert exc.field == field and text in exc.message, (extra, exc.field, exc.message)
+
+
 def test_feature_sections_defaults(tmp_path):
     dens = {"kind": "basis", "centers": [[5, 5]], "weights": [1], "sigma": 1.8}
     s = load_scenario(write(tmp_path, with_(density=dens, adaptive={}, nonconvex={"heuristic": True})))
     assert s.adaptive.to_dict() == {"enabled": True, "gamma_a": 20.0, "Gamma": 0.01, "a_min": 0.1, "a_hat0": None,
+                          "estimate_constant": False, "memory": "integral", "forgetting": 0.0,
                           "weighting": {"kind": "constant", "until": None, "rate": 1.0}, "zeta": 0.0,
                           "noise": {"std": 0.0, "seed": 0}}
+    # w = 1 for ever with integral memory: Lambda is unbounded, the proof's assumption fails
+    assert any("adaptive.weighting" in w and "not integrable" in w for w in s.warnings)
+    for ok in ({"weighting": {"until": 30}}, {"weighting": {"kind": "exponential"}},
+               {"memory": "forgetting", "forgetting": 0.1}, {"memory": "instantaneous"}):
+        other = load_scenario(write(tmp_path, with_(density=dens, adaptive=ok)))
+        assert not [w for w in other.warnings if "adaptive" in w], ok
     assert s.nonconvex.heuristic.to_dict() == {"d": 2.0, "c": 0.5, "clock": "seconds"}
     assert s.transport.kind == "inprocess" and s.transport.on_agent_loss == "continue"
     plain = load_scenario(write(tmp_path, BASE))
