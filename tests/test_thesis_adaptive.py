@@ -13,6 +13,7 @@ from hetcov.scenario import load_scenario
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", ta.CASES, ids=[c.name for c in ta.CASES])
 def test_reproduces_the_thesis_within_one_point(case):
     r = ta.run_case(case.name)

@@ -14,10 +14,11 @@ Distances, cells and their integrals are geometry.geodesic's; this module turns 
   Candidates: T_i, its projection onto Q, p_i + a R(b) g_i for a in {1, 1/2, 1/4, 1/10} and rotations b
   up to +-120 deg, the previous setpoint and the agent's own position. For single integrators the path
   is the straight segment (line of sight); for double integrators (momentum) and unicycles (curved
-  paths, reversing) the agents' inner control laws are simulated forward with the setpoint held
-  (`InnerModel`, RK4, horizon 3 s). Keeping the previous setpoint among the candidates makes the
-  choice recursively feasible. For single integrators the chosen setpoint is a descent direction for
-  H_geo.
+  paths, reversing) the agents' own inner laws (each unicycle's controller and limits) are simulated
+  forward with the setpoint held, integrated as the FMUs integrate them (`InnerModel`: RK4 at the
+  agent's solver_step, horizon 3 s, every step a sample). Keeping the previous setpoint among the
+  candidates makes the choice recursively feasible. For single integrators the chosen setpoint is a
+  descent direction for H_geo. A user's own FMU is predicted by the laws of its kind.
 - An agent outside Q (possible only with another controller) gets its nearest point in Q as setpoint.
 
 Grid resolution: controller default 0.1 (the per-step figures), 0.05 for the final cost (summary).
@@ -43,61 +44,150 @@ class InnerModel:
     """The agents' inner control laws with a held setpoint C, vectorised over a batch of
     (agent, candidate setpoint) pairs; used to predict whether a setpoint keeps an agent inside Q.
 
-    The laws are those of the agent FMUs: single integrator p' = -k (p - C); double integrator
-    p'' = -k1 M (p - C) - k2 p' (M = the cell mass, or 1 with `mass_one`); unicycle with the polar
-    controller (v = gamma cos(alpha) rho, omega = k3 alpha + gamma cos(alpha) sinc(alpha) (alpha + h theta),
-    |omega| <= omega_max, |v| <= v_max when v_max > 0). Integrated with RK4, step `dt`, over `horizon`."""
+    The laws and their integration are those of hetcov's agent FMUs (fmus/<kind>/model.c): single
+    integrator p' = -k (p - C); double integrator p'' = -k1 M (p - C) - k2 p' (M = the cell mass, or 1
+    with `mass_one`); unicycle with its own `controller`: polar (eq. 3.7, alpha wrapped), projection
+    (eq. 3.5-3.6) or simulink (the thesis' Simulink chart: 2 k3 alpha, alpha unwrapped, turning on the
+    spot at the goal), then |omega| <= omega_max and |v| <= v_max where positive; v = omega = 0 within
+    1e-9 of the goal (polar, projection). Classic RK4 with each agent's `solver_step`, as the FMUs
+    integrate inside a communication step, over `horizon` seconds; every step's position is a sample.
+    States are [x, y, phi, vx, vy] with phi the UNWRAPPED heading (the simulink law depends on it)."""
 
-    def __init__(self, kinds, gains=None, mass_one=True, horizon=3.0, dt=0.1):
+    REST_RADIUS = 1e-9
+
+    def __init__(self, kinds, parameters=None, mass_one=True, horizon=3.0):
         self.kinds = np.asarray(kinds, int)
         n = len(self.kinds)
-        g = GAIN_DEFAULTS
-        gains = gains or [{} for _ in range(n)]
-        self.g = {key: np.array([float(gains[i].get(key, g[key])) for i in range(n)]) for key in g}
-        self.mass_one, self.horizon, self.dt = mass_one, float(horizon), float(dt)
+        params = parameters or [{} for _ in range(n)]
+        g = {**GAIN_DEFAULTS, "controller": 0, "solver_step": 0.01, "heading0": 0.0}
+        self.g = {key: np.array([float(params[i].get(key, default)) for i in range(n)])
+                  for key, default in g.items()}
+        self.mass_one, self.horizon = mass_one, float(horizon)
 
-    def _rhs(self, x, kind, g, sp, mass):
-        d = np.zeros_like(x)
-        e = x[:, :2] - sp
-        si, di, un = kind == 0, kind == 1, kind == 2
-        d[si, :2] = -g["k"][si, None] * e[si]
-        d[di, :2] = x[di, 3:5]
-        d[di, 3:5] = -(g["k1"][di] * mass[di])[:, None] * e[di] - g["k2"][di, None] * x[di, 3:5]
-        if un.any():
-            xu, eu = x[un], -e[un]
-            rho = np.hypot(eu[:, 0], eu[:, 1])
-            theta = np.arctan2(eu[:, 1], eu[:, 0])
-            alpha = (theta - xu[:, 2] + np.pi) % (2 * np.pi) - np.pi
-            sinc = np.where(np.abs(alpha) > 1e-9, np.sin(alpha) / np.where(alpha == 0, 1, alpha), 1.0)
-            gam = g["gamma"][un]
-            v = gam * np.cos(alpha) * rho
-            vmax = g["v_max"][un]
-            v = np.where(vmax > 0, np.clip(v, -vmax, vmax), v)
-            om = g["k3"][un] * alpha + gam * np.cos(alpha) * sinc * (alpha + g["h"][un] * theta)
-            om = np.clip(om, -g["omega_max"][un], g["omega_max"][un])
-            stop = rho < 1e-6
-            v, om = np.where(stop, 0.0, v), np.where(stop, 0.0, om)
-            du = np.zeros_like(xu)
-            du[:, 0], du[:, 1], du[:, 2] = v * np.cos(xu[:, 2]), v * np.sin(xu[:, 2]), om
-            d[un] = du
-        return d
+    def subset(self, idx):
+        """The model of the agents idx (in that order)."""
+        sub = InnerModel.__new__(InnerModel)
+        sub.kinds = self.kinds[idx]
+        sub.g = {k: v[idx] for k, v in self.g.items()}
+        sub.mass_one, sub.horizon = self.mass_one, self.horizon
+        return sub
 
     def paths(self, states, agent, setpoints, masses):
-        """Positions (S, B, 2) along the predicted closed-loop paths (S = horizon / dt samples)."""
-        x = np.asarray(states, float).copy()
+        """Positions (S, B, 2) along the predicted closed-loop paths from `states` (B, 5), one sample
+        per RK4 step (S = horizon / the smallest solver_step of the batch; shorter paths repeat their
+        last position)."""
+        x = np.asarray(states, float)
+        sp = np.asarray(setpoints, float)
+        agent = np.asarray(agent, int)
         kind = self.kinds[agent]
         g = {key: val[agent] for key, val in self.g.items()}
         mass = np.ones(len(x)) if self.mass_one else np.asarray(masses, float)
-        h = self.dt
-        out = []
-        for _ in range(int(round(self.horizon / h))):
-            k1 = self._rhs(x, kind, g, setpoints, mass)
-            k2 = self._rhs(x + 0.5 * h * k1, kind, g, setpoints, mass)
-            k3 = self._rhs(x + 0.5 * h * k2, kind, g, setpoints, mass)
-            k4 = self._rhs(x + h * k3, kind, g, setpoints, mass)
-            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            out.append(x[:, :2].copy())
-        return np.array(out)
+        steps = np.rint(self.horizon / g["solver_step"]).astype(int)
+        out = np.empty((int(steps.max(initial=0)), len(x), 2))
+        groups = {}
+        for r in range(len(x)):
+            key = (int(kind[r]), float(g["solver_step"][r]),
+                   int(g["controller"][r]) if kind[r] == 2 else 0)
+            groups.setdefault(key, []).append(r)
+        for (k, h, law), rows in groups.items():
+            rows = np.array(rows)
+            n_steps = int(steps[rows[0]])
+            if k == 2:
+                pos = _unicycle_rk4(x[rows], sp[rows], {key: v[rows] for key, v in g.items()}, law, h,
+                                    n_steps, self.REST_RADIUS)
+            else:
+                pos = _linear_rk4(x[rows], sp[rows], {key: v[rows] for key, v in g.items()}, k,
+                                  mass[rows], h, n_steps)
+            out[:n_steps, rows] = pos
+            out[n_steps:, rows] = pos[-1] if n_steps else x[rows, :2]
+        return out
+
+
+def _rk4_matrix(A, h):
+    """The RK4 step of x' = A x (batch (B, d, d)): I + hA + (hA)^2/2 + (hA)^3/6 + (hA)^4/24."""
+    hA = h * A
+    eye = np.broadcast_to(np.eye(A.shape[-1]), A.shape)
+    hA2 = hA @ hA
+    return eye + hA + hA2 / 2 + hA2 @ hA / 6 + hA2 @ hA2 / 24
+
+
+def _linear_rk4(x, sp, g, kind, mass, h, n_steps):
+    """RK4 of the (linear) integrator laws as their FMUs step them: (n_steps, B, 2) positions."""
+    B = len(x)
+    if kind == 0:                                            # e' = -k e
+        A = -g["k"][:, None, None] * np.ones((B, 1, 1))
+        z = (x[:, :2] - sp)[:, None, :]                      # (B, 1, 2): [e] per coordinate
+    else:                                                    # [e, v]' = [[0, 1], [-k1 M, -k2]] [e, v]
+        A = np.zeros((B, 2, 2))
+        A[:, 0, 1] = 1.0
+        A[:, 1, 0] = -g["k1"] * mass
+        A[:, 1, 1] = -g["k2"]
+        z = np.stack([x[:, :2] - sp, x[:, 3:5]], axis=1)    # (B, 2, 2): rows e, v; columns x, y
+    R = _rk4_matrix(A, h)
+    out = np.empty((n_steps, B, 2))
+    for i in range(n_steps):
+        z = R @ z
+        out[i] = z[:, 0, :] + sp
+    return out
+
+
+def _unicycle_rk4(x, sp, g, law, h, n_steps, rest):
+    """RK4 of one unicycle controller as the unicycle FMU steps it: (n_steps, B, 2) positions."""
+    gam, k3, hh = g["gamma"], g["k3"], g["h"]
+    vmax, wmax = g["v_max"], g["omega_max"]
+    k3_eff = 2.0 * k3 if law == 2 else k3
+    two_pi = 2.0 * np.pi
+
+    vlim = None if not np.any(vmax > 0) else np.where(vmax > 0, vmax, np.inf)
+    wlim = None if not np.any(wmax > 0) else np.where(wmax > 0, wmax, np.inf)
+
+    def rhs(px, py, phi):
+        fx, fy = sp[:, 0] - px, sp[:, 1] - py
+        rho = np.hypot(fx, fy)
+        away = rho > rest
+        near = not away.all()
+        c, s = np.cos(phi), np.sin(phi)
+        if law == 1:
+            v, w = c * fx + s * fy, c * fy - s * fx
+            if near:
+                v, w = np.where(away, v, 0.0), np.where(away, w, 0.0)
+        else:
+            theta = np.arctan2(fy, fx)
+            if near:
+                theta = np.where(away, theta, 0.0)
+            alpha = theta - phi
+            if law == 0:
+                alpha = alpha - two_pi * np.round(alpha / two_pi)
+                alpha[alpha <= -np.pi] += two_pi
+            ca = np.cos(alpha)
+            zero = alpha == 0.0
+            sinc = np.sin(alpha) / np.where(zero, 1.0, alpha)
+            if zero.any():
+                sinc[zero] = 1.0
+            v = gam * ca * rho
+            w = k3_eff * alpha + gam * ca * sinc * (alpha + hh * theta)
+            if near:
+                v = np.where(away, v, 0.0)
+                if law == 0:
+                    w = np.where(away, w, 0.0)
+        if vlim is not None:
+            v = np.clip(v, -vlim, vlim)
+        if wlim is not None:
+            w = np.clip(w, -wlim, wlim)
+        return v * c, v * s, w
+
+    px, py, phi = x[:, 0].copy(), x[:, 1].copy(), x[:, 2].copy()
+    out = np.empty((n_steps, len(x), 2))
+    for i in range(n_steps):
+        a1 = rhs(px, py, phi)
+        a2 = rhs(px + 0.5 * h * a1[0], py + 0.5 * h * a1[1], phi + 0.5 * h * a1[2])
+        a3 = rhs(px + 0.5 * h * a2[0], py + 0.5 * h * a2[1], phi + 0.5 * h * a2[2])
+        a4 = rhs(px + h * a3[0], py + h * a3[1], phi + h * a3[2])
+        px = px + h / 6 * (a1[0] + 2 * a2[0] + 2 * a3[0] + a4[0])
+        py = py + h / 6 * (a1[1] + 2 * a2[1] + 2 * a3[1] + a4[1])
+        phi = phi + h / 6 * (a1[2] + 2 * a2[2] + 2 * a3[2] + a4[2])
+        out[i, :, 0], out[i, :, 1] = px, py
+    return out
 
 
 def _candidates(field, p, g, prev, max_step):
@@ -169,14 +259,6 @@ def safe_setpoints(field, poses, g, masses, model=None, previous=None, max_step=
     return out
 
 
-def _subset_model(model, idx):
-    sub = InnerModel.__new__(InnerModel)
-    sub.kinds = model.kinds[idx]
-    sub.g = {k: v[idx] for k, v in model.g.items()}
-    sub.mass_one, sub.horizon, sub.dt = model.mass_one, model.horizon, model.dt
-    return sub
-
-
 class GeodesicController(MonitoredController):
     """Geodesic Voronoi cells, setpoints along line-of-sight steps of the geodesic gradient flow.
 
@@ -188,6 +270,7 @@ class GeodesicController(MonitoredController):
         self.region, self.density = region, density
         self.model = model
         self.previous = None
+        self.phi = None
         self.field = field_for(region, resolution)
         self.phi_nodes = np.asarray(density(self.field.nodes), float)
         self.max_step = max_step
@@ -218,9 +301,11 @@ class GeodesicController(MonitoredController):
         centroids[idx[ok]] = pts[idx[ok]] + g[ok]
         model = None
         if self.model is not None:
-            model = self.model if len(idx) == n else _subset_model(self.model, idx)
+            model = self.model if len(idx) == n else self.model.subset(idx)
         prev = None if self.previous is None else self.previous[idx]
-        setpoints[idx] = safe_setpoints(self.field, poses[idx], g, masses[idx], model, prev,
+        states = poses.copy()
+        states[:, 2] = self._unwrapped_heading(poses)
+        setpoints[idx] = safe_setpoints(self.field, states[idx], g, masses[idx], model, prev,
                                         self.max_step)
         self.previous = setpoints.copy()
         if self.cost_geodesic_initial is None:
@@ -229,6 +314,20 @@ class GeodesicController(MonitoredController):
         return OuterDecision(setpoints=setpoints, masses=masses, centroids=centroids,
                              H=float(out.H), H_centroid=float(out.H_centroid), cells=None,
                              extras=extras)
+
+    def _unwrapped_heading(self, poses):
+        """The agents' unwrapped headings, followed through every communication step from the FMUs'
+        heading0 (the outputs are wrapped to (-pi, pi]; the simulink law uses the unwrapped angle)."""
+        heading = np.asarray(poses, float)[:, 2]
+        if self.phi is None:
+            self.phi = heading.copy() if self.model is None else self.model.g["heading0"].copy()
+        turn = heading - self.phi
+        self.phi = self.phi + turn - 2 * np.pi * np.round(turn / (2 * np.pi))
+        return self.phi
+
+    def observe(self, t, h, poses, alive):
+        super().observe(t, h, poses, alive)
+        self._unwrapped_heading(poses)
 
     def summary(self):
         """cost_geodesic_final: geodesic_cost of the final positions at `cost_resolution`, the same
