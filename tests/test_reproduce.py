@@ -87,25 +87,65 @@ def test_grid_controller_through_master_matches_thesis_grid():
 def test_reproduce_cli_json(tmp_path, capsys):
     from hetcov.cli import main
     out = tmp_path / "r.json"
-    assert main(["reproduce", "--no-exact", "--json", str(out)]) == 0
+    assert main(["reproduce", "--no-exact", "--chapters", "3", "--json", str(out)]) == 0
     stdout = capsys.readouterr().out
     rows = json.loads(out.read_text())
     assert [r["case"] for r in rows] == [c.name for c in tg.CASES]
-    keys = {"case", "thesis_initial", "thesis_final", "grid_initial", "grid_final", "exact_initial", "exact_final"}
     for r, c in zip(rows, tg.CASES):
-        assert keys <= set(r)
-        assert r["thesis_final"] == c.final and abs(r["grid_final"] - c.final) <= 0.005 * c.final
-        assert r["exact_final"] is None
+        assert r["chapter"] == 3 and set(r) >= {"thesis", "faithful", "exact", "exact_simulink"}
+        assert r["thesis"] == {"initial": c.initial, "final": c.final}
+        assert abs(r["faithful"]["final"] - c.final) <= 0.005 * c.final
+        assert r["exact"] is None and r["exact_simulink"] is None
         assert c.name in stdout
+    assert "Chapter 3" in stdout and "Chapter 4" not in stdout
+
+
+@pytest.mark.slow
+def test_reproduce_prints_chapters_3_4_5_side_by_side(tmp_path, capsys):
+    """Every chapter, every column, on shortened copies of the thesis scenarios: the thesis, the
+    thesis code's reproduction, the exact co-simulation with the equations' and the Simulink unicycles;
+    --json carries the same rows."""
+    import yaml
+
+    from hetcov.cli import main
+    from hetcov.reproduce import thesis_adaptive, thesis_nonconvex
+    configs = tmp_path / "configs"
+    configs.mkdir()
+    for path in (ROOT / "configs" / "thesis").glob("*.yaml"):
+        data = yaml.safe_load(path.read_text())
+        data["timing"]["stop_time"] = 20.0 if path.stem.startswith("ch4") else 2.0
+        (configs / path.name).write_text(yaml.safe_dump(data))
+    out = tmp_path / "r.json"
+    assert main(["reproduce", "--configs", str(configs), "--json", str(out)]) == 0
+    stdout = capsys.readouterr().out
+    rows = json.loads(out.read_text())
+    assert [(r["chapter"], r["case"]) for r in rows] == \
+        [(3, c.name) for c in tg.CASES] + [(4, c.name) for c in thesis_adaptive.CASES] + \
+        [(5, c.name) for c in thesis_nonconvex.CASES]
+    for r in rows:
+        assert r["faithful"] is not None and r["exact"] is not None and r["exact_simulink"] is not None
+        assert r["exact"]["status"] in ("completed", "converged")
+        assert r["case"] in stdout
+    for chapter in ("Chapter 3", "Chapter 4", "Chapter 5"):
+        assert chapter in stdout
+    ch4 = [r for r in rows if r["chapter"] == 4]
+    for r, case in zip(ch4, thesis_adaptive.CASES):
+        assert abs(r["faithful"]["reduction"] - case.reduction) < 1.0
+        assert f"{r['faithful']['reduction']:.2f}%" in stdout
+    ch5 = {r["case"]: r for r in rows if r["chapter"] == 5}
+    assert ch5["heuristic"]["thesis"]["time_outside"] == 0.0
+    # the thesis' own code, with its Simulink paths, lets agents leave under the heuristic too
+    assert ch5["plain"]["faithful"]["time_outside"] > ch5["heuristic"]["faithful"]["time_outside"] > 0
+    assert f"{ch5['heuristic']['faithful']['time_outside']:.4g} s" in stdout
 
 
 @pytest.mark.slow
 def test_exact_cosimulation_beats_thesis():
-    from hetcov.commands.reproduce import exact_costs
+    from hetcov.commands.reproduce import cosimulate
     for case in (tg.CASES[0], tg.CASES[2]):
-        initial, final, summary = exact_costs(ROOT / "configs" / "thesis" / f"{case.scenario}.yaml")
+        summary = cosimulate(ROOT / "configs" / "thesis" / f"{case.scenario}.yaml")
         assert summary["status"] == "converged", summary["reason"]
-        assert final < case.final
+        assert summary["cost_centroid_final"] < case.final
 
 
 def test_grid_controller_region_nodes_and_lost_agents():

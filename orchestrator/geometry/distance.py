@@ -132,6 +132,16 @@ def _features(region):
 
 # ---- convex polygons ((k, 2) arrays, counter-clockwise) ------------------------------------------
 
+def _next(P):
+    """The polygon's vertices shifted by one: P[i + 1] (cyclic)."""
+    return np.concatenate((P[1:], P[:1]))
+
+
+def _edges(P):
+    """(k, 4): the polygon's edges [x0, y0, x1, y1]."""
+    return np.hstack((P, _next(P)))
+
+
 def _clip(P, a, b):
     """P ∩ {q : a.q <= b}, or None when (nearly) empty."""
     d = P @ a - b
@@ -218,7 +228,7 @@ def _arc_integrals(n, p, t0, t1):
 
 def _polygon_poly(W):
     """Polygon moments (6,) of a ccw polygon given relative to the point of interest."""
-    return _straight_poly(W, np.roll(W, -1, axis=0)).sum(0)
+    return _straight_poly(W, _next(W)).sum(0)
 
 
 def _linear_moments(P, n, c):
@@ -235,7 +245,7 @@ def _linear_moments(P, n, c):
 def _radial_moments(P, v):
     """∫_P |q - v| and ∫_P |q - v| q over a convex polygon P."""
     W = P - v
-    r = _straight_radial(W, np.roll(W, -1, axis=0)).sum(0)
+    r = _straight_radial(W, _next(W)).sum(0)
     return r[0], r[1:] + v * r[0]
 
 
@@ -274,7 +284,7 @@ def _min_linear_radial(P, n, c, v):
             tpar.append(tt[i] + lam * dt)
     pts = np.array(pts)
     tpar = np.array(tpar)
-    nxt = np.roll(pts, -1, axis=0)
+    nxt = _next(pts)
     mid = 0.5 * (pts + nxt)
     mid_phi = mid @ n + p - (mid @ u) ** 2 / (4 * p)
     inside = mid_phi > 0                                    # each sub-segment pts[i] -> pts[i+1]
@@ -300,7 +310,7 @@ def _candidates(P, F):
     """Edges and reflex vertices that can be nearest somewhere on P (indices)."""
     dv = _pair_distance(P, F.segments)                      # (k, B)
     upper = dv.max(0).min() + F.tol                         # D <= d_e, d_e convex: max at a vertex
-    edges_p = np.stack([P, np.roll(P, -1, axis=0)], 1).reshape(-1, 4)
+    edges_p = _edges(P)
     lower = np.minimum(dv.min(0), _pair_distance(F.segments[:, :2], edges_p).min(1))
     lower = np.minimum(lower, _pair_distance(F.segments[:, 2:], edges_p).min(1))
     edges = np.flatnonzero(lower <= upper)
@@ -315,7 +325,7 @@ def _candidates(P, F):
 
 def _contains(P, pts):
     """Points (R, 2) inside the closed convex ccw polygon P."""
-    e = np.roll(P, -1, axis=0) - P
+    e = _next(P) - P
     w = pts[:, None, :] - P[None]
     return np.all(e[None, :, 0] * w[..., 1] - e[None, :, 1] * w[..., 0] >= 0, axis=1)
 
@@ -355,8 +365,7 @@ def _piece_moments(P, F, depth=0):
         if i is not None and len(vs):
             fmax = (Pi @ F.n[i] - F.c[i]).max()
             fv = F.reflex[vs] @ F.n[i] - F.c[i]
-            near = _pair_distance(F.reflex[vs], np.stack([Pi, np.roll(Pi, -1, axis=0)], 1)
-                                  .reshape(-1, 4)).min(1)
+            near = _pair_distance(F.reflex[vs], _edges(Pi)).min(1)
             near = np.where(_contains(Pi, F.reflex[vs]), 0.0, near)
             vs = vs[(fv > 0) & (near < fmax)]
         if len(vs) == 0:

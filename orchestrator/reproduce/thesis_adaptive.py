@@ -163,10 +163,16 @@ def start(name):
 
 @dataclass
 class AdaptiveResult:
-    costs: np.ndarray           # (K,) the reported cost of every iteration
+    costs: np.ndarray           # (K,) the reported cost of every iteration (the run's units)
     param_error: np.ndarray     # (K,) (1/n) sum_i ||a_true - a_i|| before every iteration (code units)
     a_hat: np.ndarray           # (10, n) final estimates (code units)
     below_a_min: int            # final estimates below a_min (the unclamped step)
+    total: float = 1.0          # the density's total in the run's units (code: sum over the nodes of M)
+
+    @property
+    def normalised_costs(self):
+        """The costs for a density of total 1 (the code's M / sum(M)), comparable with hetcov's."""
+        return self.costs / self.total
 
     @property
     def reduction(self):
@@ -249,7 +255,8 @@ def run(start_name="random", iterations=ITERATIONS, *, swap=True, own_move=False
                 npx[i], npy[i], nx[i], ny[i] = px[i], py[i], cx, cy
         px, py, prev_x, prev_y = nx, ny, npx, npy
         costs.append(cost)
-    return AdaptiveResult(np.array(costs), np.array(errs), A, int((A < a_min[:, None]).sum()))
+    total = float(M.sum()) if units == "code" else 1.0
+    return AdaptiveResult(np.array(costs), np.array(errs), A, int((A < a_min[:, None]).sum()), total)
 
 
 @functools.lru_cache(maxsize=None)
