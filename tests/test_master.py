@@ -152,3 +152,23 @@ def test_a_diverging_agent_ends_the_run_as_a_fault_with_everything_written(tmp_p
     assert data["positions"].shape[0] == summary["steps"] + 1
     events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
     assert events[-1]["event"] == "fault" and events[-1]["reason"] == summary["reason"]
+
+
+@pytest.mark.parametrize("mass_input", ["one", "cell"])
+def test_thesis_double_integrators_lyapunov_needs_the_cell_mass(tmp_path, mass_input):
+    """The thesis configs' double integrators use M = 1 (its Simulink model). Under it
+    k1 H + 1/2 sum |v|^2 is not a Lyapunov function: from the thesis' random start it rises by more
+    than 1 within the first second. With the cell mass (the law eq. 3.11's proof covers) it never rises."""
+    src = yaml.safe_load((ROOT / "configs" / "thesis" / "ch3_uniform_random.yaml").read_text())
+    assert src["control"]["mass_input"] == "one"
+    spec = {**src, "agents": [src["agents"][1]], "control": {**src["control"], "mass_input": mass_input},
+            "timing": {"comm_step": 0.005, "outer_period": 0.005, "solver_step": 0.0025, "stop_time": 1.5,
+                       "tolerance": 0.0}}
+    assert spec["agents"][0]["kind"] == "double_integrator"
+    run(load_scenario(write(tmp_path, spec)), out_dir=tmp_path / "run")
+    data = np.load(tmp_path / "run" / "timeseries.npz")
+    V = 3.0 * data["H"] + 0.5 * (data["velocities"] ** 2).sum(axis=(1, 2))
+    if mass_input == "one":
+        assert V.max() - V[0] > 1.0
+    else:
+        assert np.all(np.diff(V) <= 1e-6 * V[0]), np.diff(V).max()
