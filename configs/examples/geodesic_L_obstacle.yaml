@@ -1,6 +1,7 @@
 # Geodesic partition on the "L-obstacle" preset (square minus [0,10/3]x[10/3,5] and [0,2.5]x[5,10],
 # docs/regions.md), unit-square start and the Chapter 5 team. Plain clipping on this region:
-# `--set 'nonconvex={heuristic: {d: 0}}'` (the thesis heuristic: `{heuristic: {d: 2}}`).
+# `--set 'nonconvex={heuristic: {d: 0}}'` (the thesis heuristic at its code's strength:
+# `{heuristic: {d: 2045.78}}`, Table 5.1's d = 2 in hetcov's units on this region).
 name: geodesic_L_obstacle
 region: {preset: L-obstacle}
 density: {kind: uniform, normalise: true}

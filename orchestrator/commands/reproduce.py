@@ -4,6 +4,7 @@ state them, and as its Simulink model ran them)."""
 
 import json
 import sys
+import textwrap
 from pathlib import Path
 
 from ..configs import CONFIGS_DIR
@@ -191,10 +192,10 @@ def _out(d):
 
 def _table5(rows):
     lines = ["Chapter 5 (notch, unit-square start): time outside the region (all agents) / deepest excursion",
-             f"{'case':<12}{'thesis':>30}{'thesis code (grid, paths)':>26}{'exact co-simulation':>22}"
+             f"{'case':<12}{'thesis':>30}{'thesis code (grid, paths)':>28}{'exact co-simulation':>22}"
              f"{'exact, Simulink models':>24}"]
     for r in rows:
-        lines.append(f"{r['case']:<12}{r['thesis']['claim']:>30}{_out(r['faithful']):>26}"
+        lines.append(f"{r['case']:<12}{r['thesis']['claim']:>30}{_out(r['faithful']):>28}"
                      f"{_out(r['exact'])}{_out(r['exact_simulink']):>24}")
     return lines
 
@@ -214,9 +215,11 @@ def format_table(rows):
     for ch, render in chapters.items():
         mine = [r for r in rows if r["chapter"] == ch]
         if mine:
-            blocks.append("\n".join(line.rstrip() for line in render(mine) + [NOTES[ch]]))
-    blocks.append("scenarios: configs/thesis/; the Simulink models: --set control.agent_models=simulink; "
-                  "the conventions and where hetcov differs: docs/thesis.md")
+            notes = textwrap.wrap(NOTES[ch], 100)
+            blocks.append("\n".join(line.rstrip() for line in render(mine) + notes))
+    blocks.append("\n".join(textwrap.wrap(
+        "scenarios: configs/thesis/; the Simulink models: --set control.agent_models=simulink; the "
+        "conventions and where hetcov differs from the thesis: docs/thesis.md", 100)))
     return "\n\n".join(blocks)
 
 

@@ -251,10 +251,12 @@ class Adaptive(Section):
 
 @section
 class Heuristic(Section):
-    d: float = setting("number", 2.0, nonneg=True, doc="weight of the boundary-distance term (Table 5.1)")
+    d: float = setting("number", 2.0, nonneg=True, doc="weight of the boundary-distance term, for a density "
+                       "of integral 1 and D in metres (Table 5.1's d = 2 is its code's: about 2050 here, "
+                       "docs/thesis.md)")
     c: float = setting("number", 0.5, nonneg=True, doc="its decay rate")
     clock: str = setting("str", "seconds", choices=("seconds", "iterations"), doc="t in exp(-c t): "
-                         "seconds or outer iterations")
+                         "seconds, or the outer step's number 1, 2, ... (the thesis code's iterations)")
 
 
 @section
