@@ -93,7 +93,7 @@ def test_bad_parameters_and_setting_outputs_are_errors(capfd):
         Slave("single_integrator", {"solver_step": 0.0})
     assert "solver_step must be a positive finite number" in capfd.readouterr().out
     with pytest.raises(FMICallException):
-        Slave("unicycle", {"controller": 2})
+        Slave("unicycle", {"controller": 3})          # 0 polar, 1 projection, 2 simulink
     with pytest.raises(FMICallException):
         Slave("double_integrator", {"k2": -1.0})
     assert "k2 must be >= 0" in capfd.readouterr().out

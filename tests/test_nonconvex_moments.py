@@ -100,6 +100,7 @@ def _nested_quad(cell_box, D, kinks):
     return out[0], np.array(out[1:])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("box, corner", [((1.0, 1.0, 1.9, 1.9), True), ((0.2, 1.2, 1.7, 1.95), True),
                                          ((2.1, 0.3, 3.0, 1.8), False)])
 def test_distance_moments_at_a_reflex_corner_against_nested_quadrature(box, corner):

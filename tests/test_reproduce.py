@@ -166,6 +166,7 @@ def test_grid_controller_region_nodes_and_lost_agents():
     assert d.H_centroid < d.H and d.cells is None
 
 
+@pytest.mark.slow
 def test_grid_heuristic_and_guard_are_the_thesis_codes():
     """thesis-grid with the heuristic: the code's M1 = M + d exp(-0.5 k) bwdist(obstacles) (pixels)
     at iteration k = 1, centroids as node sums, and no move to a centroid outside Q."""
