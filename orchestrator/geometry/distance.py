@@ -109,6 +109,8 @@ class _Features:
     n: np.ndarray           # (B, 2) inward unit normals (left of the direction)
     c: np.ndarray           # (B,) f_e(q) = n_e . q - c_e
     reflex: np.ndarray      # (R, 2)
+    end_index: np.ndarray   # (B,) the start point a[end_index[e]] that is edge e's end point
+    reflex_index: np.ndarray    # (R,) reflex[r] = a[reflex_index[r]]
     tol: float              # length below which two positions are one
 
 
@@ -124,8 +126,11 @@ def _features(region):
         length = np.hypot(d[:, 0], d[:, 1])
         u = d / length[:, None]
         n = np.stack([-u[:, 1], u[:, 0]], axis=1)
-        feats = _Features(segs, a, u, length, n, np.einsum("ij,ij->i", n, a),
-                          reflex_vertices(region.polygon), 1e-12 * region.diameter)
+        reflex = reflex_vertices(region.polygon)
+        # every vertex starts one segment (rings are closed), so vertices are indexed by segment
+        nearest = lambda pts: np.argmin(((pts[:, None, :] - a[None]) ** 2).sum(-1), axis=1)
+        feats = _Features(segs, a, u, length, n, np.einsum("ij,ij->i", n, a), reflex,
+                          nearest(segs[:, 2:]), nearest(reflex), 1e-12 * region.diameter)
         _FEATURES[region] = feats
     return feats
 
@@ -310,16 +315,12 @@ def _candidates(P, F):
     """Edges and reflex vertices that can be nearest somewhere on P (indices)."""
     dv = _pair_distance(P, F.segments)                      # (k, B)
     upper = dv.max(0).min() + F.tol                         # D <= d_e, d_e convex: max at a vertex
-    edges_p = _edges(P)
-    lower = np.minimum(dv.min(0), _pair_distance(F.segments[:, :2], edges_p).min(1))
-    lower = np.minimum(lower, _pair_distance(F.segments[:, 2:], edges_p).min(1))
+    # the distance between P and an edge: from P's vertices to the edge, or from the edge's end points
+    # to P's boundary (a boundary point of Q is never inside P)
+    to_p = _pair_distance(F.a, _edges(P)).min(1)            # every region vertex to P
+    lower = np.minimum(dv.min(0), np.minimum(to_p, to_p[F.end_index]))
     edges = np.flatnonzero(lower <= upper)
-    if len(F.reflex):
-        lr = _pair_distance(F.reflex, edges_p).min(1)
-        lr = np.where(_contains(P, F.reflex), 0.0, lr)
-        verts = np.flatnonzero(lr <= upper)
-    else:
-        verts = np.zeros(0, int)
+    verts = np.flatnonzero(to_p[F.reflex_index] <= upper) if len(F.reflex) else np.zeros(0, int)
     return edges, verts
 
 
