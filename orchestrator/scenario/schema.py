@@ -13,7 +13,7 @@ import math
 import re
 from dataclasses import dataclass
 
-from hetcov.contracts import CONTROLLERS, KEY_PREFIX, KINDS
+from hetcov.contracts import AGENT_MODELS, CONTROLLERS, DEFAULT_AGENT_MODELS, KEY_PREFIX, KINDS
 from hetcov.geometry.region import PRESETS
 
 REQUIRED = dataclasses.MISSING
@@ -210,7 +210,7 @@ class AgentGroup(Section):
     gains: dict = setting("dict", {}, doc="FMU gains of the kind (k; k1, k2; k3, gamma, h, omega_max, "
                           "v_max), default thesis Table 3.1")
     controller: str | None = setting("str", choices=tuple(CONTROLLERS), doc="unicycle inner controller "
-                                     "(default polar)")
+                                     "(default: polar, or simulink under control.agent_models: simulink)")
     fmu: str | None = setting("str", doc="your own FMU (a path: see Paths above)")
     mapping: dict | None = setting("dict", doc="with fmu: its variable names for the contract variables")
 
@@ -237,11 +237,15 @@ class Control(Section):
     move: str = setting("str", "dynamics", choices=("dynamics", "jump"), doc="agents follow their FMU "
                         "dynamics or jump to the setpoint (discrete Lloyd)")
     grid_spacing: float = setting("number", 0.1, positive=True, doc="thesis-grid node spacing")
+    agent_models: str = setting("str", DEFAULT_AGENT_MODELS, choices=AGENT_MODELS, doc="unicycles as the "
+                                "thesis' equations state them (eq. 3.7, |omega| <= pi) or as its Simulink "
+                                "model ran them (chart law, |v| <= 0.1 pi, omega unlimited); see docs/thesis.md")
 
 
 @section
 class Weighting(Section):
-    kind: str = setting("str", "constant", choices=("constant", "exponential"), doc="data weighting w(t)")
+    kind: str = setting("str", "constant", choices=("constant", "exponential"), doc="data weighting w(t); "
+                        "with memory: integral the convergence proof needs it integrable")
     until: float | None = setting("number", nullable=True, nonneg=True, doc="constant: w = 1 up to this "
                                   "time (null: always)")
     rate: float = setting("number", 1.0, positive=True, doc="exponential: w = exp(-rate t)")
@@ -256,21 +260,34 @@ class Noise(Section):
 @section
 class Adaptive(Section):
     enabled: bool = setting("bool", True, doc="estimate the basis weights online (Chapter 4)")
-    gamma_a: float = setting("number", 20.0, positive=True, doc="adaptation gain")
-    Gamma: float = setting("number", 1e-2, positive=True, doc="adaptation gain matrix Gamma = this * I")
-    a_min: float = setting("number", 0.1, nonneg=True, doc="lower bound of every estimated weight")
+    gamma_a: float = setting("number", 20.0, positive=True, doc="adaptation gain of the sensor term")
+    Gamma: object = setting("number", 1e-2, union=("list",), doc="adaptation gain matrix: Gamma = this * I, "
+                            "or its diagonal (one positive number per estimated parameter)")
+    a_min: object = setting("number", 0.1, union=("list",), doc="lower bound of the estimated weights: "
+                            "one for all, or one per parameter (in the units of density.weights)")
     a_hat0: object = setting("any", doc="initial estimate: a number or a list (default a_min)")
-    weighting: Weighting = setting("dict", {}, section=Weighting, doc="integrable data weighting")
+    estimate_constant: bool = setting("bool", False, doc="estimate density.constant too, as the weight of "
+                                      "the basis function 1/area (weight = constant x area; the thesis "
+                                      "code's m + 1 parameters)")
+    memory: str = setting("str", "integral", choices=("integral", "forgetting", "instantaneous"),
+                          doc="the data term: integral of w K K^T (the thesis' eqs. 4.9-4.10), with "
+                          "forgetting rate `forgetting`, or the latest sample only (the thesis code's "
+                          "forgetting factor alpha = 1)")
+    forgetting: float = setting("number", 0.0, nonneg=True, doc="memory forgetting: rate beta (1/s) in "
+                                "Lambda' = -beta Lambda + w K K^T")
+    weighting: Weighting = setting("dict", {}, section=Weighting, doc="data weighting w(t)")
     zeta: float = setting("number", 0.0, nonneg=True, doc="consensus gain over Voronoi neighbours (0: off)")
     noise: Noise = setting("dict", {}, section=Noise, doc="sensor noise")
 
 
 @section
 class Heuristic(Section):
-    d: float = setting("number", 2.0, nonneg=True, doc="weight of the boundary-distance term (Table 5.1)")
+    d: float = setting("number", 2.0, nonneg=True, doc="weight of the boundary-distance term, for a density "
+                       "of integral 1 and D in metres (Table 5.1's d = 2 is its code's: about 2050 here, "
+                       "docs/thesis.md)")
     c: float = setting("number", 0.5, nonneg=True, doc="its decay rate")
     clock: str = setting("str", "seconds", choices=("seconds", "iterations"), doc="t in exp(-c t): "
-                         "seconds or outer iterations")
+                         "seconds, or the outer step's number 1, 2, ... (the thesis code's iterations)")
 
 
 @section
