@@ -4,9 +4,24 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry.arcs import quadrature_cap_moments, scatter_caps
 from ..geometry.cells import Cells
 from ..geometry.moments import Moments
 from ..geometry import quadrature
+
+CAP_ORDER = 16          # Gauss-Legendre nodes per direction on a cap for densities without their own rule
+
+
+def cell_moments(density, cells) -> Moments:
+    """Moments of `density` over Cells, or over ArcCells: the polygon of chords by the density's
+    own (exact) rule plus every arc's cap (geometry.arcs)."""
+    arcs = getattr(cells, "arcs", None)
+    if arcs is None:
+        return density.moments(cells)
+    mom = density.moments(cells.chord_cells())
+    if len(arcs):
+        mom = mom + scatter_caps(cells, density.cap_moments(arcs))
+    return mom
 
 
 def region_cells(region) -> Cells:
@@ -26,6 +41,11 @@ class Density:
 
     def moments(self, cells) -> Moments:
         raise NotImplementedError
+
+    def cap_moments(self, arcs) -> Moments:
+        """Signed moments over the caps of circular arcs (geometry.arcs); here by one panel of
+        CAP_ORDER x CAP_ORDER Gauss-Legendre nodes per cap, for smooth densities."""
+        return quadrature_cap_moments(arcs, self, np.inf, CAP_ORDER)
 
     def total(self, region) -> float:
         return float(self.moments(region_cells(region)).mass[0])
@@ -69,6 +89,13 @@ class Sum(Density):
         for c, p in zip(self.coefs, self.parts):
             if c:
                 out = out + p.moments(cells).scaled(c)
+        return out
+
+    def cap_moments(self, arcs):
+        out = Moments.zeros(len(arcs))
+        for c, p in zip(self.coefs, self.parts):
+            if c:
+                out = out + p.cap_moments(arcs).scaled(c)
         return out
 
     def scaled(self, c):

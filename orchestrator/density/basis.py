@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry.arcs import cap_moments, quadrature_cap_moments
 from ..geometry.moments import gaussian_component_moments, gaussian_mixture_moments, polygon_moments
 from .base import Density
 
@@ -44,6 +45,14 @@ class Basis(Density):
         out = gaussian_mixture_moments(cells, self.a, self.centers, self._covs)
         if self.constant:
             out = out + polygon_moments(cells).scaled(self.constant)
+        return out
+
+    def cap_moments(self, arcs):
+        """The Gaussians by Gauss-Legendre on panels no longer than sigma (as GaussianMixture), the
+        constant in closed form."""
+        out = quadrature_cap_moments(arcs, lambda q: self.features(q) @ self.a, self.sigma)
+        if self.constant:
+            out = out + cap_moments(arcs).scaled(self.constant)
         return out
 
     def scaled(self, c):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry.arcs import quadrature_cap_moments
 from ..geometry.moments import gaussian_component_moments, gaussian_mixture_moments
 from .base import Density
 
@@ -47,6 +48,14 @@ class GaussianMixture(Density):
 
     def moments(self, cells):
         return gaussian_mixture_moments(cells, self.weights, self.means, self.covs)
+
+    def cap_moments(self, arcs):
+        """Gauss-Legendre on every cap with panels no longer than the smallest standard deviation
+        (geometry.arcs.cap_quadrature; error below 1e-13 of the mass, docs/numerics.md)."""
+        if not len(self.weights):
+            return quadrature_cap_moments(arcs, lambda q: np.zeros(len(q)), np.inf, 1)
+        h = float(np.sqrt(np.linalg.eigvalsh(self.covs).min()))
+        return quadrature_cap_moments(arcs, self, h)
 
     def scaled(self, c):
         return GaussianMixture(self.weights * c, self.means, self.covs)

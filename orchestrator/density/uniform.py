@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry.arcs import cap_moments
 from ..geometry.moments import polygon_moments
 from .base import Density
 
@@ -17,6 +18,10 @@ class Uniform(Density):
 
     def moments(self, cells):
         return polygon_moments(cells).scaled(self.value)
+
+    def cap_moments(self, arcs):
+        """Closed forms (geometry.arcs.cap_moments)."""
+        return cap_moments(arcs).scaled(self.value)
 
     def scaled(self, c):
         return Uniform(self.value * c)

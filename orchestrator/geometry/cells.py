@@ -250,17 +250,21 @@ def _region_frame(region):
     return fr
 
 
-def _clipped(n, pts, region, gen, g):
-    m = len(g)
+def frame_for(region, g):
+    """The local frame of generators g in `region` (the region's cached one when g lies in its box)."""
     xmin, ymin, xmax, ymax = region.bounds
     gx0, gy0 = g.min(axis=0)
     gx1, gy1 = g.max(axis=0)
     if gx0 >= xmin and gy0 >= ymin and gx1 <= xmax and gy1 <= ymax:
-        centre, scale, ghosts, Q, s = _region_frame(region)     # the common case, cached
-    else:
-        lo = np.minimum((gx0, gy0), (xmin, ymin))
-        hi = np.maximum((gx1, gy1), (xmax, ymax))
-        centre, scale, ghosts, Q, s = _frame(region, lo, hi)
+        return _region_frame(region)                    # the common case, cached
+    lo = np.minimum((gx0, gy0), (xmin, ymin))
+    hi = np.maximum((gx1, gy1), (xmax, ymax))
+    return _frame(region, lo, hi)
+
+
+def _clipped(n, pts, region, gen, g):
+    m = len(g)
+    centre, scale, ghosts, Q, s = frame_for(region, g)
     local = np.concatenate([g - centre, ghosts])
     ra, rb, P, r, used = _ridges(local, m)
     real = (ra < m) & (rb < m)
@@ -274,8 +278,24 @@ def _clipped(n, pts, region, gen, g):
         keep = ~drop
         return _clipped(n, pts, region, gen[keep], g[keep])
     vor = (ra, rb, P, r, m)
-    ra, rb, P, r = ra[real], rb[real], P[real], r[real]
+    alive = np.flatnonzero(used[:m])
 
+    def nearest(midb):
+        if len(alive) * len(midb) <= 2000:
+            d2 = ((midb[:, None, :] - local[alive][None]) ** 2).sum(-1)
+            return alive[np.argmin(d2, axis=1)]
+        return alive[cKDTree(local[alive]).query(midb)[1]]
+
+    segments, left, right = clip_ridges(region, centre, scale, Q, s, ra[real], rb[real], P[real],
+                                        r[real], nearest)
+    return _finish(n, pts, region, gen, centre, segments, left, right, vor, used)
+
+
+def clip_ridges(region, centre, scale, Q, s, ra, rb, P, r, owner, extra=None):
+    """Ridges P + t r (t in [0, 1], `ra` on the left, `rb` on the right) clipped to the region, and
+    the region's boundary split where they cross it (and at `extra` = (segment index, u) crossings
+    of other curves), each boundary piece going to `owner(probe points (k, 2), local frame)`.
+    Returns (segments (S, 4) in the local frame, left, right)."""
     # intersections ridge x region boundary
     S, B = len(P), len(Q)
     denom = r[:, None, 0] * s[None, :, 1] - r[:, None, 1] * s[None, :, 0]
@@ -301,6 +321,8 @@ def _clipped(n, pts, region, gen, g):
     seg_r = np.concatenate([Pp + t0[:, None] * rp, Pp + t1[:, None] * rp], axis=1)
 
     # region boundary pieces, each owned by the generator nearest to its midpoint
+    if extra is not None:
+        hb, hu = np.concatenate([hb, extra[0]]), np.concatenate([hu, extra[1]])
     bid, u0, u1 = _split(hb, hu, B)
     slen = np.hypot(s[:, 0], s[:, 1])
     keep = (u1 - u0) * slen[bid] > tol
@@ -311,14 +333,9 @@ def _clipped(n, pts, region, gen, g):
     # with a boundary edge) then goes to the generator on the region's side
     inward = np.stack([-sb_[:, 1], sb_[:, 0]], axis=1) / slen[bid][:, None]
     midb = Qb + (0.5 * (u0 + u1))[:, None] * sb_ + (1e-9 * scale) * inward
-    alive = np.flatnonzero(used[:m])
-    if len(alive) * len(midb) <= 2000:
-        d2 = ((midb[:, None, :] - local[alive][None]) ** 2).sum(-1)
-        own_b = alive[np.argmin(d2, axis=1)]
-    else:
-        own_b = alive[cKDTree(local[alive]).query(midb)[1]]
+    own_b = owner(midb)
 
     segments = np.concatenate([seg_r, seg_b])
     left = np.concatenate([ra[pid], own_b])
     right = np.concatenate([rb[pid], np.full(len(own_b), -1)])
-    return _finish(n, pts, region, gen, centre, segments, left, right, vor, used)
+    return segments, left, right
