@@ -5,12 +5,15 @@ from .euclidean import EuclideanController
 from .geodesic import GeodesicController
 from .grid import GridController
 from .heuristic import HeuristicController
+from .partition import PartitionController
 
 
 def make_controller(scenario):
     nonconvex = scenario.nonconvex
     if scenario.control.integration == "thesis-grid":
         return GridController.from_scenario(scenario)
+    if scenario.control.partition != "voronoi":
+        return PartitionController.from_scenario(scenario)
     if scenario.adaptive is not None:
         return AdaptiveController.from_scenario(scenario)
     if nonconvex is not None and nonconvex.partition == "geodesic":

@@ -385,6 +385,31 @@ def _check_agent_group(g, i):
             raise FieldError(f"{path}.fmu", f"no such file: {fmu}" + _relative_hint(g["fmu"]))
         g["fmu"] = str(fmu)
     g["gains"] = _check_gains(g["gains"], kind, g["fmu"] is None, f"{path}.gains")
+    cap = g["capability"]
+    if cap["speed"] is None:
+        v_max = {**(kind_gains(kind) if g["fmu"] is None else {}), **g["gains"]}.get("v_max", 0.0)
+        cap["speed"] = float(v_max) if v_max > 0 else schema.NOMINAL_SPEED
+
+
+def _check_partition(r):
+    """Capability-aware partitions are exact Euclidean cells: not with the thesis grid, the Chapter 4
+    estimator or the Chapter 5 options (which work on Voronoi cells)."""
+    kind = r["control"]["partition"]
+    if kind == "voronoi":
+        return
+    if r["control"]["integration"] != "exact":
+        raise FieldError("control.partition", f"partition {kind} needs control.integration: exact "
+                         f"(the thesis grid uses Voronoi cells)")
+    if r["adaptive"] is not None and r["adaptive"]["enabled"]:
+        raise FieldError("control.partition", f"partition {kind} cannot be combined with adaptive "
+                         "(the Chapter 4 estimator works on Voronoi cells)")
+    if r["nonconvex"] is not None:
+        raise FieldError("control.partition", f"partition {kind} cannot be combined with nonconvex "
+                         "(the heuristic and geodesic cells are Voronoi cells); holed and non-convex "
+                         "regions work without it")
+    if kind == "power" and not any(g["capability"]["sensing_radius"] > 0 for g in r["agents"]):
+        raise FieldError("control.partition", "partition power needs agents.N.capability.sensing_radius "
+                         "(> 0) in at least one group")
 
 
 def _check_adaptive(a, density):
@@ -510,6 +535,7 @@ def _resolve(data, file):
     _check_density(r["density"])
     for i, g in enumerate(r["agents"]):
         _check_agent_group(g, i)
+    _check_partition(r)
     total = sum(g["count"] for g in r["agents"])
     if total > MAX_AGENTS:
         raise FieldError("agents", f"{total} agents in all; hetcov runs at most {MAX_AGENTS}")

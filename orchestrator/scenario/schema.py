@@ -198,6 +198,20 @@ class Placement(Section):
                                       doc="uniform rejection sampling in the region")
 
 
+NOMINAL_SPEED = 1.0        # capability.speed of a group whose FMU declares no speed limit
+PARTITIONS = ("voronoi", "power", "speed", "adaptive-weights")
+
+
+@section
+class Capability(Section):
+    sensing_radius: float = setting("number", 0.0, nonneg=True, doc="sensing radius r: power weight "
+                                    "r^2 (partition power)")
+    speed: float | None = setting("number", positive=True, doc="speed for the speed partition (default: "
+                                  f"the unicycle's v_max when > 0, else {NOMINAL_SPEED:g})")
+    share: float = setting("number", 1.0, positive=True, doc="relative share of the density's mass "
+                           "(partition adaptive-weights; normalised over the team)")
+
+
 @section
 class AgentGroup(Section):
     kind: str = setting("str", REQUIRED, choices=KINDS, doc="agent kinematics")
@@ -213,6 +227,8 @@ class AgentGroup(Section):
                                      "(default polar)")
     fmu: str | None = setting("str", doc="your own FMU (a path: see Paths above)")
     mapping: dict | None = setting("dict", doc="with fmu: its variable names for the contract variables")
+    capability: Capability = setting("dict", {}, section=Capability, doc="what the agents can do, for "
+                                     "capability-aware partitions (docs/partitions.md)")
 
 
 @section
@@ -237,6 +253,11 @@ class Control(Section):
     move: str = setting("str", "dynamics", choices=("dynamics", "jump"), doc="agents follow their FMU "
                         "dynamics or jump to the setpoint (discrete Lloyd)")
     grid_spacing: float = setting("number", 0.1, positive=True, doc="thesis-grid node spacing")
+    partition: str = setting("str", "voronoi", choices=PARTITIONS, doc="the agents' cells: Voronoi, power "
+                             "(sensing radii), speed-weighted, or power cells adapted to each agent's "
+                             "share (docs/partitions.md)")
+    share_tolerance: float = setting("number", 1e-9, positive=True, doc="adaptive-weights: largest "
+                                     "relative error of a cell's mass against its share")
 
 
 @section
