@@ -11,7 +11,7 @@ contributes plus sign(sweep) times the integral over its cap, the circular segme
 chord. So a cell's integral of any density is the density's own polygon moments over the chord cells
 (`chord_cells`: the segments and the chords, closed boundaries, any density of hetcov.density) plus
 the caps:
-- uniform density: closed forms in the cap's chord frame (`cap_moments`; below a half-angle of 0.3
+- uniform density: closed forms in the cap's chord frame (`cap_moments`; below a half-angle of 0.6
   their Taylor series, so that thin caps of huge circles keep full relative accuracy);
 - any other density: tensor Gauss-Legendre quadrature on the cap (`cap_quadrature`), with panels no
   longer than a given length `h`; for a Gaussian with h = its smallest standard deviation the rule's
@@ -33,7 +33,7 @@ from .moments import Moments
 __all__ = ["ArcCells", "cap_moments", "cap_quadrature", "cell_outlines", "arc_points", "scatter_caps"]
 
 _TWO_PI = 2.0 * np.pi
-SERIES_BELOW = 0.3      # half-angles below this use the Taylor series of the cap integrals
+SERIES_BELOW = 0.6      # half-angles below this use the Taylor series of the cap integrals
 
 
 @dataclass
