@@ -41,7 +41,6 @@ def grid_labels(region, score):
     return labels, hx * hy
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", list(REGIONS))
 def test_power_cell_areas_against_a_fine_grid(name):
     region = REGIONS[name]
@@ -55,7 +54,6 @@ def test_power_cell_areas_against_a_fine_grid(name):
     assert (m == 0).any() or True                     # empty power cells are allowed
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", list(REGIONS))
 def test_speed_cell_areas_against_a_fine_grid(name):
     region = REGIONS[name]
