@@ -163,3 +163,27 @@ def test_a_speed_partition_over_zenoh_gives_the_in_process_trajectories(tmp_path
     assert summary["status"] == "completed" and summary["dropped_messages"] == 0
     assert got["positions"].tobytes() == ref["positions"].tobytes()
     assert np.array_equal(got["cost_time"], ref["cost_time"])
+
+
+def test_figures_rebuild_the_run_cells_with_their_arcs(tmp_path):
+    from hetcov.geometry.apollonius import speed_cells
+    from hetcov.viz.animate import render_frames
+    from hetcov.viz.plots import plot_run
+    from hetcov.viz.rundata import load_run
+    spec = mixed("speed", {}, stop_time=0.5)
+    spec["agents"][2]["capability"] = {"speed": 0.3}
+    sc = load(tmp_path, spec)
+    run(sc, tmp_path / "run")
+    data = load_run(tmp_path / "run")
+    assert data.partition == "speed"
+    assert np.array_equal(data.partition_weights(), [1, 1, 1, 1, 0.3, 0.3])
+    edges, owner = data.cells(data.positions[-1], data.t[-1])
+    cells = speed_cells(data.positions[-1], data.partition_weights(), sc.region)
+    assert len(cells.arcs)
+    for a in cells.arcs:                      # every arc is drawn by chords of its own circle
+        on = np.abs(np.hypot(edges[:, 0] - a[4], edges[:, 1] - a[5]) - a[6]) < 1e-9
+        assert on.sum() >= abs(a[7]) / (np.pi / 90) - 1
+    assert set(owner) == set(range(6))
+    written = plot_run(data)
+    assert {p.name for p in written} >= {"positions.png", "cost_map.png"}
+    assert len(render_frames(data, data.frame_indices(3), dpi=40)) == 3

@@ -82,6 +82,10 @@ def print_summary(summary, out):
     print(f"  H           {_fmt(summary['cost_initial'])} -> {_fmt(summary['cost_final'])}")
     print(f"  H_centroid  {_fmt(summary['cost_centroid_initial'])} -> "
           f"{_fmt(summary['cost_centroid_final'])}")
+    name = summary.get("partition_cost")
+    if name and f"{name}_final" in summary:
+        print(f"  {name:<11} {_fmt(summary[f'{name}_initial'])} -> {_fmt(summary[f'{name}_final'])}   "
+              f"({summary['partition']} cells)")
     if summary.get("agents_lost"):
         print(f"  agents lost {', '.join(str(a['id']) for a in summary['agents_lost'])}")
     print(f"  run directory {out}")

@@ -99,7 +99,7 @@ def render_frames(run, idx, dpi=80):
     images = []
     try:
         for f, k in enumerate(idx):
-            edges, _ = run.cells(P[k])
+            edges, _ = run.cells(P[k], run.t[k])
             seg = np.full((len(edges), 3, 2), np.nan)
             seg[:, 0], seg[:, 1] = edges[:, :2], edges[:, 2:]
             cells.set_data(seg[..., 0].ravel(), seg[..., 1].ravel())

@@ -121,8 +121,10 @@ def fig_positions(run):
             label += f"\n(out of view: agent {', '.join(str(i + 1) for i in hidden[:8])}" \
                      + (" ..." if len(hidden) > 8 else "") + ")"
         cell_pts = np.where(live[:, None], pts, np.nan)
-        edges, _ = run.cells(cell_pts)
+        when = run.t[0] if ax is axes[0] else run.t[-1]
+        edges, _ = run.cells(cell_pts, when)
         style.draw_cells(ax, edges)
+        _draw_sensing(ax, run, cell_pts)
         if ax is axes[1]:
             style.draw_paths(ax, run.positions, run.kinds)
             if run.centroids is not None and len(run.centroids):
@@ -138,19 +140,34 @@ def fig_positions(run):
         ax.set_ylabel("y")
     axes[1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     del handles
-    fig.suptitle(_title(run, f"n = {run.n} agents"))
+    cells = "" if run.partition == "voronoi" else f", {run.partition} cells"
+    fig.suptitle(_title(run, f"n = {run.n} agents{cells}"))
     return fig
+
+
+def _draw_sensing(ax, run, points):
+    """Power partitions: every agent's sensing disk, dashed."""
+    if run.partition != "power":
+        return
+    radii = (run.summary.get("capabilities") or {}).get("sensing_radius")
+    if radii is None or len(radii) != run.n:
+        return
+    th = np.linspace(0, 2 * np.pi, 121)
+    rings = [np.column_stack([x + r * np.cos(th), y + r * np.sin(th)])
+             for (x, y), r in zip(points, radii) if r > 0 and np.isfinite(x) and np.isfinite(y)]
+    ax.add_collection(LineCollection(rings, colors="tab:purple", linewidths=0.6, linestyles="--", zorder=3,
+                                     alpha=0.7))
 
 
 def fig_cost_map(run, res=200):
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.8), layout="constrained")
     p1, _ = _last_positions(run)
     p1 = np.where(_alive_mask(run)[:, None], p1, np.nan)
-    for ax, pts, label in ((axes[0], run.positions[0], "initial"), (axes[1], p1, "final")):
+    for ax, pts, label, when in ((axes[0], run.positions[0], "initial", run.t[0]), (axes[1], p1, "final", run.t[-1])):
         X, Y, Z, H = fields.cost_field(pts, run.density, run.region, res)
         im = _image(ax, X, Y, Z, "magma")
         style.draw_region(ax, run.region)
-        edges, _ = run.cells(pts)
+        edges, _ = run.cells(pts, when)
         style.draw_cells(ax, edges, colors="w", linewidths=0.5)
         ax.scatter(pts[:, 0], pts[:, 1], s=8, c="w", edgecolors="k", linewidths=0.4, zorder=6)
         fig.colorbar(im, ax=ax, label="||q - p_i||^2 phi(q)")

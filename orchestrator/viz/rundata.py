@@ -7,7 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
+from hetcov.control.partition import cells_of
 from hetcov.errors import HetcovError
+from hetcov.geometry.arcs import outline_edges
 from hetcov.geometry.cells import voronoi_cells
 from hetcov.results.reader import read_run
 from hetcov.scenario import load_scenario
@@ -88,14 +90,38 @@ class RunData:
         """phi(q): (k, 2) -> (k,), the true density as the run used it."""
         return self._region_and_density[1]
 
-    def cells(self, points):
-        """Voronoi cells of `points` in the region: (E, 4) edges [x0, y0, x1, y1] and (E,) owners.
-        Rows with NaN (lost agents) get no cell; owners index the original rows."""
+    @property
+    def partition(self):
+        """The run's partition (control.partition): voronoi, power, speed or adaptive-weights."""
+        return (self.scenario.get("control") or {}).get("partition") or "voronoi"
+
+    def partition_weights(self, t=None):
+        """(n,) the partition's weights (power weights or speeds) at the last outer step at or
+        before time t (default: the last), or None for Voronoi runs and runs that did not record them."""
+        w = self.extras.get("partition_weights")
+        if self.partition == "voronoi" or w is None or not len(w):
+            return None
+        w = np.asarray(w, float)
+        k = len(w) - 1 if t is None or len(self.outer_t) != len(w) else \
+            max(0, int(np.searchsorted(self.outer_t, t + 1e-9, side="right")) - 1)
+        return w[k]
+
+    def cells(self, points, t=None):
+        """The run's cells of `points` (at time t, for the weights then) in the region: (E, 4)
+        edges [x0, y0, x1, y1] (arcs as short chords of their circles) and (E,) owners. Rows with NaN
+        (lost agents) get no cell; owners index the original rows."""
         points = np.asarray(points, float)
         ok = np.isfinite(points).all(axis=1)
+        weights = self.partition_weights(t)
+        if weights is not None:
+            ok &= np.isfinite(weights)
         index = np.flatnonzero(ok)
-        c = voronoi_cells(points[ok], self._region_obj)
-        edges, owner = np.asarray(c.edges, float).reshape(-1, 4), np.asarray(c.owner, int)
+        if weights is None:
+            c = voronoi_cells(points[ok], self._region_obj)
+            edges, owner = np.asarray(c.edges, float).reshape(-1, 4), np.asarray(c.owner, int)
+        else:
+            c = cells_of(self.partition, points[ok], weights[ok], self._region_obj)
+            edges, owner = outline_edges(c)
         return edges, index[owner] if len(owner) else owner
 
     def basis_features(self):
