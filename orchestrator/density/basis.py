@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry.arcs import cap_moments, quadrature_cap_moments
+from ..geometry.arcs import cap_moments
 from ..geometry.moments import gaussian_component_moments, gaussian_mixture_moments, polygon_moments
 from .base import Density
+from .gaussian import gaussian_cap_moments
 
 
 class Basis(Density):
@@ -48,9 +49,8 @@ class Basis(Density):
         return out
 
     def cap_moments(self, arcs):
-        """The Gaussians by Gauss-Legendre on panels no longer than sigma (as GaussianMixture), the
-        constant in closed form."""
-        out = quadrature_cap_moments(arcs, lambda q: self.features(q) @ self.a, self.sigma)
+        """The Gaussians as GaussianMixture's (Gauss-Legendre on the caps), the constant in closed form."""
+        out = gaussian_cap_moments(arcs, self.a, self.centers, self._covs)
         if self.constant:
             out = out + cap_moments(arcs).scaled(self.constant)
         return out

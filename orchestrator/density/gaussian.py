@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..geometry.arcs import quadrature_cap_moments
-from ..geometry.moments import gaussian_component_moments, gaussian_mixture_moments
+from ..geometry.moments import Moments, gaussian_component_moments, gaussian_mixture_moments
 from .base import Density
 
 
@@ -17,6 +17,39 @@ def gaussian_pdf(q, means, covs):
     z = np.einsum("kij,qkj->qki", Linv, q[:, None, :] - means[None])
     det = L[:, 0, 0] * L[:, 1, 1]
     return np.exp(-0.5 * np.einsum("qki,qki->qk", z, z)) / (2.0 * np.pi * det)[None]
+
+
+CAP_PANEL = 2.0         # cap panels of this many smallest standard deviations ...
+CAP_ORDER = 12          # ... with this many Gauss-Legendre nodes per direction
+CAP_REACH = 13.0        # only within this many largest standard deviations of the mean
+
+
+def gaussian_cap_moments(arcs, weights, means, covs):
+    """Signed moments of sum_k w_k N(mu_k, Sigma_k) over the caps of arcs (geometry.arcs): CAP_ORDER x
+    CAP_ORDER Gauss-Legendre nodes on panels of CAP_PANEL times the smallest standard deviation (and
+    at most geometry.arcs.MAX_TURN of arc), only within CAP_REACH standard deviations of some mean
+    (beyond, a component is below 1e-36 of its weight). Measured error below 1e-12 of the mixture's
+    weight (docs/partitions.md; tests/test_partition_geometry.py)."""
+    weights = np.asarray(weights, float)
+    means = np.asarray(means, float).reshape(-1, 2)
+    covs = np.asarray(covs, float).reshape(-1, 2, 2)
+    on = weights != 0
+    if not on.any() or not len(arcs):
+        return Moments.zeros(len(arcs))
+    weights, means, covs = weights[on], means[on], covs[on]
+    ev = np.linalg.eigvalsh(covs)
+    h = CAP_PANEL * float(np.sqrt(ev.min()))
+    reach = CAP_REACH * np.sqrt(ev.max(axis=1))
+    l00 = np.sqrt(covs[:, 0, 0])
+    l10 = covs[:, 1, 0] / l00
+    l11 = np.sqrt(covs[:, 1, 1] - l10 * l10)
+    scale = weights / (2.0 * np.pi * l00 * l11)
+
+    def mixture(q):                       # the pdfs through the Cholesky factors: no einsum
+        z0 = (q[:, 0, None] - means[:, 0]) / l00
+        z1 = (q[:, 1, None] - means[:, 1] - l10 * z0) / l11
+        return np.exp(-0.5 * (z0 * z0 + z1 * z1)) @ scale
+    return quadrature_cap_moments(arcs, mixture, h, CAP_ORDER, near=(means, reach))
 
 
 class GaussianMixture(Density):
@@ -50,12 +83,8 @@ class GaussianMixture(Density):
         return gaussian_mixture_moments(cells, self.weights, self.means, self.covs)
 
     def cap_moments(self, arcs):
-        """Gauss-Legendre on every cap with panels no longer than the smallest standard deviation
-        (geometry.arcs.cap_quadrature; error below 1e-13 of the mass, docs/numerics.md)."""
-        if not len(self.weights):
-            return quadrature_cap_moments(arcs, lambda q: np.zeros(len(q)), np.inf, 1)
-        h = float(np.sqrt(np.linalg.eigvalsh(self.covs).min()))
-        return quadrature_cap_moments(arcs, self, h)
+        """Every component by Gauss-Legendre on the caps (gaussian_cap_moments)."""
+        return gaussian_cap_moments(arcs, self.weights, self.means, self.covs)
 
     def scaled(self, c):
         return GaussianMixture(self.weights * c, self.means, self.covs)

@@ -14,8 +14,9 @@ the caps:
 - uniform density: closed forms in the cap's chord frame (`cap_moments`; below a half-angle of 0.6
   their Taylor series, so that thin caps of huge circles keep full relative accuracy);
 - any other density: tensor Gauss-Legendre quadrature on the cap (`cap_quadrature`), with panels no
-  longer than a given length `h`; for a Gaussian with h = its smallest standard deviation the rule's
-  error is below 1e-13 of the cap's mass (docs/numerics.md; tested against refined quadrature).
+  longer than a given length `h`; for a Gaussian component, 12 x 12 nodes on panels of twice its
+  smallest standard deviation, only within 13 standard deviations of its mean (docs/partitions.md
+  gives the error bound; tested against refined quadrature).
 
 `cell_outlines` gives every boundary piece of any Cells or ArcCells as a polyline (arcs sampled
 finely from the exact circle), for figures and viewers.
@@ -24,6 +25,7 @@ finely from the exact circle), for figures and viewers.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -154,50 +156,73 @@ def cap_moments(arcs) -> Moments:
     return Moments(sign * A, sign[:, None] * first, sign[:, None, None] * second)
 
 
-def cap_quadrature(arcs, h, order=10):
+@lru_cache(maxsize=None)
+def _gauss_legendre(order):
+    return np.polynomial.legendre.leggauss(order)
+
+
+MAX_PANELS = 4_000_000      # panels per pass of cap_quadrature
+MAX_TURN = 0.5              # radians of arc per panel at most
+
+
+def cap_quadrature(arcs, h, order=10, near=None):
     """Nodes (N, 2), weights (N,) and arc index (N,) with sum_k w_k f(x_k) over one arc's nodes =
     the signed integral of f over its cap. The cap is swept by chords of the angle t in [-beta, beta]
     (x = m + rho sin t . t_hat + v e, 0 <= v <= rho (cos t - cos beta)); Gauss-Legendre of `order`
-    nodes in t and in v on panels whose extent is at most h."""
+    nodes in t and in v on panels whose extent is at most h and whose arc turns by at most MAX_TURN.
+    `near` = (centres (K, 2), radii (K,)): only the panels that can reach within radius_k of some
+    centre_k (where f is not negligible)."""
     sign, beta, rho, m, e, t = cap_frames(arcs)
     A = len(beta)
+    empty = np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=int)
     if A == 0:
-        return np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=int)
-    g, gw = np.polynomial.legendre.leggauss(order)
+        return empty
+    g, gw = _gauss_legendre(order)
     h = float(h)
-    n_t = np.maximum(1, np.ceil(2 * beta * rho / h)).astype(int)
-    height = rho * (1 - np.cos(beta))
-    n_v = np.maximum(1, np.ceil(height / h)).astype(int)
-    out_x, out_w, out_i = [], [], []
-    for nt, nv in set(zip(n_t.tolist(), n_v.tolist())):
-        sel = np.flatnonzero((n_t == nt) & (n_v == nv))
-        b, r = beta[sel], rho[sel]
-        # t nodes: nt panels on [-beta, beta]
-        edges = -b[:, None] + (2 * b[:, None] / nt) * np.arange(nt)[None]
-        half = b / nt
-        tn = (edges[:, :, None] + half[:, None, None] * (g + 1)[None, None]).reshape(len(sel), -1)
-        tw = np.broadcast_to((half[:, None, None] * gw[None, None]), (len(sel), nt, order)).reshape(len(sel), -1)
-        # product form of cos t - cos beta: no cancellation near the ends
-        vmax = r[:, None] * 2 * np.sin(0.5 * (b[:, None] + tn)) * np.sin(0.5 * (b[:, None] - tn))
-        eta = ((np.arange(nv)[:, None] + 0.5 * (g + 1)[None]) / nv).ravel()        # (nv * order,)
-        ew = np.tile(0.5 * gw / nv, nv)
-        u = r[:, None] * np.sin(tn)                                                   # (k, T)
-        v = vmax[:, :, None] * eta[None, None]                                        # (k, T, V)
-        jac = r[:, None] * np.cos(tn)                                                 # du/dt
-        w = (tw * jac * vmax)[:, :, None] * ew[None, None]
-        x = m[sel][:, None, None, :] + u[:, :, None, None] * t[sel][:, None, None, :] \
-            + v[..., None] * e[sel][:, None, None, :]
-        w = w * sign[sel][:, None, None]
-        out_x.append(x.reshape(-1, 2))
-        out_w.append(w.ravel())
-        out_i.append(np.repeat(sel, w.shape[1] * w.shape[2]))
-    return np.concatenate(out_x), np.concatenate(out_w), np.concatenate(out_i)
+    n_t = np.maximum(np.ceil(2 * beta * rho / h), np.ceil(2 * beta / MAX_TURN))
+    n_t = np.maximum(1, n_t).astype(np.int64)
+    height = 2 * rho * np.sin(0.5 * beta) ** 2
+    n_v = np.maximum(1, np.ceil(height / h)).astype(np.int64)
+    count = n_t * n_v
+    if count.sum() > MAX_PANELS:
+        raise ValueError(f"cap_quadrature: {count.sum()} panels; use a longer panel length than {h:g}")
+    a = np.repeat(np.arange(A), count)
+    k = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+    it, iv = k // n_v[a], k % n_v[a]
+    dt = 2 * beta[a] / n_t[a]
+    t_lo = -beta[a] + it * dt
+    if near is not None:
+        centres = np.asarray(near[0], float).reshape(-1, 2)
+        radii = np.broadcast_to(np.asarray(near[1], float), (len(centres),))
+        tc = t_lo + 0.5 * dt
+        vc = rho[a] * 2 * np.sin(0.5 * (beta[a] + tc)) * np.sin(0.5 * (beta[a] - tc)) * (iv + 0.5) / n_v[a]
+        xc = m[a] + (rho[a] * np.sin(tc))[:, None] * t[a] + vc[:, None] * e[a]
+        reach = radii + 2 * h
+        keep = np.zeros(len(a), dtype=bool)
+        for c, r_ in zip(centres, reach):
+            keep |= (xc[:, 0] - c[0]) ** 2 + (xc[:, 1] - c[1]) ** 2 <= r_ * r_
+        a, it, iv, dt, t_lo = a[keep], it[keep], iv[keep], dt[keep], t_lo[keep]
+        if not len(a):
+            return empty
+    b, r = beta[a], rho[a]
+    tn = t_lo[:, None] + 0.5 * dt[:, None] * (g + 1)[None]                    # (P, order)
+    tw = 0.5 * dt[:, None] * gw[None]
+    # product form of cos t - cos beta: no cancellation near the ends
+    vmax = r[:, None] * 2 * np.sin(0.5 * (b[:, None] + tn)) * np.sin(0.5 * (b[:, None] - tn))
+    eta = (iv[:, None] + 0.5 * (g + 1)[None]) / n_v[a][:, None]                # (P, order)
+    ew = 0.5 * gw[None] / n_v[a][:, None]
+    u = r[:, None] * np.sin(tn)
+    v = vmax[:, :, None] * eta[:, None, :]                                    # (P, order, order)
+    w = (tw * r[:, None] * np.cos(tn) * vmax)[:, :, None] * ew[:, None, :] * sign[a][:, None, None]
+    x = m[a][:, None, None, :] + u[:, :, None, None] * t[a][:, None, None, :] \
+        + v[..., None] * e[a][:, None, None, :]
+    return x.reshape(-1, 2), w.ravel(), np.repeat(a, order * order)
 
 
-def quadrature_cap_moments(arcs, func, h, order=10) -> Moments:
+def quadrature_cap_moments(arcs, func, h, order=10, near=None) -> Moments:
     """Signed moments of the density `func` ((k, 2) -> (k,)) over every arc's cap by cap_quadrature."""
     A = len(arcs)
-    x, w, idx = cap_quadrature(arcs, h, order)
+    x, w, idx = cap_quadrature(arcs, h, order, near)
     if len(w) == 0:
         return Moments.zeros(A)
     f = np.asarray(func(x), dtype=float) * w
