@@ -236,3 +236,20 @@ def test_cell_outlines_give_every_piece_once_with_arcs_sampled_from_their_circle
         assert np.allclose(pl[0], a[:2]) and np.allclose(pl[-1], a[2:4])
     plain, _, _ = cell_outlines(voronoi_cells(p, region))
     assert all(len(pl) == 2 for pl in plain)
+
+
+@pytest.mark.parametrize("sigma", [0.3, 1.0, 3.0])
+def test_gaussian_caps_meet_the_stated_error_bound(sigma):
+    from hetcov.density.gaussian import gaussian_cap_moments, gaussian_pdf
+    rng = np.random.default_rng(int(10 * sigma))
+    cov = sigma ** 2 * np.array([[1.0, 0.3], [0.3, 0.5]])
+    size = 4 * min(1.0, sigma)                    # caps up to 4 sigma (4 units for wide Gaussians)
+    arcs = np.array([arc(rng.uniform(-2, 2, 2), rng.uniform(0.05, size), rng.uniform(0, 6.3), rng.uniform(0.01, 6.28))
+                     for _ in range(30)])
+    got = gaussian_cap_moments(arcs, [1.0], np.zeros((1, 2)), cov[None])
+    lo = float(np.sqrt(np.linalg.eigvalsh(cov).min()))
+    ref = quadrature_cap_moments(arcs, lambda q: gaussian_pdf(q, np.zeros((1, 2)), cov[None])[:, 0], 0.75 * lo, 16,
+                                 near=(np.zeros((1, 2)), [15 * sigma]))
+    assert np.abs(got.mass - ref.mass).max() < 1e-12
+    assert np.abs(got.first - ref.first).max() < 1e-12 * 5
+    assert np.abs(got.second - ref.second).max() < 1e-12 * 25
