@@ -11,7 +11,7 @@ import yaml
 from hetcov.control.partition import PartitionController, time_within
 from hetcov.control.weights import capacity_weights
 from hetcov.cosim.master import run
-from hetcov.density import Uniform, GaussianMixture
+from hetcov.density import GaussianMixture
 from hetcov.errors import ScenarioError
 from hetcov.geometry.region import Region
 from hetcov.scenario import load_scenario

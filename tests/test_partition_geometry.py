@@ -51,7 +51,6 @@ def test_power_cell_areas_against_a_fine_grid(name):
     grid = np.bincount(labels, minlength=len(p)) * px
     assert abs(m.sum() - region.area) < 1e-12 * region.area
     assert np.abs(grid - m).max() < 1e-3 * region.area
-    assert (m == 0).any() or True                     # empty power cells are allowed
 
 
 @pytest.mark.parametrize("name", list(REGIONS))
@@ -216,10 +215,7 @@ def test_limited_range_cells(name):
     geoms = voronoi_cells(p, region).geometries()
     exact = [shapely.intersection(g, shapely.Point(c).buffer(ri, 4096)).area for g, c, ri in zip(geoms, p, r)]
     assert np.abs(m.mass - exact).max() < 1e-5                 # the buffer polygon's own error
-    labels, px = grid_labels(region, lambda q: ((q[:, None] - p[None]) ** 2).sum(-1))
-    q_in = np.zeros(len(p))                                       # grid check of the covered part
     assert np.all(m.mass <= polygon_moments(voronoi_cells(p, region)).mass + 1e-12)
-    del labels, px, q_in
     far = limited_voronoi_cells(p, region, 1e3)
     assert np.abs(cell_moments(Uniform(1.0), far).mass - polygon_moments(voronoi_cells(p, region)).mass).max() < 1e-12
 
