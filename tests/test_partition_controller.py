@@ -187,3 +187,10 @@ def test_figures_rebuild_the_run_cells_with_their_arcs(tmp_path):
     written = plot_run(data)
     assert {p.name for p in written} >= {"positions.png", "cost_map.png"}
     assert len(render_frames(data, data.frame_indices(3), dpi=40)) == 3
+def test_the_speed_default_follows_the_simulink_unicycle(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text("control: {partition: speed, agent_models: simulink}\n"
+                    "agents:\n  - {kind: unicycle, positions: [[1, 1], [2, 2]]}\n"
+                    "  - {kind: single_integrator, positions: [[5, 5]]}\n")
+    speeds = [g.capability.speed for g in load_scenario(path).spec.agents]
+    assert speeds == [pytest.approx(0.1 * np.pi), 1.0]

@@ -387,7 +387,10 @@ def _check_agent_group(g, i, agent_models):
     g["gains"] = _check_gains(g["gains"], kind, g["fmu"] is None, f"{path}.gains")
     cap = g["capability"]
     if cap["speed"] is None:
-        v_max = {**(kind_gains(kind) if g["fmu"] is None else {}), **g["gains"]}.get("v_max", 0.0)
+        model = kind_gains(kind) if g["fmu"] is None else {}
+        if kind == UNICYCLE and g["fmu"] is None and agent_models == "simulink":
+            model.update({k: v for k, v in SIMULINK_UNICYCLE.items() if k in model})
+        v_max = {**model, **g["gains"]}.get("v_max", 0.0)
         cap["speed"] = float(v_max) if v_max > 0 else schema.NOMINAL_SPEED
 
 
