@@ -163,7 +163,7 @@ def test_density_image_is_transparent_outside_the_region(tmp_path):
     ring = np.asarray(js["blocked"][0]).reshape(-1, 2)          # the L cut out of the square, one polygon
     x, y = ring[:, 0], ring[:, 1]
     area = 0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
-    assert len(js["blocked"]) == 1 and area == pytest.approx(3.33 * 1.67 + 2.5 * 5)
+    assert len(js["blocked"]) == 1 and area == pytest.approx(10 / 3 * 5 / 3 + 2.5 * 5)
 
 
 def test_estimate_image_of_the_true_weights_equals_an_agent_with_them(runs):

@@ -7,6 +7,7 @@ Numbers measured here are printed (pytest -s shows them)."""
 
 import json
 import os
+import queue
 import signal
 import subprocess
 import sys
@@ -37,7 +38,7 @@ agents:
   - {kind: single_integrator, count: 67, placement: {random: {seed: 1, min_spacing: 0.05}}}
   - {kind: double_integrator, count: 67, placement: {random: {seed: 2, min_spacing: 0.05}}}
   - {kind: unicycle, count: 66, placement: {random: {seed: 3, min_spacing: 0.05}}}
-timing: {comm_step: 0.05, outer_period: 0.05, solver_step: 0.01, stop_time: 14, tolerance: 0}
+timing: {comm_step: 0.05, outer_period: 0.05, solver_step: 0.01, stop_time: 60, tolerance: 0}
 """
 
 
@@ -47,17 +48,26 @@ def number(page, selector):
 
 
 def url_from(proc, marker, timeout=60):
-    """The page's address from a hetcov process's stderr."""
-    deadline = time.monotonic() + timeout
-    lines = []
-    while time.monotonic() < deadline:
-        line = proc.stderr.readline()
-        if not line:
-            raise AssertionError(f"process ended before serving the page: {''.join(lines)}")
-        lines.append(line)
-        if marker in line and "http://" in line:
-            return line[line.index("http://"):].split()[0]
-    raise AssertionError(f"no page address within {timeout} s: {''.join(lines)}")
+    """The page's address from a hetcov process's stderr (read on a thread: a process that prints
+    something else and waits must not hang the test)."""
+    lines, found = [], queue.Queue()
+
+    def read():
+        for line in proc.stderr:
+            lines.append(line)
+            if marker in line and "http://" in line:
+                found.put(line[line.index("http://"):].split()[0])
+                return
+        found.put(None)
+
+    threading.Thread(target=read, daemon=True).start()
+    try:
+        url = found.get(timeout=timeout)
+    except queue.Empty:
+        raise AssertionError(f"no page address within {timeout} s: {''.join(lines)}") from None
+    if url is None:
+        raise AssertionError(f"no page address ({marker!r}) before the process closed stderr: {''.join(lines)}")
+    return url
 
 
 def sample(page):
@@ -67,10 +77,11 @@ def sample(page):
     return h
 
 
-def check_positions(samples, run):
-    """Every sampled frame shows the run's positions at its step."""
+def check_positions(samples, run, skip=()):
+    """Every sampled frame shows the run's positions at its step (but for the agents in `skip`)."""
     for s in samples:
-        np.testing.assert_allclose(np.array(s["positions"], float), run.positions[s["k"]], atol=2e-5)
+        keep = [i for i in range(run.positions.shape[1]) if i not in s.get("skip", skip)]
+        np.testing.assert_allclose(np.array(s["positions"], float)[keep], run.positions[s["k"]][keep], atol=2e-5)
         assert s["t"] == pytest.approx(run.t[s["k"]])
 
 
@@ -214,6 +225,9 @@ def test_live_zenoh_run_is_followed_from_its_bus(browser, tmp_path):
                 # how long the master had had a newer state than the one shown (0: none newer)
                 newer = walls.get(s["k"] + 1)
                 s["behind"] = s["wall"] - newer if newer is not None and newer < s["wall"] else 0.0
+                # from its kill on, the killed agent's last pose on the bus and the master's record of
+                # the step it missed may differ; the agent itself is checked by the lost marker
+                s["skip"] = (4,) if killed_at is not None else ()
                 samples.append(s)
             if killed_at is None and len(samples) >= 4:
                 transport._procs[4].kill()
@@ -301,11 +315,15 @@ def test_a_run_started_without_view_is_followed_through_its_files(tmp_path):
                                "--quiet"])
     wait_for(lambda: (run_dir / "agents.csv").is_file() and (run_dir / "agents.csv").stat().st_size > 30000,
              60, "the run's first flush")
+    runner.send_signal(signal.SIGSTOP)               # the viewer must meet the run while it is written
     port = free_port()
     viewer = subprocess.Popen([sys.executable, "-m", "hetcov.cli", "view", str(run_dir), "--listen",
                                f"127.0.0.1:{port}"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        url = url_from(viewer, "following its files")
+        try:
+            url = url_from(viewer, "following its files")
+        finally:
+            runner.send_signal(signal.SIGCONT)
         counts, live = [], True
         deadline = time.monotonic() + 180
         while live:

@@ -435,10 +435,10 @@ def _check_adaptive(a, density, area):
     a_min = a["a_min"] if isinstance(a["a_min"], list) else [a["a_min"]] * m
     for j, (lo, true) in enumerate(zip(a_min, truth)):
         if lo > true * (1 + 1e-12):
-            what = "the constant's weight (constant x area)" if j == len(density["weights"]) else \
-                f"the true weight {j}"
+            what = "the constant's weight (density.constant x area)" if j == len(density["weights"]) else \
+                f"density.weights.{j}"
             raise FieldError("adaptive.a_min" + (f".{j}" if isinstance(a["a_min"], list) else ""),
-                             f"{lo:g} is above {what}, {true:g} (the estimate is kept >= a_min, so every "
+                             f"{lo:g} is above {what} = {true:g} (the estimate is kept >= a_min, so every "
                              "true weight must be >= a_min)")
     a0 = a["a_hat0"]
     if a0 is not None:

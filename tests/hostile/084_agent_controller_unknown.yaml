@@ -1,5 +1,5 @@
 # exit: 2
-# error: agents.0.controller: expected one of polar, projection, got 'pid'
+# error: agents.0.controller: expected one of polar, projection, simulink, got 'pid'
 agents:
   - kind: unicycle
     positions: [[1, 1], [2, 2]]

@@ -1,5 +1,5 @@
 # exit: 2
-# error: adaptive.Gamma: must be positive
+# error: adaptive.Gamma: expected a positive number, got -0.01
 agents:
   - kind: single_integrator
     positions: [[1, 1], [2, 2]]

@@ -1,5 +1,5 @@
 # exit: 2
-# error: adaptive.a_min: 1 is above the lowest true weight 0.5
+# error: adaptive.a_min: 1 is above density.weights.1 = 0.5
 agents:
   - kind: single_integrator
     positions: [[1, 1], [2, 2]]
