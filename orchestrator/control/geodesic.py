@@ -31,7 +31,7 @@ import shapely
 
 from ..contracts import GAIN_DEFAULTS
 from ..contracts import KINDS as _KIND_NAMES
-from ..geometry.geodesic import field_for, star_shaped_cells
+from ..geometry.geodesic import field_for, star_shaped_mask
 from .base import OuterDecision
 from .excursions import ExcursionMonitor, MonitoredController
 
@@ -227,7 +227,8 @@ def safe_setpoints(field, poses, g, masses, model=None, previous=None, max_step=
         prev = None if previous is None else previous[i]
         target, cands = _candidates(field, p0, g[i], prev, max_step)
         inside = shapely.intersects_xy(field.poly, cands[:, 0], cands[:, 1])
-        seg_ok = np.array([ok and field.segment_inside(p0, c) for ok, c in zip(inside, cands)])
+        seg_ok = inside.copy()
+        seg_ok[inside] = field.segments_inside(p0, cands[inside])
         order = np.argsort(np.linalg.norm(cands - target, axis=1), kind="stable")
         if model is None or model.kinds[i] == 0:
             pick = next((j for j in order if seg_ok[j]), None)
@@ -288,13 +289,14 @@ class GeodesicController(MonitoredController):
     def step(self, t, poses, alive):
         poses, alive, idx, out = self._begin(t, poses, alive)
         n, pts = len(poses), poses[:, :2]
-        exact = bool(self.region.contains(pts[idx]).all()) and star_shaped_cells(
-            pts[idx], out.cells.geometries(), self.region.polygon)
+        inside = bool(self.region.contains(pts[idx]).all())
+        star = star_shaped_mask(pts[idx], out.cells.geometries(), self.region.polygon) if inside else None
+        exact = inside and bool(star.all())
         if exact:                       # geodesic cells = Euclidean cells: exact figures
             mass, H_geo = np.asarray(out.mass, float), float(out.H)
             g = np.where(mass[:, None] > 0, np.asarray(out.centroid, float) - pts[idx], np.nan)
         else:
-            _, mass, H_geo, g = self.field.evaluate(pts[idx], self.phi_nodes, exact=out)
+            _, mass, H_geo, g = self.field.evaluate(pts[idx], self.phi_nodes, exact=out, star=star)
         setpoints, masses, centroids = pts.copy(), np.zeros(n), pts.copy()
         masses[idx] = mass
         ok = np.all(np.isfinite(g), axis=1)

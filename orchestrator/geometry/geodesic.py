@@ -33,7 +33,7 @@ import shapely
 from shapely.ops import nearest_points
 
 
-__all__ = ["GeodesicField", "field_for", "star_shaped_cells"]
+__all__ = ["GeodesicField", "field_for", "star_shaped_cells", "star_shaped_mask"]
 
 
 def _orient2(ax, ay, bx, by, cx, cy):
@@ -121,13 +121,17 @@ class GeodesicField:
         q = np.asarray(nearest_points(self.poly, pt)[0].coords[0])
         return q, float(np.linalg.norm(np.asarray(p) - q))
 
-    def distances(self, p, targets=None):
-        """Geodesic distance from p to every node (or to `targets`, interior points) and the first
-        waypoint of each shortest path (the target itself when it is in sight): (m,), (m, 2)."""
-        x = self.nodes if targets is None else np.asarray(targets, float)
-        vis_xr = self.vis_node_reflex if targets is None else np.stack(
-            [self.visible(r, x) for r in self.reflex], axis=1) if len(self.reflex) else \
-            np.zeros((len(x), 0), bool)
+    def distances(self, p, targets=None, nodes=None):
+        """Geodesic distance from p to every node (or to `targets`, interior points, or to the nodes
+        with indices `nodes`) and the first waypoint of each shortest path (the target itself when it
+        is in sight): (m,), (m, 2)."""
+        if targets is None:
+            x = self.nodes if nodes is None else self.nodes[nodes]
+            vis_xr = self.vis_node_reflex if nodes is None else self.vis_node_reflex[nodes]
+        else:
+            x = np.asarray(targets, float)
+            vis_xr = np.stack([self.visible(r, x) for r in self.reflex], axis=1) if len(self.reflex) \
+                else np.zeros((len(x), 0), bool)
         p0, off = self.project(p)
         direct = self.visible(p0, x)
         d = np.linalg.norm(x - p0, axis=1)
@@ -151,7 +155,20 @@ class GeodesicField:
             d[~direct] = np.inf
         return d + off, hop
 
-    def evaluate(self, points, phi_nodes, exact=None):
+    def seen_from(self, sources, targets):
+        """(m,) bool: the segment sources[k] -> targets[k] properly crosses no boundary edge (the
+        test of `visible`, one source per target)."""
+        s, t = np.asarray(sources, float), np.asarray(targets, float)
+        e = self.edges
+        ax, ay, bx, by = e[:, 0], e[:, 1], e[:, 2], e[:, 3]
+        px, py, tx, ty = s[:, 0, None], s[:, 1, None], t[:, 0, None], t[:, 1, None]
+        o1 = _orient2(px, py, tx, ty, ax, ay)
+        o2 = _orient2(px, py, tx, ty, bx, by)
+        o3 = _orient2(ax, ay, bx, by, px, py)
+        o4 = _orient2(ax, ay, bx, by, tx, ty)
+        return ~((o1 * o2 < 0) & (o3 * o4 < 0)).any(axis=1)
+
+    def evaluate(self, points, phi_nodes, exact=None, star=None):
         """Geodesic cells of `points`: labels (N,), mass (n,), H_geo and g (n, 2) = (1/M_i) ∫_{G_i}
         d_geo u_i phi (the mean log map; NaN rows for empty cells).
 
@@ -159,8 +176,11 @@ class GeodesicField:
         the difference between the geodesic and the Euclidean figures, which vanishes at every node
         whose Euclidean-nearest agent sees it: H_geo = H + 1/2 ∫ (d_geo,min^2 - d_min^2) phi and the
         same for mass and first moment. The grid error is then confined to the shadow regions behind
-        reflex corners instead of every cell boundary."""
+        reflex corners instead of every cell boundary. `star` ((n,) bool, `star_shaped_mask` of the
+        same cells) spares the line-of-sight test of the nodes in cells seen whole from their agent."""
         P = np.asarray(points, float)
+        if exact is not None and len(P) and shapely.intersects_xy(self.poly, P[:, 0], P[:, 1]).all():
+            return self._evaluate_shadows(P, phi_nodes, exact, star)
         n, N = len(P), len(self.nodes)
         dist = np.empty((n, N))
         hops = np.empty((n, N, 2))
@@ -199,6 +219,62 @@ class GeodesicField:
         g[mass <= 1e-300] = np.nan
         return labels, mass, H, g
 
+    def _evaluate_shadows(self, P, phi_nodes, exact, star=None):
+        """`evaluate` with the exact Euclidean figures, agents inside Q: a node seen by its
+        Euclidean-nearest agent p_i has d_geo(q, p_i) = |q - p_i| <= d_geo(q, p_j), so it adds the same
+        to the geodesic and the Euclidean sums; only the other nodes (the shadows) are evaluated."""
+        n, N = len(P), len(self.nodes)
+        cols = np.arange(N)
+        diff = self.nodes[:, None, :] - P[None]
+        eu = np.einsum("kij,kij->ki", diff, diff)
+        elab = np.argmin(eu, axis=1)
+        labels = elab.copy()
+        wphi = self.weights * phi_nodes
+        M_x = np.asarray(exact.mass, float)
+        C_x = np.nan_to_num(np.asarray(exact.centroid, float))
+        mass, first, H = M_x.copy(), M_x[:, None] * (C_x - P), float(exact.H)
+        test = np.arange(N) if star is None else np.flatnonzero(~np.asarray(star, bool)[elab])
+        S = test[~self.seen_from(P[elab[test]], self.nodes[test])]
+        if len(S):
+            dist = np.empty((n, len(S)))
+            hops = np.empty((n, len(S), 2))
+            for i in range(n):
+                dist[i], hops[i] = self.distances(P[i], nodes=S)
+            rows = np.arange(len(S))
+            glab = np.argmin(dist, axis=0)
+            dmin = dist[glab, rows]
+            finite = np.isfinite(dmin)
+            dmin = np.where(finite, dmin, 0.0)
+            w_s = wphi[S]
+            w_f = np.where(finite, w_s, 0.0)
+            u = hops[glab, rows] - P[glab]
+            norm = np.linalg.norm(u, axis=1)
+            v = np.where(norm[:, None] > 0, u * (dmin / np.maximum(norm, 1e-300))[:, None], 0.0)
+            e_lab = elab[S]
+            e_d = diff[S, e_lab]
+            mass = mass + (np.bincount(glab, w_f, minlength=n) - np.bincount(e_lab, w_s, minlength=n))
+            first = first + np.stack(
+                [np.bincount(glab, w_f * v[:, c], minlength=n) - np.bincount(e_lab, w_s * e_d[:, c],
+                                                                               minlength=n)
+                 for c in range(2)], 1)
+            H = H + 0.5 * float(np.sum(w_f * dmin ** 2)) - 0.5 * float(np.sum(w_s * eu[S, e_lab]))
+            labels[S] = glab
+        with np.errstate(invalid="ignore", divide="ignore"):
+            g = first / mass[:, None]
+        g[mass <= 1e-300] = np.nan
+        return labels, mass, H, g
+
+    def segments_inside(self, a, bs):
+        """(m,) bool: every segment a -> bs[k] lies in Q (boundary included); `segment_inside` for
+        many end points in one call."""
+        bs = np.asarray(bs, float)
+        a = np.broadcast_to(np.asarray(a, float), bs.shape)
+        geoms = shapely.linestrings(np.stack([a, bs], axis=1))
+        same = np.all(a == bs, axis=1)
+        if same.any():
+            geoms[same] = shapely.points(bs[same])
+        return shapely.covers(self.poly, geoms)
+
     def segment_inside(self, a, b):
         """The segment a -> b lies in Q (boundary included)."""
         return bool(self.poly.covers(shapely.LineString([a, b]))) if np.any(a != b) else \
@@ -210,8 +286,13 @@ def star_shaped_cells(points, geoms, poly):
     fan triangle (p_i, a, b) over V_i's boundary edges lies in Q. Then the geodesic cells equal the
     Euclidean ones (for q in V_i: d_geo(q, p_i) = |q - p_i| <= |q - p_j| <= d_geo(q, p_j)), and every
     geodesic figure is the exact Euclidean one."""
-    tris = []
-    for p, g in zip(np.asarray(points, float), geoms):
+    return bool(star_shaped_mask(points, geoms, poly).all())
+
+
+def star_shaped_mask(points, geoms, poly):
+    """(n,) bool: cell V_i is seen whole from p_i (`star_shaped_cells`, per cell; empty cells are)."""
+    tris, owner = [], []
+    for i, (p, g) in enumerate(zip(np.asarray(points, float), geoms)):
         if g is None or g.is_empty:
             continue
         for part in getattr(g, "geoms", [g]):
@@ -226,9 +307,12 @@ def star_shaped_cells(points, geoms, poly):
                     tri = np.stack([np.broadcast_to(p, a.shape)[keep], a[keep], b[keep],
                                     np.broadcast_to(p, a.shape)[keep]], axis=1)
                     tris.append(shapely.polygons(tri))
-    if not tris:
-        return True
-    return bool(shapely.covers(poly.buffer(1e-9), np.concatenate(tris)).all())
+                    owner.append(np.full(int(keep.sum()), i))
+    mask = np.ones(len(geoms), bool)
+    if tris:
+        ok = shapely.covers(poly.buffer(1e-9), np.concatenate(tris))
+        mask[np.concatenate(owner)[~ok]] = False
+    return mask
 
 
 _FIELDS: dict = {}
