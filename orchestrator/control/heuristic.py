@@ -33,7 +33,7 @@ import math
 
 import numpy as np
 
-from ..geometry.distance import boundary_distance_moments
+from ..geometry.distance import cell_distance_moments
 from .base import OuterDecision, scatter_alive
 from .excursions import ExcursionMonitor, MonitoredController
 from .grid import grid_nodes
@@ -90,7 +90,7 @@ class HeuristicController(MonitoredController):
         w = self.weight(t)
         m_h, f_h = mass, first
         if w > 0.0:
-            md, fd = boundary_distance_moments(out.cells.geometries(), self.region)
+            md, fd = cell_distance_moments(out.cells, self.region)
             m_h, f_h = mass + w * md, first + w * fd
         target = pts[idx].copy()
         ok = m_h > 1e-300

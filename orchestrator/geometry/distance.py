@@ -34,7 +34,8 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-__all__ = ["boundary_segments", "segment_distance", "reflex_vertices", "boundary_distance_moments"]
+__all__ = ["boundary_segments", "segment_distance", "reflex_vertices", "boundary_distance_moments",
+           "cell_distance_moments", "voronoi_distance_moments", "direct_distance_moments"]
 
 _CHUNK = 1 << 19            # points x segments per temporary array (4 MB of float64)
 _MAX_DEPTH = 40             # slab cuts of one piece (a few in practice)
@@ -331,24 +332,23 @@ def _contains(P, pts):
     return np.all(e[None, :, 0] * w[..., 1] - e[None, :, 1] * w[..., 0] >= 0, axis=1)
 
 
-def _piece_moments(P, F, depth=0):
-    """∫_P D and ∫_P D q over one convex piece P of Q."""
+def _piece_parts(P, F, depth=0):
+    """One convex piece P of Q cut into convex parts on which D has one closed form: a list of
+    (part, e, v), D = f_e (v = -1), g_v (e = -1) or min(f_e, g_v) on the part."""
     edges, verts = _candidates(P, F)
     active = []
     for e in edges:
         t = (P - F.a[e]) @ F.u[e]
         for bound in (0.0, F.length[e]):
             if t.min() < bound - F.tol and t.max() > bound + F.tol and depth < _MAX_DEPTH:
-                total_m, total_f = 0.0, np.zeros(2)
+                out = []
                 for part in _split(P, F.u[e], F.u[e] @ F.a[e] + bound):
                     if part is not None:
-                        m, f = _piece_moments(part, F, depth + 1)
-                        total_m, total_f = total_m + m, total_f + f
-                return total_m, total_f
+                        out += _piece_parts(part, F, depth + 1)
+                return out
         if t.min() >= -F.tol and t.max() <= F.length[e] + F.tol and \
                 F.n[e] @ P.mean(0) - F.c[e] >= 0:
             active.append(e)
-    mass, first = 0.0, np.zeros(2)
     parts = []
     for i in active:                                        # lower envelope of the linear features
         Pi = P
@@ -361,6 +361,7 @@ def _piece_moments(P, F, depth=0):
             parts.append((Pi, i))
     if not active:
         parts.append((P, None))
+    out = []
     for Pi, i in parts:
         vs = verts
         if i is not None and len(vs):
@@ -372,8 +373,7 @@ def _piece_moments(P, F, depth=0):
         if len(vs) == 0:
             if i is None:
                 raise ValueError("a piece of the region has no nearest boundary feature")
-            m, f = _linear_moments(Pi, F.n[i], F.c[i])
-            mass, first = mass + m, first + f
+            out.append((Pi, int(i), -1))
             continue
         for v in vs:                                        # lower envelope of the reflex vertices
             Piv = Pi
@@ -384,13 +384,26 @@ def _piece_moments(P, F, depth=0):
                     Piv = _clip(Piv, 2 * (pw - pv), pw @ pw - pv @ pv)
                     if Piv is None:
                         break
-            if Piv is None:
-                continue
-            if i is None:
-                m, f = _radial_moments(Piv, pv)
-            else:
-                m, f = _min_linear_radial(Piv, F.n[i], F.c[i], pv)
-            mass, first = mass + m, first + f
+            if Piv is not None:
+                out.append((Piv, -1 if i is None else int(i), int(v)))
+    return out
+
+
+def _part_moments(P, e, v, F):
+    """∫_P D and ∫_P D q over one part of `_piece_parts`."""
+    if v < 0:
+        return _linear_moments(P, F.n[e], F.c[e])
+    if e < 0:
+        return _radial_moments(P, F.reflex[v])
+    return _min_linear_radial(P, F.n[e], F.c[e], F.reflex[v])
+
+
+def _piece_moments(P, F):
+    """∫_P D and ∫_P D q over one convex piece P of Q, cut into its parts."""
+    mass, first = 0.0, np.zeros(2)
+    for part, e, v in _piece_parts(P, F):
+        m, f = _part_moments(part, e, v, F)
+        mass, first = mass + m, first + f
     return mass, first
 
 
@@ -415,10 +428,319 @@ def _convex_pieces(geom):
     return out
 
 
+# ---- the region cut once into parts with one closed form each, and cells cut by those parts -------
+
+@dataclass(frozen=True)
+class _Zones:
+    """Q cut into convex parts (`_piece_parts` of Q's convex pieces), vertices padded by repeating
+    the last one (a repeated vertex adds a zero-length edge, which contributes nothing)."""
+    V: np.ndarray           # (Z, K, 2) counter-clockwise
+    e: np.ndarray           # (Z,) edge of the part's closed form, -1: none
+    v: np.ndarray           # (Z,) reflex vertex of the part's closed form, -1: none
+    lo: np.ndarray          # (Z, 2) bounding boxes
+    hi: np.ndarray
+
+
+_ZONES = weakref.WeakKeyDictionary()
+
+
+def _pad(polys):
+    K = max(len(P) for P in polys)
+    return np.stack([np.concatenate([P, np.repeat(P[-1:], K - len(P), axis=0)]) for P in polys])
+
+
+def _zones(region):
+    zones = _ZONES.get(region)
+    if zones is None:
+        F = _features(region)
+        parts = [part for P in _convex_pieces(region.polygon) for part in _piece_parts(P, F)]
+        V = _pad([P for P, _, _ in parts])
+        zones = _Zones(V, np.array([e for _, e, _ in parts], int), np.array([v for _, _, v in parts], int),
+                       V.min(1), V.max(1))
+        _ZONES[region] = zones
+    return zones
+
+
+def _clip_batch(V, a, b):
+    """Every padded convex polygon V[k] (B, K, 2) clipped to {q : a[k].q <= b[k]} (one half-plane
+    each, the arithmetic of `_clip`); returns the padded results (B, K', 2) and their vertex counts
+    (fewer than 3: empty)."""
+    B, K = V.shape[:2]
+    d = V[..., 0] * a[:, 0, None] + V[..., 1] * a[:, 1, None] - b[:, None]
+    inside = d <= 0.0
+    dn = np.roll(d, -1, axis=1)
+    Vn = np.roll(V, -1, axis=1)
+    cross = inside != np.roll(inside, -1, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam = np.where(cross, d / np.where(cross, d - dn, 1.0), 0.0)
+    X = V + lam[..., None] * (Vn - V)
+    out = np.stack([V, X], axis=2).reshape(B, 2 * K, 2)
+    emit = np.stack([inside, cross], axis=2).reshape(B, 2 * K)
+    count = emit.sum(1)
+    K2 = max(int(count.max(initial=0)), 1)
+    order = np.argsort(~emit, axis=1, kind="stable")[:, :K2]
+    slot = np.minimum(np.arange(K2)[None], np.maximum(count, 1)[:, None] - 1)
+    idx = np.take_along_axis(order, slot, axis=1)
+    return np.take_along_axis(out, idx[..., None], axis=1), count
+
+
+def _batch_poly(W):
+    """Polygon moments (B, 6) of padded polygons W (B, K, 2) given relative to the point of interest."""
+    B, K = W.shape[:2]
+    X = W.reshape(-1, 2)
+    Y = np.roll(W, -1, axis=1).reshape(-1, 2)
+    return _straight_poly(X, Y).reshape(B, K, 6).sum(1)
+
+
+def _batch_moments(V, count, e, v, F):
+    """∫ D and ∫ D q over padded convex parts V (B, K, 2) with closed forms (e, v): (B,), (B, 2)."""
+    B = len(V)
+    mass, first = np.zeros(B), np.zeros((B, 2))
+    live = count >= 3
+    lin = np.flatnonzero(live & (v < 0))
+    if len(lin):
+        o = V[lin, 0]
+        m = _batch_poly(V[lin] - o[:, None])
+        n, c = F.n[e[lin]], F.c[e[lin]]
+        area, S = m[:, 0], m[:, 1:3]
+        c0 = np.einsum("ij,ij->i", n, o) - c
+        mass[lin] = np.einsum("ij,ij->i", n, S) + c0 * area
+        IIn = np.stack([m[:, 3] * n[:, 0] + m[:, 4] * n[:, 1], m[:, 4] * n[:, 0] + m[:, 5] * n[:, 1]], 1)
+        first[lin] = o * mass[lin, None] + IIn + c0[:, None] * S
+    rad = np.flatnonzero(live & (e < 0) & (v >= 0))
+    if len(rad):
+        pv = F.reflex[v[rad]]
+        W = V[rad] - pv[:, None]
+        K = W.shape[1]
+        r = _straight_radial(W.reshape(-1, 2), np.roll(W, -1, axis=1).reshape(-1, 2)).reshape(-1, K, 3).sum(1)
+        mass[rad] = r[:, 0]
+        first[rad] = r[:, 1:] + pv * r[:, :1]
+    both = np.flatnonzero(live & (e >= 0) & (v >= 0))
+    if len(both):
+        mass[both], first[both] = _batch_min_linear_radial(V[both], F.n[e[both]], F.c[e[both]],
+                                                            F.reflex[v[both]])
+    return mass, first
+
+
+def _compact(values, keep):
+    """Row-wise: the kept entries of values (B, L, ...) first, in order; and their counts (B,)."""
+    order = np.argsort(~keep, axis=1, kind="stable")
+    idx = order.reshape(order.shape + (1,) * (values.ndim - 2))
+    return np.take_along_axis(values, idx, axis=1), keep.sum(1)
+
+
+def _batch_min_linear_radial(V, n, c, v):
+    """`_min_linear_radial` for a batch of padded convex polygons V (B, K, 2) with their (n, c, v):
+    every polygon edge is split where it crosses the parabola |q - v| = f(q), the sub-segments inside
+    it and the parabola arcs between an exit and the next entry bound the part where g < f."""
+    B, K = V.shape[:2]
+    o = V[:, 0]
+    m = _batch_poly(V - o[:, None])
+    area, S = m[:, 0], m[:, 1:3]
+    c0 = np.einsum("ij,ij->i", n, o) - c
+    mass = np.einsum("ij,ij->i", n, S) + c0 * area
+    IIn = np.stack([m[:, 3] * n[:, 0] + m[:, 4] * n[:, 1], m[:, 4] * n[:, 0] + m[:, 5] * n[:, 1]], 1)
+    first = o * mass[:, None] + IIn + c0[:, None] * S
+    p = 0.5 * (np.einsum("ij,ij->i", n, v) - c)
+    W = V - v[:, None]
+    u = np.stack([n[:, 1], -n[:, 0]], axis=1)
+    tt = np.einsum("bkc,bc->bk", W, u)
+    ss = np.einsum("bkc,bc->bk", W, n) + p[:, None]
+    q4 = 4.0 * p[:, None]
+    phi = ss - tt * tt / q4
+    dt, ds = np.roll(tt, -1, axis=1) - tt, np.roll(ss, -1, axis=1) - ss
+    qa, qb, qc = -dt * dt / q4, ds - 2.0 * tt * dt / q4, phi
+    with np.errstate(divide="ignore", invalid="ignore"):
+        disc = qb * qb - 4.0 * qa * qc
+        quad = np.abs(qa) > 1e-300
+        sq = np.sqrt(np.where(quad & (disc > 0), disc, 0.0))
+        q_ = -0.5 * (qb + np.copysign(sq, qb))
+        two = quad & (disc > 0)
+        r1 = np.where(two, q_ / qa, np.where(~quad & (qb != 0), -qc / qb, np.nan))
+        r2 = np.where(two & (q_ != 0), qc / q_, np.nan)
+    lo_r, hi_r = np.fmin(r1, r2), np.fmax(r1, r2)
+    ok = lambda r: (r > 1e-12) & (r < 1 - 1e-12)
+    lam = np.stack([np.zeros_like(tt), lo_r, hi_r], axis=2)                   # (B, K, 3)
+    valid = np.stack([np.ones_like(tt, bool), ok(lo_r), ok(hi_r) & (hi_r != lo_r)], axis=2)
+    lam = np.where(valid, lam, 0.0)
+    Wn = np.roll(W, -1, axis=1)
+    pts = W[:, :, None] + lam[..., None] * (Wn - W)[:, :, None]              # (B, K, 3, 2)
+    tpar = tt[:, :, None] + lam * dt[:, :, None]
+    L = 3 * K
+    pts, cnt = _compact(pts.reshape(B, L, 2), valid.reshape(B, L))
+    tpar, _ = _compact(tpar.reshape(B, L), valid.reshape(B, L))
+    j = np.arange(L)[None]
+    real = j < cnt[:, None]
+    nxt_i = np.where(real, (j + 1) % cnt[:, None], 0)
+    nxt = np.take_along_axis(pts, nxt_i[..., None], axis=1)
+    mid = 0.5 * (pts + nxt)
+    mt = np.einsum("blc,bc->bl", mid, u)
+    inside = real & (np.einsum("blc,bc->bl", mid, n) + p[:, None] - mt * mt / q4 > 0)
+    X, Y = pts[inside], nxt[inside]
+    row = np.broadcast_to(np.arange(B)[:, None], inside.shape)[inside]
+    poly = np.zeros((B, 6))
+    rad = np.zeros((B, 3))
+    if len(row):
+        sp = _straight_poly(X, Y)
+        sr = _straight_radial(X, Y)
+        for k in range(6):
+            poly[:, k] = np.bincount(row, sp[:, k], minlength=B)
+        for k in range(3):
+            rad[:, k] = np.bincount(row, sr[:, k], minlength=B)
+    prev_i = np.where(real, (j - 1) % np.maximum(cnt[:, None], 1), 0)
+    was_in = np.take_along_axis(inside, prev_i, axis=1)
+    exit_, entry = real & was_in & ~inside, real & ~was_in & inside
+    crossing = exit_ | entry
+    if crossing.any():
+        cpos, ccnt = _compact(np.broadcast_to(j, crossing.shape), crossing)
+        cexit = np.take_along_axis(exit_, cpos, axis=1) & (j < ccnt[:, None])
+        partner = np.take_along_axis(cpos, np.where(j < ccnt[:, None], (j + 1) % np.maximum(ccnt[:, None], 1), 0),
+                                     axis=1)
+        b_idx = np.broadcast_to(np.arange(B)[:, None], cexit.shape)[cexit]
+        t0 = tpar[b_idx, cpos[cexit]]
+        t1 = tpar[b_idx, partner[cexit]]
+        ap, ar = _batch_arcs(n[b_idx], p[b_idx], t0, t1)
+        for k in range(6):
+            poly[:, k] += np.bincount(b_idx, ap[:, k], minlength=B)
+        for k in range(3):
+            rad[:, k] += np.bincount(b_idx, ar[:, k], minlength=B)
+    area, S = poly[:, 0], poly[:, 1:3]
+    IIn = np.stack([poly[:, 3] * n[:, 0] + poly[:, 4] * n[:, 1], poly[:, 4] * n[:, 0] + poly[:, 5] * n[:, 1]], 1)
+    j0 = np.einsum("ij,ij->i", n, S) + 2 * p * area - rad[:, 0]
+    j1 = IIn + 2 * p[:, None] * S - rad[:, 1:]
+    return mass - j0, first - (j1 + v * j0[:, None])
+
+
+def _batch_arcs(n, p, t0, t1):
+    """`_arc_integrals` for a batch of arcs: (A, 6), (A, 3)."""
+    u = np.stack([n[:, 1], -n[:, 0]], axis=1)
+    t = 0.5 * (t1 + t0)[:, None] + 0.5 * (t1 - t0)[:, None] * _GL_X[None]     # (A, 4)
+    wt = 0.5 * (t1 - t0)[:, None] * _GL_W[None]
+    g = t * t / (4 * p[:, None]) + p[:, None]
+    h = g - 2 * p[:, None]
+    x = t * u[:, 0, None] + h * n[:, 0, None]
+    y = t * u[:, 1, None] + h * n[:, 1, None]
+    wc = wt * g
+    poly = np.stack([wc.sum(1) / 2, (wc * x).sum(1) / 3, (wc * y).sum(1) / 3, (wc * x * x).sum(1) / 4,
+                     (wc * x * y).sum(1) / 4, (wc * y * y).sum(1) / 4], axis=1)
+    wg = wc * g
+    rad = np.stack([wg.sum(1) / 3, (wg * x).sum(1) / 4, (wg * y).sum(1) / 4], axis=1)
+    return poly, rad
+
+
+def _cut_zones(zones, zone, a, b, F):
+    """∫ D and ∫ D q over zones[zone[k]] ∩ {q : a[k, r].q <= b[k, r] for every r}: (P,), (P, 2)."""
+    V = zones.V[zone]
+    count = np.full(len(zone), V.shape[1])
+    for r in range(a.shape[1]):
+        V, count = _clip_batch(V, a[:, r], b[:, r])
+    return _batch_moments(V, count, zones.e[zone], zones.v[zone], F)
+
+
+def _padded_rows(mask):
+    """Row-wise indices of the True entries of mask (P, m), padded with -1: (P, R)."""
+    R = int(mask.sum(1).max(initial=0))
+    order = np.argsort(~mask, axis=1, kind="stable")[:, :R]
+    return np.where(np.take_along_axis(mask, order, axis=1), order, -1)
+
+
+def voronoi_distance_moments(points, region, neighbours=None):
+    """∫_{V_i ∩ Q} D and ∫_{V_i ∩ Q} D q for the Voronoi cells V_i of distinct `points` (m, 2),
+    exact up to rounding: every part of `_zones` is cut by the bisectors that cross it (of the
+    Voronoi neighbours only, given as an (m, m) bool matrix)."""
+    G = np.asarray(points, float).reshape(-1, 2)
+    F, Z = _features(region), _zones(region)
+    m = len(G)
+    if m == 0:
+        return np.zeros(0), np.zeros((0, 2))
+    V = Z.V
+    # a part meets V_i only if p_i is within R_z of it, R_z >= D_nearest agent anywhere on the part
+    reach = np.sqrt(((V[:, :, None, :] - G[None, None]) ** 2).sum(-1)).max(1).min(1)       # (Z,)
+    edges = np.concatenate([V, np.roll(V, -1, axis=1)], axis=2).reshape(-1, 4)
+    gap = _pair_distance(G, edges).reshape(m, len(V), -1).min(2)                            # (m, Z)
+    w = G[:, None, None, :] - V[None]                                                       # (m, Z, K, 2)
+    e_ = np.roll(V, -1, axis=1) - V
+    inside = np.all(e_[None, ..., 0] * w[..., 1] - e_[None, ..., 1] * w[..., 0] <= 0, axis=2)
+    gap = np.where(inside, 0.0, gap)
+    agent, zone = np.nonzero(gap <= reach[None] + F.tol)
+    # bisector j of pair (z, i) matters when a vertex of z is nearer to p_j: 2 (p_j - p_i).q > |p_j|^2 - |p_i|^2
+    A = 2.0 * (G[None, :] - G[agent][:, None])                                              # (P, m, 2)
+    sq = np.einsum("ij,ij->i", G, G)
+    B = sq[None, :] - sq[agent][:, None]                                                    # (P, m)
+    cut = (np.einsum("pmc,pkc->pmk", A, V[zone]) > B[..., None]).any(2)
+    if neighbours is not None:
+        cut &= neighbours[agent]
+    js = _padded_rows(cut)
+    none = js < 0
+    jj = np.where(none, 0, js)
+    a = np.where(none[..., None], 0.0, np.take_along_axis(A, jj[..., None], axis=1))
+    b = np.where(none, 1.0, np.take_along_axis(B, jj, axis=1))
+    pm, pf = _cut_zones(Z, zone, a, b, F)
+    mass = np.bincount(agent, pm, minlength=m)
+    first = np.stack([np.bincount(agent, pf[:, 0], minlength=m),
+                      np.bincount(agent, pf[:, 1], minlength=m)], 1)
+    return mass, first
+
+
+def cell_distance_moments(cells, region):
+    """`boundary_distance_moments` of the cells of a Voronoi partition (geometry.cells.Cells): from the
+    generators' bisectors directly, without building the cell polygons; other partitions through
+    their polygons."""
+    gen = getattr(cells, "generators", None)
+    if gen is None or cells.points is None:
+        return boundary_distance_moments(cells.geometries(), region)
+    mass, first = np.zeros(cells.n), np.zeros((cells.n, 2))
+    nb = None
+    if cells._vor is not None:
+        ra, rb, _, _, m_local, local_gen, _ = cells._vor
+        pos = np.full(cells.n, -1)
+        pos[gen] = np.arange(len(gen))
+        both = (ra < m_local) & (rb < m_local)
+        a_, b_ = pos[local_gen[ra[both]]], pos[local_gen[rb[both]]]
+        real = (a_ >= 0) & (b_ >= 0)
+        nb = np.zeros((len(gen), len(gen)), bool)
+        nb[a_[real], b_[real]] = nb[b_[real], a_[real]] = True
+    m, f = voronoi_distance_moments(np.asarray(cells.points, float)[gen], region, nb)
+    mass[gen], first[gen] = m, f
+    return mass, first
+
+
 def boundary_distance_moments(geoms, region):
     """∫_{V_i} D and ∫_{V_i} D q for every cell V_i (shapely (Multi)Polygons inside the region; empty
     ones give 0), exact up to rounding: mass (n,), first (n, 2). D is the distance to the region's
-    boundary (`segment_distance`)."""
+    boundary (`segment_distance`). Every convex piece of a cell cuts the parts of `_zones` it meets."""
+    F, Z = _features(region), _zones(region)
+    pieces, owner = [], []
+    for k, g in enumerate(geoms):
+        if g is None or g.is_empty:
+            continue
+        for P in _convex_pieces(g):
+            pieces.append(P)
+            owner.append(k)
+    mass, first = np.zeros(len(geoms)), np.zeros((len(geoms), 2))
+    if not pieces:
+        return mass, first
+    C = _pad(pieces)
+    lo, hi = C.min(1), C.max(1)
+    piece, zone = np.nonzero((lo[:, None] <= Z.hi[None] + F.tol).all(2) & (hi[:, None] >= Z.lo[None] - F.tol).all(2))
+    # P's edge x0 -> x1 (ccw): P = {q : (y1 - y0, x0 - x1).q <= that . x0}
+    d = np.roll(C, -1, axis=1) - C
+    A = np.stack([d[..., 1], -d[..., 0]], axis=2)
+    B = np.einsum("pkc,pkc->pk", A, C)
+    real = np.hypot(d[..., 0], d[..., 1]) > 0
+    A = np.where(real[..., None], A, 0.0)
+    B = np.where(real, B, 1.0)
+    pm, pf = _cut_zones(Z, zone, A[piece], B[piece], F)
+    own = np.asarray(owner)[piece]
+    mass += np.bincount(own, pm, minlength=len(geoms))
+    first += np.stack([np.bincount(own, pf[:, 0], minlength=len(geoms)),
+                       np.bincount(own, pf[:, 1], minlength=len(geoms))], 1)
+    return mass, first
+
+
+def direct_distance_moments(geoms, region):
+    """`boundary_distance_moments` computed piece by piece without the region's parts (every convex
+    piece of a cell cut into its own parts): the independent reference of the tests and the bench."""
     F = _features(region)
     mass, first = np.zeros(len(geoms)), np.zeros((len(geoms), 2))
     for k, g in enumerate(geoms):
