@@ -466,22 +466,30 @@ def _clip_batch(V, a, b):
     each, the arithmetic of `_clip`); returns the padded results (B, K', 2) and their vertex counts
     (fewer than 3: empty)."""
     B, K = V.shape[:2]
+    nxt = _NEXT[K] if K < len(_NEXT) else np.r_[1:K, 0]
     d = V[..., 0] * a[:, 0, None] + V[..., 1] * a[:, 1, None] - b[:, None]
     inside = d <= 0.0
-    dn = np.roll(d, -1, axis=1)
-    Vn = np.roll(V, -1, axis=1)
-    cross = inside != np.roll(inside, -1, axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lam = np.where(cross, d / np.where(cross, d - dn, 1.0), 0.0)
-    X = V + lam[..., None] * (Vn - V)
-    out = np.stack([V, X], axis=2).reshape(B, 2 * K, 2)
+    if inside.all():
+        return V, np.full(B, K)
+    dn = d[:, nxt]
+    cross = inside != inside[:, nxt]
+    out = np.empty((B, K, 2, 2))
+    out[:, :, 0] = V
+    with np.errstate(divide="ignore", invalid="ignore"):       # non-crossing edges: never emitted
+        out[:, :, 1] = V + (d / (d - dn))[..., None] * (V[:, nxt] - V)
     emit = np.stack([inside, cross], axis=2).reshape(B, 2 * K)
     count = emit.sum(1)
-    K2 = max(int(count.max(initial=0)), 1)
-    order = np.argsort(~emit, axis=1, kind="stable")[:, :K2]
-    slot = np.minimum(np.arange(K2)[None], np.maximum(count, 1)[:, None] - 1)
-    idx = np.take_along_axis(order, slot, axis=1)
-    return np.take_along_axis(out, idx[..., None], axis=1), count
+    K2 = max(int(count.max()), 1)
+    pos = np.cumsum(emit, axis=1) - 1
+    # slot s of the result: the emitted entry number min(s, count - 1), found by a row-wise search
+    last = np.maximum(count, 1)[:, None] - 1
+    want = np.minimum(np.arange(K2)[None], last)
+    flat = (pos + (2 * K) * np.arange(B)[:, None]).ravel()
+    src = np.minimum(np.searchsorted(flat, (want + (2 * K) * np.arange(B)[:, None]).ravel()), len(flat) - 1)
+    return out.reshape(B * 2 * K, 2)[src].reshape(B, K2, 2), count
+
+
+_NEXT = [np.r_[1:K, 0] if K else np.zeros(0, int) for K in range(64)]
 
 
 def _batch_poly(W):
@@ -654,27 +662,32 @@ def voronoi_distance_moments(points, region, neighbours=None):
     if m == 0:
         return np.zeros(0), np.zeros((0, 2))
     V = Z.V
-    # a part meets V_i only if p_i is within R_z of it, R_z >= D_nearest agent anywhere on the part
-    reach = np.sqrt(((V[:, :, None, :] - G[None, None]) ** 2).sum(-1)).max(1).min(1)       # (Z,)
-    edges = np.concatenate([V, np.roll(V, -1, axis=1)], axis=2).reshape(-1, 4)
-    gap = _pair_distance(G, edges).reshape(m, len(V), -1).min(2)                            # (m, Z)
-    w = G[:, None, None, :] - V[None]                                                       # (m, Z, K, 2)
-    e_ = np.roll(V, -1, axis=1) - V
-    inside = np.all(e_[None, ..., 0] * w[..., 1] - e_[None, ..., 1] * w[..., 0] <= 0, axis=2)
-    gap = np.where(inside, 0.0, gap)
-    agent, zone = np.nonzero(gap <= reach[None] + F.tol)
-    # bisector j of pair (z, i) matters when a vertex of z is nearer to p_j: 2 (p_j - p_i).q > |p_j|^2 - |p_i|^2
-    A = 2.0 * (G[None, :] - G[agent][:, None])                                              # (P, m, 2)
-    sq = np.einsum("ij,ij->i", G, G)
-    B = sq[None, :] - sq[agent][:, None]                                                    # (P, m)
-    cut = (np.einsum("pmc,pkc->pmk", A, V[zone]) > B[..., None]).any(2)
-    if neighbours is not None:
-        cut &= neighbours[agent]
+    # |q - p_i|^2 - |q - p_j|^2 = A_ij . q - B_ij, A_ij = 2 (p_j - p_i), B_ij = |p_j|^2 - |p_i|^2:
+    # q is nearer to p_j when it is positive. V_i misses a part when one neighbour p_j is nearer at
+    # all its vertices; bisector j cuts the part when p_j is nearer at some vertex.
+    if neighbours is None:
+        neighbours = ~np.eye(m, dtype=bool)
+    src, dst = np.nonzero(neighbours)                                                       # by src
+    A = 2.0 * (G[dst] - G[src])                                                             # (E, 2)
+    sq = G[:, 0] * G[:, 0] + G[:, 1] * G[:, 1]
+    B = sq[dst] - sq[src]
+    Zn, K = V.shape[:2]
+    Sv = ((V.reshape(-1, 2) @ A.T) > B).reshape(Zn, K, -1)                                  # (Z, K, E)
+    incid = np.zeros((len(src), m))
+    incid[np.arange(len(src)), src] = 1.0
+    excluded = (Sv.all(1) @ incid) > 0                                                      # (Z, m)
+    zone, agent = np.nonzero(~excluded)
+    deg = np.bincount(src, minlength=m)
+    start = np.concatenate([[0], np.cumsum(deg)[:-1]])
+    slot = np.arange(max(int(deg.max(initial=0)), 1))
+    EI = np.where(slot[None] < deg[:, None], start[:, None] + slot[None], -1)              # (m, dmax)
+    ei = EI[agent]
+    cut = Sv.any(1)[zone[:, None], np.maximum(ei, 0)] & (ei >= 0)                           # (P, dmax)
     js = _padded_rows(cut)
     none = js < 0
-    jj = np.where(none, 0, js)
-    a = np.where(none[..., None], 0.0, np.take_along_axis(A, jj[..., None], axis=1))
-    b = np.where(none, 1.0, np.take_along_axis(B, jj, axis=1))
+    e_ = np.take_along_axis(ei, np.maximum(js, 0), axis=1)
+    a = np.where(none[..., None], 0.0, A[e_])
+    b = np.where(none, 1.0, B[e_])
     pm, pf = _cut_zones(Z, zone, a, b, F)
     mass = np.bincount(agent, pm, minlength=m)
     first = np.stack([np.bincount(agent, pf[:, 0], minlength=m),
