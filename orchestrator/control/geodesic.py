@@ -31,7 +31,7 @@ import shapely
 
 from ..contracts import GAIN_DEFAULTS
 from ..contracts import KINDS as _KIND_NAMES
-from ..geometry.geodesic import field_for, star_shaped_mask
+from ..geometry.geodesic import field_for, star_shaped_edges
 from .base import OuterDecision
 from .excursions import ExcursionMonitor, MonitoredController
 
@@ -190,6 +190,10 @@ def _unicycle_rk4(x, sp, g, law, h, n_steps, rest):
     return out
 
 
+_TURNS = np.deg2rad([0, 20, -20, 40, -40, 60, -60, 90, -90, 120, -120])
+_STEPS = np.array([1.0, 0.5, 0.25, 0.1])
+
+
 def _candidates(field, p, g, prev, max_step):
     cands = []
     if np.all(np.isfinite(g)):
@@ -200,11 +204,9 @@ def _candidates(field, p, g, prev, max_step):
         cands.append(target)
         cands.append(field.project(target)[0])
         if L > 1e-12:
-            base = np.arctan2(g[1], g[0])
-            for b in np.deg2rad([0, 20, -20, 40, -40, 60, -60, 90, -90, 120, -120]):
-                u = np.array([np.cos(base + b), np.sin(base + b)])
-                for a in (1.0, 0.5, 0.25, 0.1):
-                    cands.append(p + a * L * u)
+            turn = np.arctan2(g[1], g[0]) + _TURNS
+            u = np.stack([np.cos(turn), np.sin(turn)], axis=1)                 # (11, 2)
+            cands.extend((p + (_STEPS * L)[None, :, None] * u[:, None, :]).reshape(-1, 2))
     else:
         target = p.copy()
     if prev is not None and np.all(np.isfinite(prev)):
@@ -219,16 +221,23 @@ def safe_setpoints(field, poses, g, masses, model=None, previous=None, max_step=
     n = len(poses)
     out = np.empty((n, 2))
     todo = []
+    listed = []
     for i in range(n):
         p0, off = field.project(poses[i, :2])
         if off > 0:
             out[i] = p0                          # outside (another controller's doing): come back
             continue
         prev = None if previous is None else previous[i]
-        target, cands = _candidates(field, p0, g[i], prev, max_step)
-        inside = shapely.intersects_xy(field.poly, cands[:, 0], cands[:, 1])
-        seg_ok = inside.copy()
-        seg_ok[inside] = field.segments_inside(p0, cands[inside])
+        listed.append((i, p0) + _candidates(field, p0, g[i], prev, max_step))
+    if listed:                                   # every agent's candidates tested in one call
+        allc = np.concatenate([c for *_, c in listed])
+        starts = np.concatenate([np.broadcast_to(p0, c.shape) for _, p0, _, c in listed])
+        inside_all = shapely.intersects_xy(field.poly, allc[:, 0], allc[:, 1])
+        ok_all = inside_all.copy()
+        ok_all[inside_all] = field.segments_inside(starts[inside_all], allc[inside_all])
+        cuts = np.cumsum([0] + [len(c) for *_, c in listed])
+    for k, (i, p0, target, cands) in enumerate(listed):
+        seg_ok = ok_all[cuts[k]:cuts[k + 1]]
         order = np.argsort(np.linalg.norm(cands - target, axis=1), kind="stable")
         if model is None or model.kinds[i] == 0:
             pick = next((j for j in order if seg_ok[j]), None)
@@ -290,7 +299,7 @@ class GeodesicController(MonitoredController):
         poses, alive, idx, out = self._begin(t, poses, alive)
         n, pts = len(poses), poses[:, :2]
         inside = bool(self.region.contains(pts[idx]).all())
-        star = star_shaped_mask(pts[idx], out.cells.geometries(), self.region.polygon) if inside else None
+        star = star_shaped_edges(pts[idx], out.cells, self.region.polygon) if inside else None
         exact = inside and bool(star.all())
         if exact:                       # geodesic cells = Euclidean cells: exact figures
             mass, H_geo = np.asarray(out.mass, float), float(out.H)

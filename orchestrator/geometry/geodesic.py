@@ -28,12 +28,14 @@ the region Q; the geodesic Voronoi cell G_i of p_i holds the points geodesically
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 import shapely
 from shapely.ops import nearest_points
 
 
-__all__ = ["GeodesicField", "field_for", "star_shaped_cells", "star_shaped_mask"]
+__all__ = ["GeodesicField", "field_for", "star_shaped_cells", "star_shaped_mask", "star_shaped_edges"]
 
 
 def _orient2(ax, ay, bx, by, cx, cy):
@@ -155,6 +157,42 @@ class GeodesicField:
             d[~direct] = np.inf
         return d + off, hop
 
+    def _distances_inside(self, P, nodes):
+        """`distances` from every point of P (n, 2), all inside Q, to the nodes with indices `nodes`,
+        in one pass: (n, m), (n, m, 2)."""
+        x = self.nodes[nodes]
+        e = self.edges
+        ax, ay, bx, by = e[:, 0], e[:, 1], e[:, 2], e[:, 3]
+        px, py = P[:, 0, None, None], P[:, 1, None, None]
+        tx, ty = x[None, :, 0, None], x[None, :, 1, None]
+        o1 = _orient2(px, py, tx, ty, ax, ay)
+        o2 = _orient2(px, py, tx, ty, bx, by)
+        o3 = _orient2(ax, ay, bx, by, px, py)
+        o4 = _orient2(ax, ay, bx, by, tx, ty)
+        direct = ~((o1 * o2 < 0) & (o3 * o4 < 0)).any(axis=2)                  # (n, m)
+        d = np.linalg.norm(x[None] - P[:, None], axis=2)
+        hop = np.broadcast_to(x, (len(P),) + x.shape).copy()
+        k = len(self.reflex)
+        rest = ~direct
+        if k and rest.any():
+            lines = shapely.linestrings(np.stack([np.repeat(P, k, axis=0), np.tile(self.reflex, (len(P), 1))],
+                                                 axis=1))
+            sees = shapely.covers(self.poly, lines).reshape(len(P), k)
+            d0 = np.where(sees, np.linalg.norm(self.reflex[None] - P[:, None], axis=2), np.inf)   # (n, k)
+            via = d0[:, :, None] + self.reflex_dist[None]                   # (n, first reflex l, reflex j)
+            first = np.argmin(via, axis=1)                                  # (n, k)
+            d_pr = np.take_along_axis(via, first[:, None, :], axis=1)[:, 0]
+            tail = np.linalg.norm(x[:, None, :] - self.reflex[None], axis=2)          # (m, k)
+            vis = self.vis_node_reflex[nodes]
+            a_, j_ = np.nonzero(rest)
+            tot = np.where(vis[j_], d_pr[a_] + tail[j_], np.inf)
+            best = np.argmin(tot, axis=1)
+            d[a_, j_] = tot[np.arange(len(a_)), best]
+            hop[a_, j_] = self.reflex[first[a_, best]]
+        elif rest.any():
+            d[rest] = np.inf
+        return d, hop
+
     def seen_from(self, sources, targets):
         """(m,) bool: the segment sources[k] -> targets[k] properly crosses no boundary edge (the
         test of `visible`, one source per target)."""
@@ -177,7 +215,8 @@ class GeodesicField:
         whose Euclidean-nearest agent sees it: H_geo = H + 1/2 ∫ (d_geo,min^2 - d_min^2) phi and the
         same for mass and first moment. The grid error is then confined to the shadow regions behind
         reflex corners instead of every cell boundary. `star` ((n,) bool, `star_shaped_mask` of the
-        same cells) spares the line-of-sight test of the nodes in cells seen whole from their agent."""
+        same cells) spares the line-of-sight test of the nodes in cells seen whole from their agent; their
+        labels are then -1 (not evaluated)."""
         P = np.asarray(points, float)
         if exact is not None and len(P) and shapely.intersects_xy(self.poly, P[:, 0], P[:, 1]).all():
             return self._evaluate_shadows(P, phi_nodes, exact, star)
@@ -224,22 +263,33 @@ class GeodesicField:
         Euclidean-nearest agent p_i has d_geo(q, p_i) = |q - p_i| <= d_geo(q, p_j), so it adds the same
         to the geodesic and the Euclidean sums; only the other nodes (the shadows) are evaluated."""
         n, N = len(P), len(self.nodes)
-        cols = np.arange(N)
-        diff = self.nodes[:, None, :] - P[None]
+        near = np.arange(N)                 # nodes that may lie in a cell not seen whole
+        if star is not None:
+            star = np.asarray(star, bool)
+            if star.all():
+                near = near[:0]
+            else:
+                e, own = exact.cells.edges, exact.cells.owner
+                box = np.array([[e[own == i][:, [0, 2]].min(), e[own == i][:, [1, 3]].min(),
+                                 e[own == i][:, [0, 2]].max(), e[own == i][:, [1, 3]].max()]
+                                for i in np.flatnonzero(~star) if np.any(own == i)]).reshape(-1, 4)
+                lo_x, lo_y, hi_x, hi_y = box.T
+                x, y = self.nodes[:, 0, None], self.nodes[:, 1, None]
+                near = np.flatnonzero(((x >= lo_x) & (x <= hi_x) & (y >= lo_y) & (y <= hi_y)).any(1))
+        diff = self.nodes[near][:, None, :] - P[None]
         eu = np.einsum("kij,kij->ki", diff, diff)
         elab = np.argmin(eu, axis=1)
-        labels = elab.copy()
+        labels = np.full(N, -1)
+        labels[near] = elab
         wphi = self.weights * phi_nodes
         M_x = np.asarray(exact.mass, float)
         C_x = np.nan_to_num(np.asarray(exact.centroid, float))
         mass, first, H = M_x.copy(), M_x[:, None] * (C_x - P), float(exact.H)
-        test = np.arange(N) if star is None else np.flatnonzero(~np.asarray(star, bool)[elab])
-        S = test[~self.seen_from(P[elab[test]], self.nodes[test])]
+        test = np.arange(len(near)) if star is None else np.flatnonzero(~star[elab])
+        Sl = test[~self.seen_from(P[elab[test]], self.nodes[near[test]])]     # positions in `near`
+        S = near[Sl]
         if len(S):
-            dist = np.empty((n, len(S)))
-            hops = np.empty((n, len(S), 2))
-            for i in range(n):
-                dist[i], hops[i] = self.distances(P[i], nodes=S)
+            dist, hops = self._distances_inside(P, S)
             rows = np.arange(len(S))
             glab = np.argmin(dist, axis=0)
             dmin = dist[glab, rows]
@@ -250,14 +300,14 @@ class GeodesicField:
             u = hops[glab, rows] - P[glab]
             norm = np.linalg.norm(u, axis=1)
             v = np.where(norm[:, None] > 0, u * (dmin / np.maximum(norm, 1e-300))[:, None], 0.0)
-            e_lab = elab[S]
-            e_d = diff[S, e_lab]
+            e_lab = elab[Sl]
+            e_d = diff[Sl, e_lab]
             mass = mass + (np.bincount(glab, w_f, minlength=n) - np.bincount(e_lab, w_s, minlength=n))
             first = first + np.stack(
                 [np.bincount(glab, w_f * v[:, c], minlength=n) - np.bincount(e_lab, w_s * e_d[:, c],
                                                                                minlength=n)
                  for c in range(2)], 1)
-            H = H + 0.5 * float(np.sum(w_f * dmin ** 2)) - 0.5 * float(np.sum(w_s * eu[S, e_lab]))
+            H = H + 0.5 * float(np.sum(w_f * dmin ** 2)) - 0.5 * float(np.sum(w_s * eu[Sl, e_lab]))
             labels[S] = glab
         with np.errstate(invalid="ignore", divide="ignore"):
             g = first / mass[:, None]
@@ -310,11 +360,38 @@ def star_shaped_mask(points, geoms, poly):
                     owner.append(np.full(int(keep.sum()), i))
     mask = np.ones(len(geoms), bool)
     if tris:
-        ok = shapely.covers(poly.buffer(1e-9), np.concatenate(tris))
+        ok = shapely.covers(_grown(poly), np.concatenate(tris))
         mask[np.concatenate(owner)[~ok]] = False
     return mask
 
 
+def star_shaped_edges(points, cells, poly):
+    """`star_shaped_mask` from the cells' boundary edges (geometry.cells.Cells, `points` its
+    generators), without building the cell polygons."""
+    e, own = cells.edges, cells.owner
+    mask = np.ones(cells.n, bool)
+    if not len(e):
+        return mask
+    p = np.asarray(points, float)[own]
+    a, b = e[:, :2], e[:, 2:]
+    area2 = (a[:, 0] - p[:, 0]) * (b[:, 1] - p[:, 1]) - (a[:, 1] - p[:, 1]) * (b[:, 0] - p[:, 0])
+    keep = np.abs(area2) > 1e-12
+    if keep.any():
+        tris = shapely.polygons(np.stack([p[keep], a[keep], b[keep], p[keep]], axis=1))
+        ok = shapely.covers(_grown(poly), tris)
+        mask[own[keep][~ok]] = False
+    return mask
+
+
+def _grown(poly):
+    grown = _GROWN.get(poly)
+    if grown is None:
+        grown = _GROWN[poly] = poly.buffer(1e-9)
+        shapely.prepare(grown)
+    return grown
+
+
+_GROWN = weakref.WeakKeyDictionary()        # region polygon -> itself grown by 1e-9, prepared
 _FIELDS: dict = {}
 
 

@@ -1,0 +1,127 @@
+"""Non-convex outer steps, 15 agents on the `notch` and `L-obstacle` presets: the thesis heuristic
+(Euclidean cells clipped to Q, centroids under phi + d exp(-c t) D) and the geodesic controller.
+
+Poses: the Chapter 5 start (15 agents in the unit square at the origin) moved for STEPS outer steps
+towards the method's own setpoints (p <- p + 0.3 (setpoint - p)), so cells range from the thin
+strips of the start to the spread-out end; `median_ms` is the mean per step over that sequence.
+Errors, against independent references:
+- heuristic: max over agents and steps of |setpoint - setpoint_ref| / region diameter, setpoint_ref
+  from the D moments integrated piece by piece over each cell's own convex pieces
+  (`direct_distance_moments`, no shared region parts); the thin-strip cell of the start against its
+  closed form (relative error of ∫ D).
+- geodesic: max over agents and steps of |M_i - M_i,ref| / |Q|, M_ref from the same grid method at
+  a quarter of the resolution (0.025): the grid's error, not certified.
+"""
+
+import numpy as np
+import shapely
+
+from hetcov.bench.common import median_ms, row
+from hetcov.bench.runner import table
+from hetcov.control.geodesic import GeodesicController
+from hetcov.control.heuristic import HeuristicController, thesis_code_strength
+from hetcov.density import Uniform
+from hetcov.geometry.distance import direct_distance_moments, boundary_distance_moments
+from hetcov.geometry.geodesic import field_for
+from hetcov.geometry.region import Region
+
+PRESETS = ("notch", "L-obstacle")
+STEPS = 60
+FLOORS_MS = {"heuristic": 3.0, "geodesic": 5.0}
+START = np.array([[0.1, 0], [0.2, 0], [0.3, 0], [0, 0.1], [0.1, 0.1], [0.2, 0.1], [0.3, 0.1], [0, 0.2],
+                  [0.1, 0.2], [0.2, 0.2], [0.3, 0.2], [0, 0.3], [0.1, 0.3], [0.2, 0.3], [0.3, 0.3]])
+
+
+def _controller(method, region, density):
+    if method == "heuristic":
+        return HeuristicController(region, density, d=thesis_code_strength(2.0, region, density))
+    return GeodesicController(region, density)
+
+
+def trajectory(method, region, density, steps=STEPS):
+    """Poses (steps, 15, 3) along the method's own setpoints, and the decisions."""
+    ctrl = _controller(method, region, density)
+    p = np.zeros((len(START), 3))
+    p[:, :2] = START
+    poses, decisions = [], []
+    for k in range(steps):
+        poses.append(p.copy())
+        dec = ctrl.step(0.05 * k, p, None)
+        decisions.append(dec)
+        p = p.copy()
+        p[:, :2] += 0.3 * (dec.setpoints - p[:, :2])
+        ctrl.observe(0.05 * (k + 1), 0.05, p, None)
+    return poses, decisions
+
+
+def _replay(method, region, density, poses):
+    def go():
+        ctrl = _controller(method, region, density)
+        for k, p in enumerate(poses):
+            ctrl.step(0.05 * k, p, None)
+    return go
+
+
+def heuristic_error(region, density, poses, decisions):
+    """max |setpoint - setpoint_ref| / diameter with the D moments of `direct_distance_moments`."""
+    ctrl = _controller("heuristic", region, density)
+    worst = 0.0
+    for k, (p, dec) in enumerate(zip(poses, decisions)):
+        cells = dec.cells
+        mass = np.asarray(dec.masses, float)
+        w = ctrl.weight(0.05 * k)
+        md, fd = direct_distance_moments(cells.geometries(), region)
+        geoms = cells.geometries()
+        cent = shapely.get_coordinates(shapely.centroid(np.array(geoms, dtype=object)))
+        first = np.where(mass[:, None] > 0, cent * mass[:, None], 0.0)
+        m_h = mass + w * md
+        ok = m_h > 1e-300
+        ref = np.where(ok[:, None], (first + w * fd) / np.where(ok, m_h, 1.0)[:, None], p[:, :2])
+        worst = max(worst, float(np.max(np.abs(dec.setpoints[ok] - ref[ok]))) / region.diameter)
+    return worst
+
+
+def strip_error():
+    """The start's thin strip [0.25, 10] x [0.15, 0.25] on the notch: ∫ D against its closed form."""
+    region = Region.from_preset("notch")
+    m, _ = boundary_distance_moments([shapely.box(0.25, 0.15, 10, 0.25)], region)
+    exact = 9.75 * (0.25 ** 2 - 0.15 ** 2) / 2 - (0.25 ** 3 - 0.15 ** 3) / 6
+    return abs(m[0] - exact) / exact
+
+
+def geodesic_error(region, density, poses, decisions, resolution=0.025):
+    from hetcov.control.outer import outer_step
+    field = field_for(region, resolution)
+    phi = np.asarray(density(field.nodes), float)
+    worst = 0.0
+    for p, dec in zip(poses, decisions):
+        if dec.extras.get("geodesic_exact"):
+            continue
+        st = outer_step(p[:, :2], region, density)
+        _, mass, _, _ = field.evaluate(p[:, :2], phi, exact=st)
+        worst = max(worst, float(np.max(np.abs(dec.masses - mass))) / region.area)
+    return worst
+
+
+def run(quick=False):
+    rows = []
+    steps = 20 if quick else STEPS
+    for preset in PRESETS:
+        region = Region.from_preset(preset)
+        density = Uniform().normalised(region)
+        for method in ("heuristic", "geodesic"):
+            poses, decisions = trajectory(method, region, density, steps)
+            t = median_ms(_replay(method, region, density, poses), repeat=3 if quick else 5,
+                          min_time=0.0) / len(poses)
+            err = heuristic_error(region, density, poses, decisions) if method == "heuristic" else \
+                geodesic_error(region, density, poses, decisions)
+            floor = FLOORS_MS[method]
+            rows.append(row("nonconvex_step", len(START), f"{method} {preset}", t, err,
+                            floor_ms=floor, within_floor=bool(t <= floor)))
+    rows.append(row("nonconvex_step", 1, "D moments thin strip (closed form)",
+                    median_ms(lambda: strip_error(), repeat=3, min_time=0.0), strip_error()))
+    return rows
+
+
+if __name__ == "__main__":
+    print(table(run()))
