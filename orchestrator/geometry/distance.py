@@ -265,9 +265,7 @@ def _min_linear_radial(P, n, c, v):
     tt = W @ u
     ss = W @ n + p                                          # parabola coordinates about its vertex
     phi = ss - tt * tt / (4 * p)                            # > 0: inside the parabola (g < f)
-    if np.all(phi <= 0):
-        # the boundary misses the parabola's interior: so does P, being convex and bounded
-        return mass, first
+    # (all vertices outside the parabola is no shortcut: an edge may still cut through its interior)
     pts, tpar = [], []
     k = len(W)
     for i in range(k):
