@@ -20,8 +20,9 @@ from hetcov.bench.common import median_ms, row
 from hetcov.bench.runner import table
 from hetcov.control.geodesic import GeodesicController
 from hetcov.control.heuristic import HeuristicController, thesis_code_strength
+from hetcov.control.outer import outer_step
 from hetcov.density import Uniform
-from hetcov.geometry.distance import direct_distance_moments, boundary_distance_moments
+from hetcov.geometry.distance import boundary_distance_moments, direct_distance_moments
 from hetcov.geometry.geodesic import field_for
 from hetcov.geometry.region import Region
 
@@ -81,16 +82,14 @@ def heuristic_error(region, density, poses, decisions):
     return worst
 
 
-def strip_error():
+def strip_error(region):
     """The start's thin strip [0.25, 10] x [0.15, 0.25] on the notch: ∫ D against its closed form."""
-    region = Region.from_preset("notch")
     m, _ = boundary_distance_moments([shapely.box(0.25, 0.15, 10, 0.25)], region)
     exact = 9.75 * (0.25 ** 2 - 0.15 ** 2) / 2 - (0.25 ** 3 - 0.15 ** 3) / 6
     return abs(m[0] - exact) / exact
 
 
 def geodesic_error(region, density, poses, decisions, resolution=0.025):
-    from hetcov.control.outer import outer_step
     field = field_for(region, resolution)
     phi = np.asarray(density(field.nodes), float)
     worst = 0.0
@@ -118,8 +117,9 @@ def run(quick=False):
             floor = FLOORS_MS[method]
             rows.append(row("nonconvex_step", len(START), f"{method} {preset}", t, err,
                             floor_ms=floor, within_floor=bool(t <= floor)))
+    notch = Region.from_preset("notch")
     rows.append(row("nonconvex_step", 1, "D moments thin strip (closed form)",
-                    median_ms(lambda: strip_error(), repeat=3, min_time=0.0), strip_error()))
+                    median_ms(lambda: strip_error(notch), repeat=3), strip_error(notch)))
     return rows
 
 

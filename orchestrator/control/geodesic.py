@@ -26,6 +26,8 @@ Grid resolution: controller default 0.1 (the per-step figures), 0.05 for the fin
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import shapely
 
@@ -93,8 +95,9 @@ class InnerModel:
             rows = np.array(rows)
             n_steps = int(steps[rows[0]])
             if k == 2:
-                pos = _unicycle_rk4(x[rows], sp[rows], {key: v[rows] for key, v in g.items()}, law, h,
-                                    n_steps, self.REST_RADIUS)
+                rk4 = _unicycle_rk4_rows if len(rows) <= _SCALAR_ROWS else _unicycle_rk4
+                pos = rk4(x[rows], sp[rows], {key: v[rows] for key, v in g.items()}, law, h, n_steps,
+                          self.REST_RADIUS)
             else:
                 pos = _linear_rk4(x[rows], sp[rows], {key: v[rows] for key, v in g.items()}, k,
                                   mass[rows], h, n_steps)
@@ -131,18 +134,82 @@ def _linear_rk4(x, sp, g, kind, mass, h, n_steps):
     return out
 
 
+_SCALAR_ROWS = 8          # up to this many unicycles per batch: plain floats beat numpy's per-call cost
+
+
+def _unicycle_rk4_rows(x, sp, g, law, h, n_steps, rest):
+    """`_unicycle_rk4` row by row on Python floats (small batches): the same operations in the same
+    order (libm's functions; numpy's may differ from them in the last bit)."""
+    cos, sin, atan2, hypot, pi = math.cos, math.sin, math.atan2, math.hypot, math.pi
+    two_pi = 2.0 * pi
+    out = np.empty((n_steps, len(x), 2))
+    half, sixth = 0.5 * h, h / 6
+    for r in range(len(x)):
+        gam, k3, hh = float(g["gamma"][r]), float(g["k3"][r]), float(g["h"][r])
+        vmax, wmax = float(g["v_max"][r]), float(g["omega_max"][r])
+        k3_eff = 2.0 * k3 if law == 2 else k3
+        sx, sy = float(sp[r, 0]), float(sp[r, 1])
+
+        def rhs(px, py, phi):
+            fx, fy = sx - px, sy - py
+            rho = hypot(fx, fy)
+            away = rho > rest
+            c, s = cos(phi), sin(phi)
+            if law == 1:
+                v, w = (c * fx + s * fy, c * fy - s * fx) if away else (0.0, 0.0)
+            else:
+                theta = atan2(fy, fx) if away else 0.0
+                alpha = theta - phi
+                if law == 0:
+                    alpha = alpha - two_pi * round(alpha / two_pi)
+                    if alpha <= -pi:
+                        alpha += two_pi
+                ca = cos(alpha)
+                sinc = 1.0 if alpha == 0.0 else sin(alpha) / alpha
+                v = gam * ca * rho
+                w = k3_eff * alpha + gam * ca * sinc * (alpha + hh * theta)
+                if not away:
+                    v = 0.0
+                    if law == 0:
+                        w = 0.0
+            if vmax > 0:
+                v = min(max(v, -vmax), vmax)
+            if wmax > 0:
+                w = min(max(w, -wmax), wmax)
+            return v * c, v * s, w
+
+        px, py, phi = float(x[r, 0]), float(x[r, 1]), float(x[r, 2])
+        col = out[:, r]
+        for i in range(n_steps):
+            a1 = rhs(px, py, phi)
+            a2 = rhs(px + half * a1[0], py + half * a1[1], phi + half * a1[2])
+            a3 = rhs(px + half * a2[0], py + half * a2[1], phi + half * a2[2])
+            a4 = rhs(px + h * a3[0], py + h * a3[1], phi + h * a3[2])
+            px = px + sixth * (a1[0] + 2 * a2[0] + 2 * a3[0] + a4[0])
+            py = py + sixth * (a1[1] + 2 * a2[1] + 2 * a3[1] + a4[1])
+            phi = phi + sixth * (a1[2] + 2 * a2[2] + 2 * a3[2] + a4[2])
+            col[i, 0], col[i, 1] = px, py
+    return out
+
+
 def _unicycle_rk4(x, sp, g, law, h, n_steps, rest):
-    """RK4 of one unicycle controller as the unicycle FMU steps it: (n_steps, B, 2) positions."""
+    """RK4 of one unicycle controller as the unicycle FMU steps it: (n_steps, B, 2) positions.
+    The state is one (3, B) array [x, y, phi]: the stage sums are the FMU's, elementwise."""
     gam, k3, hh = g["gamma"], g["k3"], g["h"]
     vmax, wmax = g["v_max"], g["omega_max"]
     k3_eff = 2.0 * k3 if law == 2 else k3
     two_pi = 2.0 * np.pi
+    spx, spy = sp[:, 0], sp[:, 1]
 
     vlim = None if not np.any(vmax > 0) else np.where(vmax > 0, vmax, np.inf)
     wlim = None if not np.any(wmax > 0) else np.where(wmax > 0, wmax, np.inf)
+    nvlim = None if vlim is None else -vlim
+    nwlim = None if wlim is None else -wlim
+    out3 = np.empty((3, len(x)))
 
-    def rhs(px, py, phi):
-        fx, fy = sp[:, 0] - px, sp[:, 1] - py
+    def rhs(X):
+        px, py, phi = X
+        fx, fy = spx - px, spy - py
         rho = np.hypot(fx, fy)
         away = rho > rest
         near = not away.all()
@@ -157,7 +224,7 @@ def _unicycle_rk4(x, sp, g, law, h, n_steps, rest):
                 theta = np.where(away, theta, 0.0)
             alpha = theta - phi
             if law == 0:
-                alpha = alpha - two_pi * np.round(alpha / two_pi)
+                alpha = alpha - two_pi * np.rint(alpha / two_pi)
                 alpha[alpha <= -np.pi] += two_pi
             ca = np.cos(alpha)
             zero = alpha == 0.0
@@ -171,22 +238,25 @@ def _unicycle_rk4(x, sp, g, law, h, n_steps, rest):
                 if law == 0:
                     w = np.where(away, w, 0.0)
         if vlim is not None:
-            v = np.clip(v, -vlim, vlim)
+            v = np.minimum(np.maximum(v, nvlim), vlim)
         if wlim is not None:
-            w = np.clip(w, -wlim, wlim)
-        return v * c, v * s, w
+            w = np.minimum(np.maximum(w, nwlim), wlim)
+        K = np.empty_like(out3)
+        np.multiply(v, c, out=K[0])
+        np.multiply(v, s, out=K[1])
+        K[2] = w
+        return K
 
-    px, py, phi = x[:, 0].copy(), x[:, 1].copy(), x[:, 2].copy()
+    X = np.array([x[:, 0], x[:, 1], x[:, 2]], dtype=float)
     out = np.empty((n_steps, len(x), 2))
+    half, sixth = 0.5 * h, h / 6
     for i in range(n_steps):
-        a1 = rhs(px, py, phi)
-        a2 = rhs(px + 0.5 * h * a1[0], py + 0.5 * h * a1[1], phi + 0.5 * h * a1[2])
-        a3 = rhs(px + 0.5 * h * a2[0], py + 0.5 * h * a2[1], phi + 0.5 * h * a2[2])
-        a4 = rhs(px + h * a3[0], py + h * a3[1], phi + h * a3[2])
-        px = px + h / 6 * (a1[0] + 2 * a2[0] + 2 * a3[0] + a4[0])
-        py = py + h / 6 * (a1[1] + 2 * a2[1] + 2 * a3[1] + a4[1])
-        phi = phi + h / 6 * (a1[2] + 2 * a2[2] + 2 * a3[2] + a4[2])
-        out[i, :, 0], out[i, :, 1] = px, py
+        a1 = rhs(X)
+        a2 = rhs(X + half * a1)
+        a3 = rhs(X + half * a2)
+        a4 = rhs(X + h * a3)
+        X = X + sixth * (a1 + 2 * a2 + 2 * a3 + a4)
+        out[i] = X[:2].T
     return out
 
 

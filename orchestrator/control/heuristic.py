@@ -22,8 +22,9 @@ S = sum_nodes phi and D = h D_px, i.e.
 2040 on the square and 2052 on the notch for d_code = 2 (`thesis_code_strength`). d = 2 in hetcov's
 units is about 1/1000 of the thesis' strength.
 
-The D moments come from geometry.distance.boundary_distance_moments, exact up to rounding (D is
-integrated piecewise between its kinks); the cost figures never use them. d = 0 is plain clipping
+The D moments come from geometry.distance.cell_distance_moments, exact up to rounding (D is
+integrated piecewise between its kinks, on parts of Q cut once per region); the cost figures never
+use them. d = 0 is plain clipping
 (plain Lloyd on the clipped cells), with the same excursion metrics.
 """
 

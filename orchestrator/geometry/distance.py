@@ -24,6 +24,16 @@ Every integral is then closed-form: polynomial moments as edge sums, |q - v| and
 Green's theorem with the fields (q - v)|q - v|/3 and (q - v)|q - v|(q - v)_x/4, whose fluxes are
 closed forms (sqrt, asinh) along straight pieces and polynomials along the parabola (whose points are
 as far from v as from the directrix), integrated exactly by 4-point Gauss-Legendre.
+
+That cut depends on the region only, so it is made once per region (`_zones`: Q's convex pieces cut
+into parts with one closed form each, a few dozen on the presets). A cell's moments are then those of
+its intersections with the parts, all of them at once: every part is clipped (Sutherland-Hodgman,
+batched over (part, cell) pairs, one half-plane per round) by the cell's convex pieces
+(`boundary_distance_moments`) or, for Voronoi cells, directly by the bisectors of the neighbours
+that cross it (`cell_distance_moments`, no cell polygons needed), and each clipped part gets its
+closed form in one vectorised pass (the parabola crossings of every edge, the straight pieces inside
+and the arcs between an exit and the next entry). `direct_distance_moments` keeps the cut of each
+cell's own pieces, an independent computation of the same integrals.
 """
 
 from __future__ import annotations

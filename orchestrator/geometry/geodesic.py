@@ -19,7 +19,10 @@ the region Q; the geodesic Voronoi cell G_i of p_i holds the points geodesically
   Exact shortcut (`star_shaped_cells`): when every clipped Euclidean cell is star-shaped from its agent
   (all of it in line of sight), the geodesic cells are the Euclidean cells, so mass, target (= centroid)
   and H_geo (= H) are the exact Euclidean figures; the grid is needed only while some cell is not.
-  Otherwise the grid carries only the geodesic-minus-Euclidean difference (see `GeodesicField.evaluate`).
+  Otherwise the grid carries only the geodesic-minus-Euclidean difference (see `GeodesicField.evaluate`),
+  which vanishes at every node its Euclidean-nearest agent sees: only the other nodes (the shadows
+  behind reflex corners, found among the nodes of cells not seen whole) are evaluated, from every
+  agent in one pass.
   Measured (square with a central hole, 5 agents, H_geo = 2.222379): resolution 0.2 / 0.1 / 0.05 /
   0.025 give errors 1.4e-4 / 1.1e-5 / 5.8e-6 / 9e-7 with the exact correction (plain grid: 1.5e-3 /
   3.8e-4 / 9.7e-5 / 2.4e-5) in 4 / 14 / 64 / 247 ms.
