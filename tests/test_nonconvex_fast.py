@@ -173,3 +173,24 @@ def test_batched_segment_tests_equal_one_at_a_time():
     got = field.segments_inside(a, bs)
     assert np.array_equal(got, [field.segment_inside(a, b) for b in bs])
     assert got[-3] and got.any() and not got.all()
+
+
+@pytest.mark.parametrize("law", [0, 1, 2])
+def test_unicycle_paths_stay_in_the_disc_about_their_setpoint(law):
+    """The premise of skipping a unicycle's path prediction (`_in_own_disc`): under every law,
+    limits included, the RK4 path never gets farther from the held setpoint than it started, and the
+    row-by-row integration equals the array one to rounding."""
+    from hetcov.control.geodesic import _unicycle_rk4, _unicycle_rk4_rows
+    rng = np.random.default_rng(40 + law)
+    B = 40
+    x = np.c_[rng.uniform(0, 10, (B, 2)), rng.uniform(-7, 7, B), np.zeros((B, 2))]
+    sp = rng.uniform(0, 10, (B, 2))
+    g = {"gamma": rng.uniform(0.5, 5, B), "k3": rng.uniform(0.2, 3, B), "h": rng.uniform(0, 2, B),
+         "v_max": np.where(rng.random(B) < 0.5, rng.uniform(0.1, 1, B), 0.0),
+         "omega_max": np.where(rng.random(B) < 0.5, rng.uniform(0.5, 4, B), 0.0)}
+    pos = _unicycle_rk4(x, sp, g, law, 0.01, 300, 1e-9)
+    rho0 = np.hypot(*(x[:, :2] - sp).T)
+    rho = np.hypot(pos[..., 0] - sp[:, 0], pos[..., 1] - sp[:, 1])
+    assert np.all(rho <= rho0 * (1 + 1e-6) + 1e-12)
+    rows = _unicycle_rk4_rows(x[:5], sp[:5], {k: v[:5] for k, v in g.items()}, law, 0.01, 300, 1e-9)
+    assert np.abs(rows - pos[:, :5]).max() < 1e-9

@@ -285,6 +285,21 @@ def _candidates(field, p, g, prev, max_step):
     return target, np.array(cands)
 
 
+DISC_MARGIN = 1.05
+
+
+def _in_own_disc(field, model, i, p, c):
+    """A unicycle's path to the setpoint c needs no prediction when the disc about c through p lies
+    in Q with a 5 % margin: under each of its laws rho = |p - c| never grows (rho' = -v cos(alpha)
+    with v = gain cos(alpha) rho, gain > 0, limited with its sign), so the path stays in that disc."""
+    if model.kinds[i] != 2 or not model.g["gamma"][i] > 0:
+        return False
+    rho = float(np.hypot(p[0] - c[0], p[1] - c[1]))
+    region = field.region
+    return float(region.boundary_distance(np.asarray(c, float)[None])[0]) >= \
+        DISC_MARGIN * rho + 1e-9 * region.diameter
+
+
 def safe_setpoints(field, poses, g, masses, model=None, previous=None, max_step=None):
     """Per agent, the candidate setpoint nearest to p + g whose predicted path stays inside Q."""
     poses = np.asarray(poses, float)
@@ -314,6 +329,9 @@ def safe_setpoints(field, poses, g, masses, model=None, previous=None, max_step=
             out[i] = cands[pick] if pick is not None else p0
         else:
             feasible = cands[order][seg_ok[order]]
+            if len(feasible) and _in_own_disc(field, model, i, poses[i, :2], feasible[0]):
+                out[i] = feasible[0]
+                continue
             todo.append((i, np.vstack([feasible, p0[None]])))   # holding position is the last resort
     start = 0
     for width in (1, 6, None):          # nearest candidates first; most agents stop at the first
