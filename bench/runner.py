@@ -3,9 +3,8 @@
 import importlib
 import platform
 
-SUITES = ["hetcov.bench.outer_step", "hetcov.bench.nonconvex", "hetcov.bench.fmu_step",
-          "hetcov.bench.cosim", "hetcov.bench.lockstep",
-          "hetcov.bench.coveragecontrol"]
+SUITES = ["hetcov.bench.outer_step", "hetcov.bench.fmu_step", "hetcov.bench.cosim", "hetcov.bench.lockstep",
+          "hetcov.bench.coveragecontrol", "hetcov.bench.nonconvex"]
 
 
 def machine():

@@ -17,7 +17,8 @@ Distances, cells and their integrals are geometry.geodesic's; this module turns 
   paths, reversing) the agents' own inner laws (each unicycle's controller and limits) are simulated
   forward with the setpoint held, integrated as the FMUs integrate them (`InnerModel`: RK4 at the
   agent's solver_step, horizon 3 s, every step a sample). Keeping the previous setpoint among the
-  candidates makes the choice recursively feasible. For single integrators the chosen setpoint is a
+  candidates makes the choice recursively feasible. A unicycle needs no prediction when the disc about
+  the candidate through its position lies in Q (5 % margin): its laws never increase |p - C|. For single integrators the chosen setpoint is a
   descent direction for H_geo. A user's own FMU is predicted by the laws of its kind.
 - An agent outside Q (possible only with another controller) gets its nearest point in Q as setpoint.
 
