@@ -14,6 +14,12 @@ import zenoh
 
 from hetcov.errors import HetcovError
 
+from . import protocol as P
+
+_RELIABILITY = {"reliable": zenoh.Reliability.RELIABLE, "best_effort": zenoh.Reliability.BEST_EFFORT}
+_CONGESTION = {"drop": zenoh.CongestionControl.DROP, "block": zenoh.CongestionControl.BLOCK}
+_PRIORITY = {"interactive_high": zenoh.Priority.INTERACTIVE_HIGH, "data": zenoh.Priority.DATA}
+
 
 def free_endpoint(host="127.0.0.1"):
     """A tcp endpoint on a port the OS reports free right now."""
@@ -53,8 +59,20 @@ def make_config(mode="peer", listen=(), connect=(), config_file=None, auth_file=
 def callback(function):
     """A zenoh subscriber handler that runs `function` directly on zenoh's receiving thread. (zenoh's
     default runs Python callbacks on a helper thread of its own, which is not a daemon thread: a
-    process whose session was not closed would then never exit.) Keep such functions short."""
+    process whose session was not closed would then never exit.) Keep such functions short: while
+    one runs, that link delivers nothing else. A callback may publish with congestion control
+    `drop` (the put returns at once, at worst after 1 ms on a full queue); one that publishes
+    with `block` waits for its queue and so holds up everything behind it on that link: only the
+    one-off messages sent just before a process ends (FAULT, REFUSE) do that."""
     return zenoh.handlers.Callback(function, indirect=False)
+
+
+def publisher(session, key, kind):
+    """A publisher with the quality of service of message type `kind` (protocol.QOS)."""
+    reliability, congestion, priority, express = P.QOS[kind]
+    return session.declare_publisher(key, reliability=_RELIABILITY[reliability],
+                                     congestion_control=_CONGESTION[congestion],
+                                     priority=_PRIORITY[priority], express=express)
 
 
 def open_session(config, what="zenoh session"):

@@ -1,14 +1,23 @@
 """The agent process: one FMU behind the zenoh bus (wire format in agents/protocol.py).
 
 It connects to the master (or a router), waits for the master's liveliness token, declares its own,
-initialises its FMU on INIT, steps it on every STEP that lists it and publishes the pose. It exits by
-itself when the master's token disappears, on BYE, on SIGINT/SIGTERM, or when the master drops it.
+and on INIT checks that the run's identity of this agent (model, parameters, mapping, start state)
+is its own: if not, it answers REFUSE naming what differs and exits with code 2. Otherwise it
+initialises its FMU, answers READY, steps the FMU on every STEP that lists it and publishes the
+pose; a STEP repeated by the master (its answer was lost) gets the same pose again.
 
-    python -m agents.host --spec '{"id": 0, "kind": ..., "parameters": {...}}' --connect tcp/127.0.0.1:7447
+An agent the master dropped (it was silent, its link was down) asks to join again: it withdraws its
+liveliness token and declares it anew, and the master initialises it afresh at its next step. It
+exits on BYE, on SIGINT/SIGTERM/SIGHUP, and when the master's token has been gone for `linger`
+seconds (an agent the master spawned: at once, or when its stdin pipe from the master closes).
+
+    python -m hetcov.agents.host --spec '{"id": 0, "kind": ..., "parameters": {...}}' \\
+        --connect tcp/127.0.0.1:7447 [--key-file run.key | --spawned]
 """
 
 import argparse
 import json
+import os
 import signal
 import sys
 import threading
@@ -16,10 +25,12 @@ import time
 
 import zenoh
 
-from hetcov.agents import bus, protocol as P
+from hetcov.agents import bus, identity, keys as K, protocol as P
 from hetcov.agents.fmu_agent import open_agent
 from hetcov.contracts import KEY_PREFIX, AgentSpec
 from hetcov.errors import HetcovError
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def spec_to_json(spec):
@@ -30,22 +41,42 @@ def spec_from_json(text):
     return AgentSpec.from_dict(json.loads(text))
 
 
+def _drop_index(kind):
+    name = P.type_name(kind)
+    return P.AGENT_DROP_TYPES.index(name) if name in P.AGENT_DROP_TYPES else len(P.AGENT_DROP_TYPES) - 1
+
+
 class AgentHost:
     """The agent's state machine. It runs in zenoh's callback threads, one message at a time under a
-    lock (FMU calls never overlap); the main thread only waits for the end and handles signals.
-    Stepping right in the callback saves a thread hop per message (about 50 us of CPU per step)."""
+    lock (FMU calls never overlap); the main thread waits for the end, handles signals and renews
+    the liveliness token. Stepping right in the callback saves a thread hop per message (about
+    50 us of CPU per step); the callback publishes with congestion control `drop` only (see
+    bus.callback), so it never waits for the network."""
 
-    def __init__(self, spec, session, prefix, run_id):
+    def __init__(self, spec, session, prefix, run_id, key=None, linger=0.0):
         self.spec, self.session, self.run_id = spec, session, run_id
         self.id = spec.id
+        self.codec = P.Codec(run_id, spec.id, key)
+        self.linger = linger
         self.exit_code = None
         self.reason = ""
+        self.notes = []                 # lines for the agent's output (rejoins)
         self.k = None                   # index of the FMU's current state; None before INIT
-        self.dropped = 0
+        self.drops = [0] * len(P.AGENT_DROP_TYPES)
+        self.drop_reasons = {}
         self.master_seen = threading.Event()
+        self._master_gone_at = None
         self._lock = threading.Lock()
         self.done = threading.Event()
         self._stepped = False
+        self._last_pose = None
+        self._renew_token = False
+        self._used = False              # the FMU was initialised: a new INIT opens it afresh
+        try:
+            self.identity = identity.identity(spec)
+        except OSError as exc:
+            raise HetcovError(f"agent {spec.id}: cannot read {spec.fmu}: {exc.strerror}") from None
+        self.digest = identity.digest(self.identity)
         try:
             self.agent = self._open(0.0)
         except HetcovError:
@@ -53,29 +84,45 @@ class AgentHost:
         except Exception as exc:
             where = spec.fmu if spec.fmu is not None else f"the {spec.kind} FMU"
             raise HetcovError(f"agent {spec.id}: cannot load {where}: {exc}") from None
-        key = P.keys(prefix)
-        self._pub = session.declare_publisher(key["pose"].format(id=self.id), express=True)
+        key_exprs = P.keys(prefix)
+        self._token_key = key_exprs["agent"].format(id=self.id)
+        pose_key = key_exprs["pose"].format(id=self.id)
+        self._pub = bus.publisher(session, pose_key, P.POSE)
+        self._final = bus.publisher(session, pose_key, P.FAULT)
         self._subs = [
-            session.liveliness().declare_subscriber(key["master"], self._on_master, history=True),
-            session.declare_subscriber(key["init"].format(id=self.id), self._on_message),
-            session.declare_subscriber(key["step"], self._on_message),
+            session.liveliness().declare_subscriber(key_exprs["master"], bus.callback(self._on_master),
+                                                    history=True),
+            session.declare_subscriber(key_exprs["to"].format(id=self.id), bus.callback(self._on_direct)),
+            session.declare_subscriber(key_exprs["step"], bus.callback(self._on_message)),
         ]
-        self._token = session.liveliness().declare_token(key["agent"].format(id=self.id))
+        self._token = self._declare_token()
 
     def _open(self, t0):
         return open_agent(self.spec, t0)
 
+    def _declare_token(self):
+        return self.session.liveliness().declare_token(self._token_key)
+
+    # ---- zenoh callbacks -----------------------------------------------------------------------
     def _on_message(self, sample):
         with self._lock:
             if self.exit_code is None:
                 self.handle(sample.payload.to_bytes())
 
+    def _on_direct(self, sample):
+        with self._lock:
+            if self.exit_code is None:
+                self.handle(sample.payload.to_bytes(), direct=True)
+
     def _on_master(self, sample):
-        if sample.kind == zenoh.SampleKind.PUT:
-            self.master_seen.set()
-        else:
-            with self._lock:
+        with self._lock:
+            if sample.kind == zenoh.SampleKind.PUT:
+                self.master_seen.set()
+                self._master_gone_at = None
+            elif self.linger <= 0:
                 self.finish("master gone")
+            else:
+                self._master_gone_at = time.monotonic()
 
     def finish(self, reason, code=0):
         if self.exit_code is None:
@@ -83,80 +130,142 @@ class AgentHost:
             self.done.set()
 
     def serve(self, interrupted, wait):
-        """Wait until the run ends; `interrupted()` is polled ten times a second."""
+        """Wait until the run ends; `interrupted()` is polled twenty times a second."""
         deadline = time.monotonic() + wait
-        while not self.done.wait(0.1):
+        while not self.done.wait(0.05):
             with self._lock:
+                now = time.monotonic()
                 if interrupted():
                     self.finish("interrupted")
-                elif not self.master_seen.is_set() and time.monotonic() > deadline:
+                elif not self.master_seen.is_set() and now > deadline:
                     self.finish(f"no master within {wait:g} s", 1)
+                elif self._master_gone_at is not None and now - self._master_gone_at > self.linger:
+                    self.finish(f"master gone for {self.linger:g} s")
+                renew, self._renew_token = self._renew_token, False
+            if renew:                    # a fresh token tells the master this agent wants to join
+                self._token.undeclare()
+                self._token = self._declare_token()
         return self.exit_code
 
-    def handle(self, payload):
+    # ---- messages ------------------------------------------------------------------------------
+    def handle(self, payload, direct=False):
         try:
-            msg = P.decode(payload, self.run_id)
-        except P.ProtocolError:
-            self.dropped += 1
+            msg = self.codec.decode(payload)
+            # INIT comes on the agent's own key, BYE on the shared one, STEP on either (a repeat)
+            where = {P.INIT: direct, P.BYE: not direct, P.STEP: True}
+            if msg.sender != P.MASTER or not where.get(msg.type, False):
+                raise P.ProtocolError(P.MALFORMED, "not a message for an agent here", msg.type)
+            self.codec.check_replay(msg)
+        except P.ProtocolError as exc:
+            self._check_key(exc, payload)
+            self._drop(exc.type, exc.reason)
             return
-        if msg.type == P.INIT and msg.id == self.id:
+        if msg.type == P.INIT:
             self._on_init(msg)
         elif msg.type == P.STEP:
             self._on_step(msg)
-        elif msg.type == P.BYE:
-            self.finish("run over")
         else:
-            self.dropped += 1
+            self.finish("run over")
+
+    def _check_key(self, exc, payload):
+        if self.k is not None or exc.reason != P.UNSIGNED:
+            return
+        if self.codec.key is None and P.is_signed(payload):
+            self.finish("the run's messages are signed: give its key (--key-file FILE, or --bus "
+                        "RUN/bus.json on the master's machine)", 2)
+        elif self.codec.key is not None and not P.is_signed(payload) and exc.type == P.INIT:
+            self.finish("the master does not sign its messages (transport.auth: false): start the "
+                        "agent without a run key", 2)
+
+    def _drop(self, kind, reason):
+        self.drops[_drop_index(kind)] += 1
+        name = P.type_name(kind)
+        self.drop_reasons[(name, reason)] = self.drop_reasons.get((name, reason), 0) + 1
 
     def _on_init(self, msg):
-        if self.k is not None and msg.k == self.k:
-            pose = self.agent.outputs()          # a repeated INIT: answer again, state unchanged
-        elif self.k is not None and self._stepped:
-            self.dropped += 1
+        if msg.id != self.id:
+            self._drop(P.INIT, P.MALFORMED)
             return
-        else:
-            try:
-                if self.k is not None:           # our answer came too late: join afresh at the new time
-                    self.agent.close()
-                    self.agent = self._open(msg.t)
-                self.agent.time = msg.t
-                pose = self.agent.initialize()
-            except Exception as exc:
-                self._fault(msg.k, f"initialisation failed: {exc}")
-                return
-            self.k = msg.k
-        self._pub.put(P.encode_pose(self.run_id, self.k, self.id, self.agent.time, pose, self.dropped))
+        if self.k is not None and msg.k == self.k and not self._stepped:
+            self._publish(self.codec.ready(self.k, self.id, self.agent.time, self._last_pose, self.digest,
+                                           self.drops))          # a repeated INIT: answer again
+            return
+        if self.k is not None and msg.k <= self.k:
+            self._drop(P.INIT, P.STALE)
+            return
+        try:
+            run_identity = identity.decode(msg.identity)
+        except ValueError:
+            self._drop(P.INIT, P.MALFORMED)
+            return
+        diffs = identity.differences(self.identity, run_identity)
+        if diffs:
+            text = "refused: not the run's agent %d: %s" % (self.id, "; ".join(diffs))
+            self._final.put(self.codec.refuse(msg.k, self.id, text))
+            self.finish(text, 2)
+            return
+        try:
+            if self._used:                       # (re)join afresh at the master's time
+                self.agent.close()
+                self.agent = self._open(msg.t)
+            self.agent.time = msg.t
+            self._used = True
+            pose = self.agent.initialize()
+        except Exception as exc:
+            self._fault(msg.k, f"initialisation failed: {exc}")
+            return
+        self.k, self._stepped, self._last_pose = msg.k, False, pose
+        self._publish(self.codec.ready(self.k, self.id, self.agent.time, pose, self.digest, self.drops))
 
     def _on_step(self, msg):
         if self.k is None:
-            return                               # not joined yet
+            return                               # not in the run (yet): the STEP was for the others
         inputs = msg.entry(self.id)
+        if msg.k == self.k - 1 and inputs is not None and self._stepped:
+            self._publish(self.codec.pose(self.k, self.id, self.agent.time, self._last_pose, self.drops))
+            return                               # the master repeats a STEP whose answer it lacks
         if msg.k < self.k:
-            self.dropped += inputs is not None   # stale; one not listing us was for the others
+            if inputs is not None:
+                self._drop(P.STEP, P.STALE)      # one not listing us was for the others
             return
-        if inputs is None:
-            self.finish(f"dropped by the master at step {msg.k}", 1)
-            return
-        if msg.k > self.k:
-            self.finish(f"out of step: at state {self.k}, master at step {msg.k}", 1)
+        if inputs is None or msg.k > self.k:
+            self._dropped_out(msg.k)
             return
         try:
             pose = self.agent.step(msg.t, msg.h, *inputs)
         except Exception as exc:
             self._fault(msg.k, f"FMU failed at t={msg.t:.6g}: {exc}")
             return
-        self.k = msg.k + 1
-        self._stepped = True
-        self._pub.put(P.encode_pose(self.run_id, self.k, self.id, self.agent.time, pose, self.dropped))
+        self.k, self._stepped, self._last_pose = msg.k + 1, True, pose
+        self._publish(self.codec.pose(self.k, self.id, self.agent.time, pose, self.drops))
+
+    def _dropped_out(self, k):
+        """The master no longer counts this agent in (it was silent or cut off): ask to join again."""
+        self.notes.append(f"dropped by the master at step {k}; asking to join again")
+        print(f"hetcov agent {self.id}: {self.notes[-1]}", file=sys.stderr, flush=True)
+        self.k, self._stepped = None, False
+        self._renew_token = True
+
+    def _publish(self, buf):
+        self._pub.put(buf)
 
     def _fault(self, k, text):
-        self._pub.put(P.encode_fault(self.run_id, k, self.id, text))
+        self._final.put(self.codec.fault(k, self.id, text))
         self.finish(text, 1)
+
+    def drop_summary(self):
+        """One line about the messages this agent dropped, or ''."""
+        if not self.drop_reasons:
+            return ""
+        by_type = {}
+        for (name, reason), count in sorted(self.drop_reasons.items()):
+            by_type.setdefault(name, []).append(f"{reason} {count}")
+        return "dropped " + "; ".join(f"{name}: {', '.join(parts)}" for name, parts in by_type.items())
 
     def close(self):
         with self._lock:
             self.finish("closed")
-        for obj in [self._token, *self._subs, self._pub]:
+        for obj in [self._token, *self._subs, self._pub, self._final]:
             try:
                 obj.undeclare()
             except Exception:
@@ -181,7 +290,8 @@ def find_run(session, key_prefix, wait):
             except (ValueError, IndexError):
                 pass
 
-    sub = session.liveliness().declare_subscriber(f"{key_prefix}/*/master", on_token, history=True)
+    sub = session.liveliness().declare_subscriber(f"{key_prefix}/*/master", bus.callback(on_token),
+                                                  history=True)
     try:
         if not event.wait(wait):
             raise HetcovError(f"no hetcov master on the bus under {key_prefix}/ within {wait:g} s")
@@ -194,15 +304,49 @@ def find_run(session, key_prefix, wait):
         sub.undeclare()
 
 
-def run_agent(spec, connect, run, key_prefix, config_file=None, wait=30.0):
-    """Host one agent until the run ends; returns the process exit code."""
-    stop_signal = threading.Event()
+def _watch_parent(stop, fd=0):
+    """A spawned agent's stdin is a pipe from its master: it closes when the master ends or dies.
+    (Read from the file descriptor, not sys.stdin: a daemon thread inside sys.stdin's buffer at
+    exit aborts the interpreter.)"""
+    def read():
+        try:
+            while os.read(fd, 1 << 12):
+                pass
+        except OSError:
+            pass
+        stop.set()
+    threading.Thread(target=read, daemon=True, name="parent-pipe").start()
+
+
+def read_spawned_key(fd=0):
+    """The first line a master writes to a spawned agent's stdin: the run key in hex, or empty."""
+    line = b""
+    while not line.endswith(b"\n"):
+        chunk = os.read(fd, 1)
+        if not chunk:
+            raise HetcovError("spawned agent: no run key line on stdin")
+        line += chunk
+    text = line.decode("ascii", "replace")
+    return K.parse_key(text, "stdin") if text.strip() else None
+
+
+def run_agent(spec, connect, run, key_prefix, config_file=None, wait=30.0, key=None, spawned=False,
+              linger=None):
+    """Host one agent until the run ends; returns the process exit code. `linger`: seconds to wait
+    for a vanished master to come back (default: 0 when spawned, else `wait`)."""
+    stop_signal, parent_gone = threading.Event(), threading.Event()
 
     def on_signal(signum, _frame):
         stop_signal.set()
 
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, on_signal)
+    # A spawned agent has a session of its own and no terminal: a SIGHUP reaching it is the
+    # kernel's for a stopped process whose group was orphaned, and ends it at once (the default).
+    for signum in STOP_SIGNALS:
+        if not (spawned and signum == signal.SIGHUP):
+            signal.signal(signum, on_signal)
+    if spawned:
+        key = read_spawned_key()
+        _watch_parent(parent_gone)
     config = bus.make_config(mode="client", connect=connect, config_file=config_file)
     where = connect if isinstance(connect, str) else ", ".join(connect or ["the bus"])
     deadline = time.monotonic() + wait
@@ -216,8 +360,14 @@ def run_agent(spec, connect, run, key_prefix, config_file=None, wait=30.0):
     host = None
     try:
         run_id = int(run, 16) if run else find_run(session, key_prefix, wait)
-        host = AgentHost(spec, session, P.run_prefix(key_prefix, run_id), run_id)
-        host.serve(stop_signal.is_set, wait)
+        host = AgentHost(spec, session, P.run_prefix(key_prefix, run_id), run_id, key=key,
+                         linger=(0.0 if spawned else wait) if linger is None else linger)
+        host.serve(lambda: stop_signal.is_set() or parent_gone.is_set(), wait)
+        if parent_gone.is_set() and host.reason == "interrupted":
+            host.reason = "master gone"
+        dropped = host.drop_summary()
+        if dropped:
+            print(f"hetcov agent {spec.id}: {dropped}", file=sys.stderr)
         if host.exit_code:
             print(f"hetcov agent {spec.id}: {host.reason}", file=sys.stderr)
         return host.exit_code
@@ -235,10 +385,15 @@ def main(argv=None):
     parser.add_argument("--key-prefix", default=KEY_PREFIX)
     parser.add_argument("--zenoh-config")
     parser.add_argument("--wait", type=float, default=30.0)
+    parser.add_argument("--key-file", help="the run key (hex) in a file readable by its owner only")
+    parser.add_argument("--spawned", action="store_true",
+                        help="started by a master: the run key is the first line on stdin, and the "
+                             "agent ends when stdin closes")
     args = parser.parse_args(argv)
     try:
+        key = K.read_key_file(args.key_file) if args.key_file else None
         return run_agent(spec_from_json(args.spec), args.connect, args.run, args.key_prefix,
-                         args.zenoh_config, args.wait)
+                         args.zenoh_config, args.wait, key=key, spawned=args.spawned)
     except HetcovError as exc:
         print(f"hetcov: error: {exc}", file=sys.stderr)
         return exc.exit_code

@@ -1,70 +1,151 @@
-"""hetcov wire format on the zenoh bus (protocol version 1).
+"""hetcov wire format on the zenoh bus (protocol version 2).
 
-Every message is little-endian binary and starts with the same 20-byte header::
+Every message is little-endian binary: a 36-byte header, a body, and (in an authenticated run) a
+16-byte tag::
 
     offset size  field
     0      2     magic     b"hc"
-    2      1     version   PROTOCOL_VERSION (1)
-    3      1     type      INIT=1, STEP=2, POSE=3, BYE=4, FAULT=5
-    4      8     run_id    u64, random per run
-    12     8     k         i64, step index (meaning below)
+    2      1     version   PROTOCOL_VERSION (2)
+    3      1     type      INIT=1 STEP=2 POSE=3 BYE=4 FAULT=5 READY=6 REFUSE=7
+    4      1     flags     bit 0: SIGNED (the message ends with a 16-byte tag)
+    5      3     reserved  zero
+    8      4     sender    u32: the agent's id, MASTER (0xFFFFFFFF) for the master
+    12     8     run_id    u64, random per run
+    20     8     k         i64, step or state index (meaning below)
+    28     8     seq       u64, the sender's message counter: strictly increasing per sender
+                           (it starts at the sender's clock in ns, so a restarted sender goes on above)
+    ...          body
+    end-16 16    tag       HMAC-SHA256(run key, header + body), first 16 bytes (SIGNED only)
 
 Bodies (doubles are IEEE-754 float64, copied bit for bit; nothing is rounded or converted):
 
-    INIT  master -> agent   <PREFIX>/init/<id>   u32 id, f64 t            initialise the FMU at t,
-                                                                           answer POSE with the same k
-    STEP  master -> agents  <PREFIX>/step        f64 t, f64 h, u32 count, then count entries
-                                                 (u32 id, f64 x_ref, f64 y_ref, f64 mass)
-                                                 step k: hold the inputs over [t, t + h]; only the
-                                                 listed (live) agents step
-    POSE  agent -> master   <PREFIX>/pose/<id>   u32 id, u32 dropped, f64 t, f64 x, y, heading, vx, vy
-                                                 state index k (k = 0 right after INIT at t0,
-                                                 k + 1 after STEP k); `dropped` counts the messages
-                                                 the agent itself discarded
-    BYE   master -> agents  <PREFIX>/step        (empty)                   the run is over
-    FAULT agent -> master   <PREFIX>/pose/<id>   u32 id, then UTF-8 text   the FMU failed at step k
+    INIT   master -> agent   <P>/to/<id>   u32 id, f64 t, u32 n, n bytes of JSON: the run's
+                                           identity of this agent (agents/identity.py)
+                                           initialise the FMU at t as state k, answer READY
+    STEP   master -> agents  <P>/step      f64 t, f64 h, u32 count, then count entries
+                                           (u32 id, f64 x_ref, f64 y_ref, f64 mass): step k, inputs
+                                           held over [t, t + h]; only listed (live) agents step.
+                                           Repeated on <P>/to/<id> to an agent that has not answered.
+    POSE   agent -> master   <P>/pose/<id> u32 id, 4 x u32 dropped (STEP, INIT, BYE, other), f64 t,
+                                           f64 x, y, heading, vx, vy: state k (k + 1 after STEP k)
+    READY  agent -> master   <P>/pose/<id> the POSE body, then the 32-byte sha256 of the identity the
+                                           agent runs: the answer to INIT (state k of the INIT)
+    REFUSE agent -> master   <P>/pose/<id> u32 id, UTF-8 text: its identity is not the run's (what differs)
+    FAULT  agent -> master   <P>/pose/<id> u32 id, UTF-8 text: the FMU failed at step k
+    BYE    master -> agents  <P>/step      (empty): the run is over
 
-<PREFIX> is `<key prefix>/<run id as 16 hex digits>` (default key prefix `hetcov`). Presence is
-liveliness: the master holds the token <PREFIX>/master, each agent <PREFIX>/agent/<id>.
-A message with a wrong magic, version, run id, length or type for its key is *malformed/foreign*; one
-whose k is not the step being waited for is *stale*. Both are dropped and counted, never raised.
+<P> is `<key prefix>/<run id as 16 hex digits>` (default key prefix `hetcov`). Presence is zenoh
+liveliness: the master holds the token <P>/master, each agent <P>/agent/<id>.
+
+Receivers drop and count, never raise on: malformed messages (short, wrong length, unknown type,
+a type that does not belong on its key), foreign ones (another magic, version or run), unsigned or
+wrongly signed ones in an authenticated run, replays (a counter not above the sender's last), and
+stale ones (a k that is not the one being waited for, or an answer that came twice). Adding a
+message type: a new number, its body, its QoS row below; old receivers drop it as unknown. A change
+to an existing layout is a new PROTOCOL_VERSION.
+
+Quality of service, one row per message type (QOS; applied by agents/bus.py):
+
+    type    reliability  congestion  priority          express
+    STEP    reliable     drop        interactive_high  yes    one message per step, fanned out by a
+                                                              router to every agent: a stalled or dead
+                                                              agent link must never hold back the
+                                                              others (block would stall the router's
+                                                              forwarding for everyone, up to 5 s); the
+                                                              master repeats STEP to an agent that
+                                                              has not answered after timeout / 4
+    INIT    reliable     drop        interactive_high  yes    to one agent; repeated until answered
+    POSE    reliable     drop        interactive_high  no     N agents answer at once and a router
+    READY                                                     queues them toward the master: batched,
+                                                              they fit in one zenoh batch (express
+                                                              takes one of only two queued batches per
+                                                              message and drops the rest after 1 ms:
+                                                              that lost agents through routers); a
+                                                              lost answer is asked for again by the
+                                                              repeated STEP; drop, because a slow
+                                                              viewer of the poses must not stall them
+    FAULT   reliable     block       interactive_high  yes    once, just before the agent exits
+    REFUSE
+    BYE     reliable     block       interactive_high  yes    once, at the end
+
+One priority for every type keeps a sender's messages in order on each link (zenoh orders per
+priority); interactive_high puts the lock-step ahead of default-priority traffic sharing the router.
 """
 
-from dataclasses import dataclass
+import hashlib
+import hmac
 import struct
+import time
+from dataclasses import dataclass
 
 import numpy as np
 
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 MAGIC = b"hc"
-INIT, STEP, POSE, BYE, FAULT = 1, 2, 3, 4, 5
+INIT, STEP, POSE, BYE, FAULT, READY, REFUSE = 1, 2, 3, 4, 5, 6, 7
+NAMES = {INIT: "INIT", STEP: "STEP", POSE: "POSE", BYE: "BYE", FAULT: "FAULT", READY: "READY",
+         REFUSE: "REFUSE"}
+MASTER = 0xFFFFFFFF
+SIGNED = 0x01
+TAG_SIZE = 16
+KEY_SIZE = 32
 
-HEADER = struct.Struct("<2sBBQq")
-_INIT = struct.Struct("<Id")
+# drop reasons, as counted in the statistics
+MALFORMED, FOREIGN, UNSIGNED, BAD_SIGNATURE, REPLAYED, STALE = (
+    "malformed", "foreign", "unsigned", "bad signature", "replayed", "stale")
+# the agents report their drops in POSE by these types, in this order
+AGENT_DROP_TYPES = ("STEP", "INIT", "BYE", "other")
+
+QOS = {
+    STEP: ("reliable", "drop", "interactive_high", True),
+    INIT: ("reliable", "drop", "interactive_high", True),
+    POSE: ("reliable", "drop", "interactive_high", False),
+    READY: ("reliable", "drop", "interactive_high", False),
+    FAULT: ("reliable", "block", "interactive_high", True),
+    REFUSE: ("reliable", "block", "interactive_high", True),
+    BYE: ("reliable", "block", "interactive_high", True),
+}
+
+HEADER = struct.Struct("<2sBBB3xIQqQ")
+_INIT = struct.Struct("<IdI")
 _STEP = struct.Struct("<ddI")
-_POSE = struct.Struct("<IIdddddd")
-_FAULT = struct.Struct("<I")
+_POSE = struct.Struct("<I4Id5d")
+_DIGEST = 32
+_ID = struct.Struct("<I")
 _ENTRY = struct.Struct("<Iddd")
-_ENTRY_ID = struct.Struct("<I")
 STEP_ENTRY = np.dtype([("id", "<u4"), ("x_ref", "<f8"), ("y_ref", "<f8"), ("mass", "<f8")])
+MAX_TEXT = 4000
 
 
 class ProtocolError(ValueError):
-    """A message that is malformed or belongs to another run; the receiver drops and counts it."""
+    """A message the receiver drops and counts: `reason` is one of the drop reasons, `type` the
+    message type when the header could be read (else None)."""
+
+    def __init__(self, reason, text="", type=None):
+        super().__init__(f"{reason}: {text}" if text else reason)
+        self.reason, self.type = reason, type
 
 
 @dataclass
 class Message:
     type: int
     k: int
+    sender: int = MASTER
+    seq: int = 0
     id: int = -1
     t: float = 0.0
     h: float = 0.0
-    pose: tuple = ()                       # POSE: (x, y, heading, vx, vy)
-    dropped: int = 0
-    text: str = ""
+    pose: tuple = ()                       # POSE, READY: (x, y, heading, vx, vy)
+    dropped: tuple = (0, 0, 0, 0)          # POSE, READY: the agent's drops by AGENT_DROP_TYPES
+    digest: bytes = b""                    # READY: sha256 of the identity the agent runs
+    identity: bytes = b""                  # INIT: the run's identity of the agent (JSON)
+    text: str = ""                         # FAULT, REFUSE
     raw: bytes = b""                       # STEP: the packed entries
     count: int = 0
+
+    @property
+    def name(self):
+        return NAMES.get(self.type, str(self.type))
 
     @property
     def entries(self):
@@ -73,84 +154,161 @@ class Message:
 
     def entry(self, agent_id):
         """(x_ref, y_ref, mass) of one agent in a STEP, or None if it is not listed."""
-        raw, size = self.raw, _ENTRY.size
-        for offset in range(0, self.count * size, size):
-            if _ENTRY_ID.unpack_from(raw, offset)[0] == agent_id:
-                return _ENTRY.unpack_from(raw, offset)[1:]
-        return None
+        ids = np.frombuffer(self.raw, dtype=STEP_ENTRY, count=self.count)["id"]
+        hit = np.flatnonzero(ids == agent_id)
+        if hit.size == 0:
+            return None
+        return _ENTRY.unpack_from(self.raw, int(hit[0]) * _ENTRY.size)[1:]
 
 
-def _header(kind, run_id, k):
-    return HEADER.pack(MAGIC, PROTOCOL_VERSION, kind, run_id, k)
+def type_name(kind):
+    return NAMES.get(kind, "other")
 
 
-def encode_init(run_id, k, agent_id, t):
-    return _header(INIT, run_id, k) + _INIT.pack(agent_id, t)
+class Codec:
+    """Encodes the messages of one sender of one run (numbered, signed when a key is given) and
+    checks the messages it receives: signature, counter, layout. Not thread-safe for encoding;
+    `decode` keeps the per-sender counters under the caller's lock (see `check_replay`)."""
+
+    def __init__(self, run_id, sender, key=None):
+        self.run_id, self.sender = run_id, sender
+        if key is not None and len(key) != KEY_SIZE:
+            raise ValueError(f"run key of {len(key)} bytes, expected {KEY_SIZE}")
+        self.key = key
+        self._seq = time.time_ns()
+        self._last = {}                # sender -> highest counter accepted
+
+    @property
+    def signed(self):
+        return self.key is not None
+
+    # ---- encoding ------------------------------------------------------------------------------
+    def _wrap(self, kind, k, body):
+        self._seq += 1
+        flags = SIGNED if self.key is not None else 0
+        buf = HEADER.pack(MAGIC, PROTOCOL_VERSION, kind, flags, self.sender, self.run_id, k, self._seq) + body
+        if self.key is not None:
+            buf += hmac.digest(self.key, buf, "sha256")[:TAG_SIZE]
+        return buf
+
+    def init(self, k, agent_id, t, identity):
+        return self._wrap(INIT, k, _INIT.pack(agent_id, t, len(identity)) + identity)
+
+    def step(self, k, t, h, ids, setpoints, masses):
+        return self.step_entries(k, t, h, step_entries(ids, setpoints, masses), len(ids))
+
+    def step_entries(self, k, t, h, raw, count):
+        """A STEP from packed entries (`step_entries`): a repeat is numbered and signed afresh."""
+        return self._wrap(STEP, k, _STEP.pack(t, h, count) + raw)
+
+    def pose(self, k, agent_id, t, pose, dropped=(0, 0, 0, 0)):
+        return self._wrap(POSE, k, _POSE.pack(agent_id, *_u32s(dropped), t, *pose))
+
+    def ready(self, k, agent_id, t, pose, digest, dropped=(0, 0, 0, 0)):
+        if len(digest) != _DIGEST:
+            raise ValueError("identity digest must be 32 bytes")
+        return self._wrap(READY, k, _POSE.pack(agent_id, *_u32s(dropped), t, *pose) + digest)
+
+    def bye(self, k):
+        return self._wrap(BYE, k, b"")
+
+    def fault(self, k, agent_id, text):
+        return self._wrap(FAULT, k, _ID.pack(agent_id) + text.encode("utf-8", "replace")[:MAX_TEXT])
+
+    def refuse(self, k, agent_id, text):
+        return self._wrap(REFUSE, k, _ID.pack(agent_id) + text.encode("utf-8", "replace")[:MAX_TEXT])
+
+    # ---- decoding ------------------------------------------------------------------------------
+    def decode(self, buf):
+        """Parse and authenticate one message of this run; raise ProtocolError for anything else.
+        The sender's counter is checked (`check_replay`) in authenticated runs only: without a key
+        anybody can write any counter, and a forged high one would shut the real sender out."""
+        buf = bytes(buf)
+        if len(buf) < HEADER.size:
+            raise ProtocolError(MALFORMED, "short message")
+        magic, version, kind, flags, sender, rid, k, seq = HEADER.unpack_from(buf)
+        if magic != MAGIC:
+            raise ProtocolError(FOREIGN, "not a hetcov message")
+        if version != PROTOCOL_VERSION:
+            raise ProtocolError(FOREIGN, f"protocol version {version}, expected {PROTOCOL_VERSION}", kind)
+        if rid != self.run_id:
+            raise ProtocolError(FOREIGN, "message of another run", kind)
+        end = len(buf)
+        if self.key is not None:
+            if not flags & SIGNED:
+                raise ProtocolError(UNSIGNED, "", kind)
+            end -= TAG_SIZE
+            if end < HEADER.size or not hmac.compare_digest(
+                    hmac.digest(self.key, buf[:end], "sha256")[:TAG_SIZE], buf[end:]):
+                raise ProtocolError(BAD_SIGNATURE, "", kind)
+        elif flags & SIGNED:
+            raise ProtocolError(UNSIGNED, "signed, and this receiver has no run key", kind)
+        msg = _body(kind, k, memoryview(buf)[HEADER.size:end])
+        msg.sender, msg.seq = sender, seq
+        return msg
+
+    def check_replay(self, msg):
+        """Accept the message's counter (raise ProtocolError REPLAYED if it is not above the last
+        one of its sender). Call once a message passed every other check."""
+        if self.key is None:
+            return
+        last = self._last.get(msg.sender)
+        if last is not None and msg.seq <= last:
+            raise ProtocolError(REPLAYED, "", msg.type)
+        self._last[msg.sender] = msg.seq
 
 
-def encode_step(run_id, k, t, h, ids, setpoints, masses):
+def step_entries(ids, setpoints, masses):
+    """The packed STEP entries (STEP_ENTRY) of the listed agents."""
     entries = np.empty(len(ids), dtype=STEP_ENTRY)
     entries["id"] = ids
     entries["x_ref"] = np.asarray(setpoints)[:, 0]
     entries["y_ref"] = np.asarray(setpoints)[:, 1]
     entries["mass"] = masses
-    return _header(STEP, run_id, k) + _STEP.pack(t, h, len(ids)) + entries.tobytes()
+    return entries.tobytes()
 
 
-def encode_pose(run_id, k, agent_id, t, pose, dropped=0):
-    x, y, heading, vx, vy = (float(v) for v in pose)
-    return _header(POSE, run_id, k) + _POSE.pack(agent_id, dropped & 0xFFFFFFFF, t, x, y, heading, vx, vy)
+def is_signed(buf):
+    """Whether a message of ours says it carries a tag (for telling the user a key is needed)."""
+    return len(buf) >= HEADER.size and buf[:2] == MAGIC and bool(buf[4] & SIGNED)
 
 
-def encode_bye(run_id, k):
-    return _header(BYE, run_id, k)
+def _u32s(values):
+    return [min(int(v), 0xFFFFFFFF) for v in values]
 
 
-def encode_fault(run_id, k, agent_id, text):
-    return _header(FAULT, run_id, k) + _FAULT.pack(agent_id) + text.encode("utf-8", "replace")[:4000]
-
-
-def decode(buf, run_id):
-    """Parse one message of run `run_id`; raise ProtocolError for anything else."""
-    buf = bytes(buf)
-    if len(buf) < HEADER.size:
-        raise ProtocolError("short message")
-    magic, version, kind, rid, k = HEADER.unpack_from(buf)
-    if magic != MAGIC:
-        raise ProtocolError("not a hetcov message")
-    if version != PROTOCOL_VERSION:
-        raise ProtocolError(f"protocol version {version}, expected {PROTOCOL_VERSION}")
-    if rid != run_id:
-        raise ProtocolError("message of another run")
-    body = memoryview(buf)[HEADER.size:]
+def _body(kind, k, body):
     if kind == INIT:
-        _exact(body, _INIT.size)
-        agent_id, t = _INIT.unpack(body)
-        return Message(INIT, k, id=agent_id, t=t)
+        if len(body) < _INIT.size:
+            raise ProtocolError(MALFORMED, "short INIT", kind)
+        agent_id, t, n = _INIT.unpack_from(body)
+        _exact(body, _INIT.size + n, kind)
+        return Message(INIT, k, id=agent_id, t=t, identity=bytes(body[_INIT.size:]))
     if kind == STEP:
         if len(body) < _STEP.size:
-            raise ProtocolError("short STEP")
+            raise ProtocolError(MALFORMED, "short STEP", kind)
         t, h, count = _STEP.unpack_from(body)
-        _exact(body, _STEP.size + count * STEP_ENTRY.itemsize)
+        _exact(body, _STEP.size + count * STEP_ENTRY.itemsize, kind)
         return Message(STEP, k, t=t, h=h, raw=bytes(body[_STEP.size:]), count=count)
-    if kind == POSE:
-        _exact(body, _POSE.size)
-        agent_id, dropped, t, *pose = _POSE.unpack(body)
-        return Message(POSE, k, id=agent_id, t=t, pose=tuple(pose), dropped=dropped)
+    if kind in (POSE, READY):
+        _exact(body, _POSE.size + (_DIGEST if kind == READY else 0), kind)
+        agent_id, d0, d1, d2, d3, t, *pose = _POSE.unpack_from(body)
+        return Message(kind, k, id=agent_id, t=t, pose=tuple(pose), dropped=(d0, d1, d2, d3),
+                       digest=bytes(body[_POSE.size:]))
     if kind == BYE:
-        _exact(body, 0)
+        _exact(body, 0, kind)
         return Message(BYE, k)
-    if kind == FAULT:
-        if len(body) < _FAULT.size:
-            raise ProtocolError("short FAULT")
-        (agent_id,) = _FAULT.unpack_from(body)
-        return Message(FAULT, k, id=agent_id, text=bytes(body[_FAULT.size:]).decode("utf-8", "replace"))
-    raise ProtocolError(f"unknown message type {kind}")
+    if kind in (FAULT, REFUSE):
+        if len(body) < _ID.size:
+            raise ProtocolError(MALFORMED, f"short {NAMES[kind]}", kind)
+        (agent_id,) = _ID.unpack_from(body)
+        return Message(kind, k, id=agent_id, text=bytes(body[_ID.size:]).decode("utf-8", "replace"))
+    raise ProtocolError(MALFORMED, f"unknown message type {kind}", kind)
 
 
-def _exact(body, size):
+def _exact(body, size, kind):
     if len(body) != size:
-        raise ProtocolError(f"body of {len(body)} bytes, expected {size}")
+        raise ProtocolError(MALFORMED, f"body of {len(body)} bytes, expected {size}", kind)
 
 
 def run_prefix(key_prefix, run_id):
@@ -162,7 +320,7 @@ def keys(prefix):
     return {
         "master": f"{prefix}/master",
         "agent": f"{prefix}/agent/{{id}}",
-        "init": f"{prefix}/init/{{id}}",
+        "to": f"{prefix}/to/{{id}}",
         "step": f"{prefix}/step",
         "pose": f"{prefix}/pose/{{id}}",
     }

@@ -10,7 +10,7 @@ import sys
 from .errors import HetcovError
 
 COMMANDS = ["run", "fmus", "reproduce", "plot", "animate", "report", "export", "compare",
-            "agent", "router", "bench"]
+            "agent", "router", "key", "bench"]
 
 
 def build_parser():

@@ -83,16 +83,27 @@ TIMESERIES_FILE = "timeseries.npz"         # all arrays, written at the end (als
 FINAL_ESTIMATES_FILE = "final_estimates.npz"
 EXCURSIONS_FILE = "excursions.npz"
 BUS_FILE = "bus.json"                      # zenoh runs, while the run is up
+KEY_FILE = "run.key"                       # zenoh runs with a key made for the run: 0600, while up
 LOGS_DIR = "logs"                          # zenoh runs: agent<id>.log
 PLOTS_DIR = "plots"
 
 AGENT_COLUMNS = ("t", "id", "kind", "x", "y", "heading", "vx", "vy", "x_ref", "y_ref", "mass",
-                 "alive")                  # alive: 1, or 0 from the step the agent was lost
+                 "alive")                  # alive: 1, or 0 from the step the agent was lost (or
+                                           # before it joined); such rows keep the last position and
+                                           # heading seen, with vx, vy NaN (unknown)
 OUTER_COLUMNS = ("t", "H", "H_centroid")   # followed by the outer controller's scalar extras
 
 SERIES = ("t", "positions", "headings", "velocities", "setpoints", "masses")     # (K, ...) per step
 OUTER_SERIES = ("outer_t", "H", "H_centroid", "centroids")                      # (Ko, ...) per outer step
 RUN_ARRAYS = SERIES + OUTER_SERIES + ("ids", "kinds")
 
-EVENTS = ("start", "agent_joined", "agent_lost", "fault", "stop")
+EVENTS = ("start", "agent_joined", "agent_lost", "agent_refused", "fault", "stop")
 STATUS_EXIT = {"completed": 0, "converged": 0, "interrupted": 130, "fault": 1}
+SIGNAL_EXIT = {"SIGINT": 130, "SIGTERM": 143, "SIGHUP": 129}     # 128 + the signal number
+
+
+def exit_code(summary):
+    """The exit code of a run from its summary: by status, and by the signal that interrupted it."""
+    if summary.get("status") == "interrupted" and summary.get("signal") in SIGNAL_EXIT:
+        return SIGNAL_EXIT[summary["signal"]]
+    return STATUS_EXIT.get(summary.get("status"), 1)

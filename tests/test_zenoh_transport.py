@@ -97,7 +97,7 @@ def test_silent_agent_times_out_and_stop_policy_raises(make_specs, tmp_path):
 def test_garbage_on_the_run_keys_is_counted_and_changes_nothing(make_specs, tmp_path):
     specs = make_specs(3)
     ref = reference(specs, 8)
-    tr = ZenohTransport(Transport(), run_dir=tmp_path)
+    tr = ZenohTransport(Transport.parse({"auth": False}), run_dir=tmp_path)
     session = None
 
     def inject(k, transport):
@@ -105,16 +105,18 @@ def test_garbage_on_the_run_keys_is_counted_and_changes_nothing(make_specs, tmp_
         if k != 2:
             return
         info = json.loads((tmp_path / "bus.json").read_text())
+        assert info["auth"] is False and info["key_file"] is None
         session = bus.open_session(bus.make_config("client", connect=info["endpoint"]))
         prefix, run = info["key_prefix"], int(info["run_id"], 16)
+        master, other = P.Codec(run, P.MASTER), P.Codec(run ^ 1, P.MASTER)
+        agent0, agent7 = P.Codec(run, 0), P.Codec(run ^ 5, 7)
         session.put(f"{prefix}/step", b"\x00garbage")                                  # 3 agents x 1
-        session.put(f"{prefix}/step", P.encode_step(run ^ 1, k, 0.0, H, [0, 1, 2],    # foreign: 3 x 1
-                                                    np.zeros((3, 2)), np.ones(3)))
-        session.put(f"{prefix}/init/1", P.encode_init(run, 0, 1, 0.0)[:-3])           # agent 1: 1
-        session.put(f"{prefix}/pose/0", b"hc\x01")                                    # master: 1
-        session.put(f"{prefix}/pose/0", P.encode_pose(run, 1, 0, H, [9.0] * 5))       # stale: 1
-        session.put(f"{prefix}/pose/2", P.encode_pose(run, k + 1, 0, H, [9.0] * 5))   # wrong key: 1
-        session.put(f"{prefix}/pose/7", P.encode_pose(run ^ 5, k + 1, 7, H, [9.0] * 5))  # foreign: 1
+        session.put(f"{prefix}/step", other.step(k, 0.0, H, [0, 1, 2], np.zeros((3, 2)), np.ones(3)))  # 3
+        session.put(f"{prefix}/to/1", master.init(0, 1, 0.0, b"{}")[:-3])              # agent 1: 1
+        session.put(f"{prefix}/pose/0", b"hc\x02")                                    # master: 1
+        session.put(f"{prefix}/pose/0", agent0.pose(1, 0, H, [9.0] * 5))               # stale: 1
+        session.put(f"{prefix}/pose/2", agent0.pose(k + 1, 0, H, [9.0] * 5))           # wrong key: 1
+        session.put(f"{prefix}/pose/7", agent7.pose(k + 1, 7, H, [9.0] * 5))           # foreign: 1
         time.sleep(0.3)
 
     try:
@@ -125,6 +127,30 @@ def test_garbage_on_the_run_keys_is_counted_and_changes_nothing(make_specs, tmp_
             session.close()
     assert got.tobytes() == ref.tobytes()
     assert tr.stats["dropped_messages"] == 3 + 3 + 1 + 4
+    assert tr.stats["dropped_by_type"] == {"STEP": 3, "INIT": 1, "POSE": 3, "other": 3 + 1}
+
+
+def test_spawned_agents_get_the_run_key_privately(make_specs, tmp_path):
+    specs = make_specs(2)
+    tr = ZenohTransport(Transport(), run_dir=tmp_path)
+    try:
+        tr.start(specs, 0.0)
+        info = json.loads((tmp_path / "bus.json").read_text())
+        key_file = Path(info["key_file"])
+        assert info["auth"] is True and key_file == (tmp_path / "run.key").resolve()
+        assert (key_file.stat().st_mode & 0o777) == 0o600
+        key_hex = key_file.read_text().strip()
+        assert bytes.fromhex(key_hex) == tr.codec.key
+        for proc in tr._procs.values():
+            argv = Path(f"/proc/{proc.pid}/cmdline").read_bytes()
+            environ = Path(f"/proc/{proc.pid}/environ").read_bytes()
+            assert key_hex.encode() not in argv and key_hex.encode() not in environ
+            assert b"--spawned" in argv
+        sp, m = setpoints_for(0, 2)
+        assert tr.step(0, 0.0, H, sp, m).alive.all()
+    finally:
+        tr.close()
+    assert not key_file.exists() and not (tmp_path / "bus.json").exists()
 
 
 def _host(spec, endpoint, *extra):
@@ -145,7 +171,8 @@ def test_external_agents_and_a_late_joiner(make_specs, tmp_path):
     starter.start()
     while not (tmp_path / "bus.json").exists():
         time.sleep(0.02)
-    early = [_host(spec, endpoint) for spec in specs[:2]]  # agents find the run on the bus themselves
+    key = ("--key-file", str(tmp_path / "run.key"))
+    early = [_host(spec, endpoint, *key) for spec in specs[:2]]  # agents find the run on the bus themselves
     starter.join(10)
     late = None
     try:
@@ -153,7 +180,7 @@ def test_external_agents_and_a_late_joiner(make_specs, tmp_path):
         alive_log = []
         for k in range(30):
             if k == 3:
-                late = _host(specs[2], endpoint, "--run", f"{tr.run_id:016x}")
+                late = _host(specs[2], endpoint, "--run", f"{tr.run_id:016x}", *key)
             sp, m = setpoints_for(k, 3)
             result = tr.step(k, k * H, H, sp, m)
             alive_log.append(bool(result.alive[2]))
@@ -217,10 +244,15 @@ def test_agents_exit_when_the_master_dies_or_is_interrupted(make_specs, tmp_path
 
 def test_an_agent_that_cannot_start_is_a_clear_fault(make_specs, tmp_path):
     specs = make_specs(2)
-    specs[1] = dataclasses.replace(specs[1], fmu=tmp_path / "missing.fmu")
+    (tmp_path / "broken.fmu").write_bytes(b"not a zip file")
+    specs[1] = dataclasses.replace(specs[1], fmu=tmp_path / "broken.fmu")
     tr = ZenohTransport(Transport(), run_dir=tmp_path)
     start = time.monotonic()
-    with pytest.raises(RunFault, match="agent 1 process exited with code .* before joining: .*missing.fmu"):
+    with pytest.raises(RunFault, match="agent 1 process exited with code .* before joining: .*broken.fmu"):
         tr.start(specs, 0.0)
     assert time.monotonic() - start < 20
     assert not (tmp_path / "bus.json").exists() and tr._procs == {}
+    assert not (tmp_path / "run.key").exists()
+    specs[1] = dataclasses.replace(specs[1], fmu=tmp_path / "missing.fmu")
+    with pytest.raises(RunFault, match="agent 1: cannot read its FMU .*missing.fmu"):
+        ZenohTransport(Transport(), run_dir=tmp_path).start(specs, 0.0)

@@ -17,7 +17,10 @@ def register(sub):
     p.add_argument("--key-prefix", default=None, help="key prefix (default: the scenario's transport.key_prefix)")
     p.add_argument("--zenoh-config", type=Path, metavar="FILE",
                    help="zenoh configuration file (JSON5): user/password, TLS, ...")
-    p.add_argument("--wait", type=float, default=30.0, help="seconds to wait for the master (default 30)")
+    p.add_argument("--key-file", type=Path, metavar="FILE",
+                   help="the run key (mode 0600; default: the key file named in --bus BUS_JSON)")
+    p.add_argument("--wait", type=float, default=30.0,
+                   help="seconds to wait for the master, also for one that vanished (default 30)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE")
     p.set_defaults(func=main)
 
@@ -25,17 +28,22 @@ def register(sub):
 def main(args):
     # loaded when the command runs: see hetcov.commands
     from hetcov.agents.host import run_agent
+    from hetcov.agents.keys import read_key_file
     from hetcov.scenario import load_scenario
 
-    connect, run, prefix = args.connect, args.run, args.key_prefix
+    connect, run, prefix, key_file = args.connect, args.run, args.key_prefix, args.key_file
     if args.bus is not None:
         try:
             info = json.loads(Path(args.bus).read_text())
             connect = connect or info["endpoint"]
             run = run or info["run_id"]
             prefix = prefix or info["key_prefix"].rsplit("/", 1)[0]
+            if key_file is None and info.get("key_file"):
+                key_file = Path(info["key_file"])
         except (OSError, ValueError, KeyError) as exc:
             raise HetcovError(f"{args.bus}: not a hetcov bus.json ({exc})") from None
+        if info.get("auth") and key_file is None:
+            raise HetcovError(f"{args.bus}: the run is authenticated and names no key file; give --key-file")
     if not connect:
         raise HetcovError("hetcov agent: give --connect ENDPOINT or --bus RUN/bus.json")
     if run is not None:
@@ -45,9 +53,10 @@ def main(args):
             raise HetcovError(f"--run: expected a run id of hex digits, got {run!r}") from None
     if args.wait <= 0:
         raise HetcovError("--wait: expected a positive number of seconds")
+    key = read_key_file(key_file) if key_file is not None else None
     scenario = load_scenario(args.scenario, args.overrides)
     specs = {spec.id: spec for spec in scenario.agents}
     if args.id not in specs:
         raise HetcovError(f"{args.scenario}: has no agent {args.id} (ids 0..{len(specs) - 1})")
     return run_agent(specs[args.id], connect, run, prefix or scenario.transport.key_prefix,
-                     args.zenoh_config, args.wait)
+                     args.zenoh_config, args.wait, key=key)

@@ -41,7 +41,8 @@ def main(args):
     config = bus.make_config("router", listen=args.listen, config_file=args.zenoh_config,
                              auth_file=args.auth)
     stop = threading.Event()
-    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    previous = {s: signal.signal(s, lambda *_: stop.set())
+                for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     session = bus.open_session(config, f"router on {', '.join(args.listen)}")
     try:
         auth = f", user/password from {args.auth}" if args.auth else ""

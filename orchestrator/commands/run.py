@@ -3,7 +3,7 @@
 import sys
 from pathlib import Path
 
-from hetcov.contracts import STATUS_EXIT as EXIT
+from hetcov.contracts import exit_code
 
 
 def register(sub):
@@ -43,7 +43,7 @@ def main(args):
                 print(f"  figure  {path}")
     if summary["status"] == "fault":
         print(f"hetcov: run ended by a fault: {summary['reason']}", file=sys.stderr)
-    return EXIT.get(summary["status"], 1)
+    return exit_code(summary)
 
 
 def _fmt(value):
@@ -58,5 +58,15 @@ def print_summary(summary, out):
     print(f"  H_centroid  {_fmt(summary['cost_centroid_initial'])} -> "
           f"{_fmt(summary['cost_centroid_final'])}")
     if summary.get("agents_lost"):
-        print(f"  agents lost {', '.join(str(a['id']) for a in summary['agents_lost'])}")
+        lost = ", ".join(f"{a['id']} at t={a['time']:.6g}" for a in summary["agents_lost"])
+        print(f"  agents lost {lost}")
+    if summary.get("agents_joined"):
+        joined = ", ".join(f"{a['id']} at t={a['time']:.6g}" for a in summary["agents_joined"])
+        print(f"  agents joined {joined}")
+    for entry in summary.get("agents_refused", ()):
+        print(f"  agent {entry['id']} refused: {entry['reason']}")
+    if summary.get("dropped_messages"):
+        by_type = summary.get("transport", {}).get("dropped_by_type", {})
+        detail = ", ".join(f"{name} {count}" for name, count in by_type.items())
+        print(f"  dropped messages {summary['dropped_messages']}" + (f" ({detail})" if detail else ""))
     print(f"  run directory {out}")

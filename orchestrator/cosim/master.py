@@ -2,10 +2,14 @@
 
 Every `comm_step` the transport advances all agent FMUs by one step with their inputs held; every
 `outer_period` the outer controller recomputes cells, masses, centroids, costs and setpoints.
-The run stops at `stop_time`, when converged, on Ctrl-C or on a fault; the run directory is complete
-up to that point in every case.
+The run stops at `stop_time`, when converged, on Ctrl-C, SIGTERM or SIGHUP (status `interrupted`,
+the signal in `summary["signal"]`) or on a fault; the run directory is complete up to that point in
+every case. Every agent the transport lost, joined or refused is in events.jsonl and the summary,
+also when the run ended in the step that found the loss.
 """
 
+import signal
+import threading
 import time
 
 import numpy as np
@@ -53,6 +57,72 @@ def diverged_agents(poses, alive, region):
     return np.flatnonzero(bad & alive)
 
 
+class Interrupted(BaseException):
+    """A stop signal (SIGTERM, SIGHUP) that ends the run the way Ctrl-C does."""
+
+    def __init__(self, signum):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+class _StopSignals:
+    """While a run is on (main thread only): SIGTERM and SIGHUP raise Interrupted once; later ones
+    are ignored, so that closing the transport (telling the agents to stop) is not cut short."""
+
+    SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+
+    def __enter__(self):
+        self.previous = {}
+        if threading.current_thread() is threading.main_thread():
+            self.previous = {s: signal.signal(s, self._raise) for s in self.SIGNALS}
+        return self
+
+    def _raise(self, signum, _frame):
+        for s in self.SIGNALS:
+            signal.signal(s, signal.SIG_IGN)
+        raise Interrupted(signum)
+
+    def __exit__(self, *exc):
+        for s, handler in self.previous.items():
+            signal.signal(s, handler)
+
+
+class _Membership:
+    """Agents lost, joined and refused, taken from the transport's statistics (the one record of
+    them): each entry becomes an event and a summary entry exactly once."""
+
+    def __init__(self, transport, recorder, row_of):
+        self.stats = getattr(transport, "stats", {})
+        self.own = "agents_lost" not in self.stats      # a transport that reports losses per step only
+        if self.own:
+            self.stats = {"agents_lost": []}
+        self.recorder, self.row_of = recorder, row_of
+        self.seen = {"agents_lost": 0, "agents_joined": 0, "agents_refused": 0}
+        self.lost, self.joined, self.refused = [], [], []
+
+    def update(self, t, alive, step_lost=()):
+        """Record what is new; marks newly lost agents dead in `alive` (in place)."""
+        if self.own:
+            self.stats["agents_lost"] += [{"id": int(i), "time": t} for i in step_lost]
+        for name, event in (("agents_lost", "agent_lost"), ("agents_joined", "agent_joined"),
+                            ("agents_refused", "agent_refused")):
+            entries = self.stats.get(name, [])
+            for entry in entries[self.seen[name]:]:
+                when = float(entry.get("time", t))
+                fields = {k: v for k, v in entry.items() if k not in ("id", "time")}
+                self.recorder.event(when, event, id=int(entry["id"]), **fields)
+                if name == "agents_lost":
+                    self.lost.append({"id": int(entry["id"]), "time": when})
+                    alive[self.row_of[int(entry["id"])]] = False
+                elif name == "agents_refused":
+                    self.refused.append({"id": int(entry["id"]), "time": when,
+                                         "reason": entry.get("reason", "")})
+                else:
+                    self.joined.append({"id": int(entry["id"]), "time": when})
+                    alive[self.row_of[int(entry["id"])]] = True
+            self.seen[name] = len(entries)
+
+
 def _outer(controller, t, poses, alive, scenario):
     try:
         return controller.step(t, poses, alive)
@@ -82,21 +152,26 @@ def run(scenario, out_dir=None, progress=False, transport=None):
         transport = make_transport(scenario, out_dir)
     clock = _Clock()
     summary = {"name": scenario.name, "status": "running", "reason": "", "agents_lost": []}
-    status, reason = "completed", f"reached stop_time {timing.stop_time}"
+    status, reason, stop_signal = "completed", f"reached stop_time {timing.stop_time}", None
     first = decision = user_error = None
     poses = np.asarray(scenario.initial_poses, dtype=float).copy()
     masses_in = np.ones(n)
     alive = np.ones(n, dtype=bool)
-    t, done, joins_seen = 0.0, 0, 0
+    t, done = 0.0, 0
     bar = None
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=n_steps, unit="step", desc=scenario.name, leave=False,
                    mininterval=0.25, dynamic_ncols=True)
     recorder.event(0.0, "start", agents=n, steps=n_steps, comm_step=h, outer_every=outer_every)
+    members = _Membership(transport, recorder, {i: j for j, i in enumerate(ids)})
+    signals = _StopSignals().__enter__()
     try:
         tick = time.perf_counter()
         poses = transport.start(scenario.agents, 0.0)
+        if hasattr(transport, "alive"):
+            alive = transport.alive()
+        members.update(0.0, alive)
         tick = clock.add("start_s", tick)
         for k in range(n_steps + 1):
             if k % outer_every == 0 or k == n_steps:
@@ -118,20 +193,16 @@ def run(scenario, out_dir=None, progress=False, transport=None):
             result = transport.step(k, t, h, decision.setpoints, masses_in)
             tick = clock.add("fmu_s", tick)
             done, t = k + 1, (k + 1) * h
-            poses, alive = result.poses, result.alive
-            for lost in result.lost:
-                summary["agents_lost"].append({"id": int(lost), "time": t})
-                recorder.event(t, "agent_lost", id=int(lost))
-            joined = getattr(transport, "stats", {}).get("agents_joined", ())
-            for entry in joined[joins_seen:]:
-                recorder.event(entry.get("time", t), "agent_joined", id=int(entry["id"]))
-            joins_seen = len(joined)
+            poses, alive = result.poses, result.alive.copy()
+            members.update(t, alive, result.lost)
             controller.observe(t, h, poses, alive)
             tick = clock.add("geometry_s", tick)
             if bar is not None:
                 bar.update(1)
     except KeyboardInterrupt:
-        status, reason = "interrupted", f"interrupted by the user (Ctrl-C) at t={t:.6g}"
+        status, reason, stop_signal = "interrupted", f"interrupted by the user (Ctrl-C) at t={t:.6g}", "SIGINT"
+    except Interrupted as exc:
+        status, reason, stop_signal = "interrupted", f"stopped by {exc} at t={t:.6g}", str(exc)
     except HetcovError as exc:          # bad set-up found by the transport (credentials, endpoints)
         status, reason = "fault", str(exc)
         if first is None:
@@ -147,6 +218,8 @@ def run(scenario, out_dir=None, progress=False, transport=None):
             transport.close()
         except Exception:
             pass
+        signals.__exit__()
+    members.update(t, alive)
     last = decision
     if decision is not None and recorder.steps_recorded < done + 1:
         recorder.agents_sample(t, poses, decision.setpoints, masses_in, alive)
@@ -170,8 +243,19 @@ def run(scenario, out_dir=None, progress=False, transport=None):
         "timing_breakdown_s": clock.parts,
         "agents": [{"id": int(i), "kind": kind, "final_position": poses[j, :2].tolist(),
                     "alive": bool(alive[j])} for j, (i, kind) in enumerate(zip(ids, kinds))],
+        "agents_lost": members.lost,
         "dropped_messages": int(getattr(transport, "stats", {}).get("dropped_messages", 0)),
     })
+    if stop_signal is not None:
+        summary["signal"] = stop_signal
+    if members.joined:
+        summary["agents_joined"] = members.joined
+    if members.refused:
+        summary["agents_refused"] = members.refused
+    stats = getattr(transport, "stats", {})
+    for name in ("dropped_by_type", "dropped_by_reason", "resent", "duplicates", "auth"):
+        if name in stats:
+            summary.setdefault("transport", {})[name] = stats[name]
     derived = getattr(transport, "stats", {}).get("derived", {})
     for entry in summary["agents"]:
         if derived.get(entry["id"]):

@@ -93,8 +93,13 @@ class RunRecorder:
             self._events.flush()
 
     def agents_sample(self, t, poses, setpoints, masses, alive=None):
-        """One communication step: poses (n, 5), setpoints (n, 2), masses (n,), alive (n,) bool."""
+        """One communication step: poses (n, 5), setpoints (n, 2), masses (n,), alive (n,) bool.
+        A row of an agent that is not alive (lost, or not joined yet) keeps the position and heading
+        it was last seen with; its velocity is unknown and written as NaN."""
         alive = np.ones(len(poses), bool) if alive is None else np.asarray(alive, bool)
+        if not alive.all():
+            poses = np.array(poses, dtype=float)
+            poses[~alive, 3:5] = np.nan
         s = self.series
         s["t"].append(t)
         s["positions"].append(poses[:, :2])

@@ -353,6 +353,14 @@ def _check_transport(t, base_dir):
         if not cfg.is_file():
             raise FieldError("transport.config", f"no such file: {cfg}")
         t["config"] = str(cfg.resolve())
+    if t["key_file"] is not None:
+        if not t["auth"]:
+            raise FieldError("transport.key_file", "is set, and transport.auth is false (nothing is signed)")
+        key = Path(t["key_file"]).expanduser()
+        key = key if key.is_absolute() else base_dir / key
+        if not key.is_file():
+            raise FieldError("transport.key_file", f"no such file: {key} (make one with `hetcov key FILE`)")
+        t["key_file"] = str(key.resolve())
 
 
 def _place(groups, polygon):

@@ -268,6 +268,10 @@ class Transport(Section):
                                           f"every agent at the start (default {SPAWN_START_TIMEOUT:g} "
                                           "when spawning, no limit otherwise)")
     key_prefix: str = setting("str", KEY_PREFIX, doc="zenoh key prefix; the run's keys are <prefix>/<run id>/...")
+    auth: bool = setting("bool", True, doc="sign every message with the run key and drop unsigned, "
+                         "forged and replayed ones")
+    key_file: str | None = setting("str", nullable=True, doc="the run key (`hetcov key FILE`, mode 0600) "
+                                   "for agents on other machines; default: a new key for every run")
 
     @property
     def start_wait(self):

@@ -1,29 +1,34 @@
-"""Every agent its own process on the zenoh bus, stepped in lock-step (wire format: agents/protocol.py).
+"""Every agent its own process on the zenoh bus, stepped in lock-step (wire format and the quality
+of service of each message type: agents/protocol.py).
 
-Scenario `transport` keys (all optional):
+Scenario `transport` keys (all optional; hetcov.scenario.schema.Transport):
     connect        router endpoint (multi-machine); default: listen on loopback, no router
     listen         endpoint the master listens on without a router; default tcp/127.0.0.1:<free port>
     spawn          start one agent process per agent (default true); false: wait for agents started
                    with `hetcov agent` (they may also join later)
     on_agent_loss  continue (default: the lost agent is marked dead) | stop (RunFault)
-    timeout        seconds an agent may take to answer one step (default 0.8: a silent agent is
-                   lost within a second, a busy machine does not lose agents by accident)
+    timeout        seconds an agent may take to answer one step (default 0.8)
     start_timeout  seconds to wait for the agents at start (default 60 when spawning, else no limit)
     config         zenoh configuration file (JSON5) passed through: user/password, TLS, ...
     key_prefix     default "hetcov"
+    auth           sign and check every message with the run key (default true)
+    key_file       the run key (hetcov key FILE); default: a new key for every run
 
 Lock-step: step k publishes one STEP with every live agent's inputs, then waits for each live agent's
-POSE of state k + 1. An agent whose liveliness token disappears (process died, link closed) is lost at
-once; one that stays silent for `timeout` seconds is lost then (its process, if ours, is killed).
-A lost agent keeps its last pose with alive=False. An agent that is not in the run yet (or whose token
-reappears after a loss) joins at the end of the next step: it gets INIT at t + h, initialises its FMU
-there from its scenario start and is alive from then on (stats["agents_joined"]).
-While the run is up, RUN_DIR/bus.json holds the endpoint, key prefix and run id (attach a viewer to
-<prefix>/pose/* or start an agent with `hetcov agent --bus RUN_DIR/bus.json`); spawned agents write
-their stderr to RUN_DIR/logs/agent<id>.log.
+POSE of state k + 1; an agent that has not answered after timeout / 4 gets the STEP again on its
+own key (a zenoh queue may drop a message under load; the agent answers a repeat with the same
+pose). An agent whose liveliness token disappears (process died, link closed) is lost at once; one
+that stays silent for `timeout` seconds is lost then (its process, if ours, is killed). A lost agent
+keeps its last pose with alive=False. An agent that is not in the run (yet, or again: its token is
+newer than its loss) joins at the end of the next step: INIT at t + h carries the run's identity of
+the agent, which initialises its FMU there from its scenario start and answers READY with the digest
+of what it runs; one whose identity differs answers REFUSE (stats["agents_refused"]) and does not join.
+
+While the run is up, RUN_DIR/bus.json holds the endpoints, key prefix, run id and (with auth) the
+path of the run's key file, RUN_DIR/run.key (0600) unless `key_file` names one; spawned agents get
+the key on their stdin pipe and write their stderr to RUN_DIR/logs/agent<id>.log.
 """
 
-import dataclasses
 import json
 import os
 import secrets
@@ -37,15 +42,16 @@ from pathlib import Path
 import numpy as np
 import zenoh
 
-from hetcov.agents import bus, protocol as P
+from hetcov.agents import bus, identity, keys as K, protocol as P
 from hetcov.agents.host import spec_to_json
-from hetcov.contracts import BUS_FILE, LOGS_DIR, AgentSpec
+from hetcov.contracts import BUS_FILE, KEY_FILE, LOGS_DIR, AgentSpec
 from hetcov.errors import RunFault
 from hetcov.fmus.build import fmu_path
 
 from .base import StepResult, Transport
 
-_JOIN_ATTEMPTS = 3
+_JOIN_ATTEMPTS = 3          # per liveliness token of an agent
+_RESENDS_PER_TIMEOUT = 4    # a STEP or INIT is repeated every timeout / 4 until answered
 
 
 @dataclass
@@ -53,14 +59,21 @@ class _Agent:
     """What the master knows of one agent. Changed under the transport's condition lock."""
     spec: AgentSpec
     index: int                        # row in the pose array
+    identity: bytes = b""             # the run's identity of the agent (JSON), sent in INIT
+    digest: bytes = b""               # its sha256, expected in READY
     alive: bool = False               # in the run: stepped, expected to answer every step
     present: bool = False             # its liveliness token is on the bus
     token_gen: int = 0                # how often its token appeared
-    lost_gen: int = 0                 # token_gen when it was lost: a rejoin needs a newer token
+    lost_gen: int = 0                 # token_gen when it was lost or refused: joining needs a newer one
+    join_gen: int = 0                 # token_gen of the join attempts counted in join_tries
     join_tries: int = 0
-    dropped: int = 0                  # messages the agent reports having discarded
+    dropped: tuple = (0, 0, 0, 0)     # what the agent reports having discarded, by AGENT_DROP_TYPES
     awaiting: int | None = None       # the state index the master waits for from it
+    expect: int = P.POSE              # POSE, or READY after INIT
     answered: bool = False            # that state arrived (until collected)
+    refused: str = ""                 # the agent's REFUSE text for the awaited INIT
+    when: float = 0.0                 # simulation time of the awaited state
+    last: tuple = (None, None)        # (type, k) of its last accepted answer: repeats are duplicates
 
     @property
     def id(self):
@@ -80,15 +93,22 @@ class ZenohTransport(Transport):
         self.start_timeout = config.start_wait
         self.zenoh_config = config.config
         self.key_prefix = config.key_prefix
-        self.stats = {"dropped_messages": 0, "agents_lost": [], "agents_joined": []}
+        self.stats = {"dropped_messages": 0, "dropped_by_type": {}, "dropped_by_reason": {},
+                      "resent": 0, "duplicates": 0, "agents_lost": [], "agents_joined": [],
+                      "agents_refused": [], "auth": bool(config.auth)}
         self._session = None
         self._procs = {}
         self._logs = []
         self._entities = []
+        self._to = {}
         self._cond = threading.Condition()
-        self._dropped = 0
+        self._agents = []
+        self._drops = {}                  # (type name, reason) -> count, of messages to the master
         self._k = 0
         self.bus_file = None
+        self.key_path = None
+        self._own_key_file = False
+        self.codec = None
 
     # ---- start -------------------------------------------------------------------------------
     def start(self, agents, t0):
@@ -103,24 +123,53 @@ class ZenohTransport(Transport):
         self.prefix = P.run_prefix(self.key_prefix, self.run_id)
         self.keys = P.keys(self.prefix)
         try:
+            self._identities()
+            key = self._run_key()
+            self.codec = P.Codec(self.run_id, P.MASTER, key)
             self._open_bus()
             if self.spawn:
-                self._spawn_agents()
+                self._spawn_agents(key)
             self._wait_for_agents()
             present = [a for a in self._agents if a.present]
-            answered = self._init(present, 0, t0, deadline=time.monotonic() + self.start_timeout,
-                                  retry=0.5)
-            missing = [a.id for a in present if a not in answered]
+            answered = self._init(present, 0, t0, deadline=time.monotonic() + self.start_timeout)
+            self._raise_faults()
+            refused = [a for a in present if a.refused]
+            missing = [a.id for a in present if a not in answered and not a.refused]
             if missing:
                 raise RunFault(f"agents {missing} did not initialise within {self.start_timeout:g} s")
-            self._raise_faults()
+            if refused and len(refused) == len(present):
+                raise RunFault(f"every agent refused to join: {refused[0].refused}")
             for a in answered:
                 a.alive = True
+                a.last = (P.READY, 0)
             self._update_stats()
             return self._poses.copy()
         except BaseException:
             self.close()
             raise
+
+    def _identities(self):
+        for a in self._agents:
+            try:
+                ident = identity.identity(a.spec)
+            except OSError as exc:
+                raise RunFault(f"agent {a.id}: cannot read its FMU {a.spec.fmu}: {exc.strerror}") from None
+            a.identity, a.digest = identity.encode(ident), identity.digest(ident)
+
+    def _run_key(self):
+        if not self.config.auth:
+            return None
+        if self.config.key_file:
+            self.key_path = Path(self.config.key_file)
+            return K.read_key_file(self.key_path)
+        key = K.new_key()
+        if self.run_dir is not None:             # for agents started by hand on this machine
+            self.run_dir.mkdir(parents=True, exist_ok=True)
+            self.key_path = self.run_dir / KEY_FILE
+            self.key_path.unlink(missing_ok=True)      # a stale key of an earlier run in this folder
+            K.write_key_file(self.key_path, key)
+            self._own_key_file = True
+        return key
 
     def _open_bus(self):
         if self.connect:
@@ -135,33 +184,33 @@ class ZenohTransport(Transport):
         self._entities += [
             lv.declare_subscriber(self.keys["agent"].format(id="*"), bus.callback(self._on_agent_token),
                                   history=True),
-            s.declare_subscriber(self.keys["pose"].format(id="*"), bus.callback(self._on_pose)),
+            s.declare_subscriber(self.keys["pose"].format(id="*"), bus.callback(self._on_answer)),
         ]
-        self._step_pub = s.declare_publisher(self.keys["step"], congestion_control=zenoh.CongestionControl.BLOCK,
-                                             express=True)
-        self._entities += [self._step_pub, lv.declare_token(self.keys["master"])]
+        self._step_pub = bus.publisher(s, self.keys["step"], P.STEP)
+        self._bye_pub = bus.publisher(s, self.keys["step"], P.BYE)
+        self._to = {a.id: bus.publisher(s, self.keys["to"].format(id=a.id), P.INIT) for a in self._agents}
+        self._entities += [self._step_pub, self._bye_pub, *self._to.values(), lv.declare_token(self.keys["master"])]
         if self.run_dir is not None:
             self.run_dir.mkdir(parents=True, exist_ok=True)
             self.bus_file = self.run_dir / BUS_FILE
             self.bus_file.write_text(json.dumps({
                 "endpoint": self.endpoint, "endpoints": self.endpoints, "key_prefix": self.prefix,
                 "run_id": f"{self.run_id:016x}", "protocol": P.PROTOCOL_VERSION, "keys": self.keys,
+                "auth": self.codec.signed,
+                "key_file": None if self.key_path is None else str(self.key_path.resolve()),
                 "agents": len(self.specs), "master_pid": os.getpid()}, indent=2) + "\n")
 
-    def _spawn_agents(self):
+    def _spawn_agents(self, key):
         log_dir = None
         if self.run_dir is not None:
             log_dir = self.run_dir / LOGS_DIR
             log_dir.mkdir(parents=True, exist_ok=True)
-        built = {}
+        for kind in sorted({spec.kind for spec in self.specs if spec.fmu is None}):
+            fmu_path(kind)                     # build our FMUs once here, not in every agent
         for spec in self.specs:
-            if spec.fmu is None:               # build/look up our FMU once here, not in every agent
-                if spec.kind not in built:
-                    built[spec.kind] = fmu_path(spec.kind)
-                spec = dataclasses.replace(spec, fmu=built[spec.kind])
             cmd = [sys.executable, "-m", "hetcov.agents.host", "--spec", spec_to_json(spec),
                    *[a for e in self.endpoints for a in ("--connect", e)], "--run", f"{self.run_id:016x}",
-                   "--key-prefix", self.key_prefix, "--wait", str(self.start_timeout)]
+                   "--key-prefix", self.key_prefix, "--wait", str(self.start_timeout), "--spawned"]
             if self.zenoh_config:
                 cmd += ["--zenoh-config", str(self.zenoh_config)]
             log = None
@@ -169,10 +218,16 @@ class ZenohTransport(Transport):
                 log = open(log_dir / f"agent{spec.id}.log", "wb")
                 self._logs.append(log)
             # own session: a Ctrl-C in the terminal reaches only the master, which then ends the
-            # agents with BYE instead of seeing them all vanish mid-step
-            self._procs[spec.id] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL,
-                                                    stdout=log or subprocess.DEVNULL, stderr=log,
-                                                    start_new_session=True)
+            # agents with BYE instead of seeing them all vanish mid-step. The key goes down the
+            # stdin pipe, which stays open: the agent ends when it closes (the master is gone).
+            proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=log or subprocess.DEVNULL,
+                                    stderr=log, start_new_session=True)
+            self._procs[spec.id] = proc
+            try:
+                proc.stdin.write(((key or b"").hex() + "\n").encode())
+                proc.stdin.flush()
+            except OSError:
+                pass                           # it died at once: reported while waiting for it
 
     def _wait_for_agents(self):
         deadline = time.monotonic() + self.start_timeout
@@ -211,31 +266,36 @@ class ZenohTransport(Transport):
             gone = [a for a in self._agents if a.alive and not a.present]     # token gone since the last step
         for a in gone:
             lost.append(a.id)
-            self._lose(a, t)
+            self._lose(a, t, "left the bus")
         live = [a for a in self._agents if a.alive]
-        joiners = [a for a in self._agents if a.present and not a.alive
-                   and a.token_gen > a.lost_gen and a.join_tries < _JOIN_ATTEMPTS]
+        joiners = [a for a in self._agents if self._may_join(a)]
         setpoints = np.asarray(setpoints, dtype=float)
         masses = np.asarray(masses, dtype=float)
         rows = [a.index for a in live]
         with self._cond:
-            self._expect(live, k + 1)
-            self._expect(joiners, k + 1)
-        self._step_pub.put(P.encode_step(self.run_id, k, t, h, self._ids[rows], setpoints[rows], masses[rows]))
+            self._expect(live, k + 1, P.POSE, t + h)
+            self._expect(joiners, k + 1, P.READY, t + h)
+        raw = P.step_entries(self._ids[rows], setpoints[rows], masses[rows])
+        self._step_pub.put(self.codec.step_entries(k, t, h, raw, len(rows)))
         for a in joiners:
-            self._session.put(self.keys["init"].format(id=a.id), P.encode_init(self.run_id, k + 1, a.id, t + h))
-        answered = self._collect(time.monotonic() + self.timeout)
+            a.join_tries += 1
+            self._to[a.id].put(self.codec.init(k + 1, a.id, t + h, a.identity))
+
+        def resend(a):
+            if a.expect == P.READY:
+                return self.codec.init(k + 1, a.id, t + h, a.identity)
+            return self.codec.step_entries(k, t, h, raw, len(rows))
+
+        answered = self._gather(live + joiners, time.monotonic() + self.timeout, resend)
         self._raise_faults()
         for a in live:
             if a not in answered:
                 lost.append(a.id)
-                self._lose(a, t + h)
+                self._lose(a, t + h, f"silent for {self.timeout:g} s")
         for a in joiners:
-            if a in answered:
+            if a in answered and not a.refused:
                 a.alive = True
-                self.stats["agents_joined"].append({"id": a.id, "time": t + h})
-            else:
-                a.join_tries += 1
+                self.stats["agents_joined"].append({"id": a.id, "time": t + h, "wall": time.time()})
         self._update_stats()
         if lost and not any(a.alive for a in self._agents):
             raise RunFault(f"every agent lost by t={t + h:.6g}")
@@ -244,42 +304,62 @@ class ZenohTransport(Transport):
                            f"t={t + h:.6g} (transport.on_agent_loss: stop)")
         return StepResult(self._poses.copy(), np.array([a.alive for a in self._agents]), lost)
 
-    def _init(self, agents, k, t, deadline, retry=None):
-        """Send INIT to the given agents and collect their poses for state index k."""
+    def alive(self):
+        """(n,) bool: the agents in the run now."""
+        return np.array([a.alive for a in self._agents], dtype=bool)
+
+    def _may_join(self, a):
+        if a.alive or not a.present or a.token_gen <= a.lost_gen:
+            return False
+        if a.join_gen != a.token_gen:
+            a.join_gen, a.join_tries = a.token_gen, 0
+        return a.join_tries < _JOIN_ATTEMPTS
+
+    def _init(self, agents, k, t, deadline):
+        """Send INIT to the given agents and collect their READY for state index k."""
         agents = list(agents)
         with self._cond:
-            self._expect(agents, k)
+            self._expect(agents, k, P.READY, t)
+        for a in agents:
+            self._to[a.id].put(self.codec.init(k, a.id, t, a.identity))
+        return self._gather(agents, deadline, lambda a: self.codec.init(k, a.id, t, a.identity),
+                            retry=0.5)
+
+    def _gather(self, agents, deadline, resend, retry=None):
+        """Wait until every agent answered (or refused, or vanished) or the deadline passed, repeating
+        the question to the silent ones every `retry` seconds; returns those that answered."""
+        retry = retry or self.timeout / _RESENDS_PER_TIMEOUT
         answered = []
         while True:
-            with self._cond:
-                waiting = [a for a in agents if a.awaiting == k and not a.answered]
-            for a in waiting:
-                self._session.put(self.keys["init"].format(id=a.id), P.encode_init(self.run_id, k, a.id, t))
-            if not waiting:
-                break                          # every agent answered or vanished
             now = time.monotonic()
-            answered += self._collect(min(deadline, now + retry) if retry else deadline, clear=False)
-            if time.monotonic() >= deadline or self._faults:
+            answered += self._collect(min(deadline, now + retry))
+            if self._faults or time.monotonic() >= deadline:
                 break
+            with self._cond:
+                waiting = [a for a in agents if a.awaiting is not None and not a.answered]
+            if not waiting:
+                break
+            for a in waiting:
+                self._to[a.id].put(resend(a))
+                self.stats["resent"] += 1
         with self._cond:
             for a in agents:
-                if a.awaiting == k:
-                    self._forget(a)
+                self._forget(a)
         return answered
 
-    def _expect(self, agents, k):
+    def _expect(self, agents, k, kind, t):
         for a in agents:
             if a.awaiting is None or a.answered:
                 self._remaining += 1
-            a.awaiting, a.answered = k, False
+            a.awaiting, a.answered, a.expect, a.refused, a.when = k, False, kind, "", t
 
     def _forget(self, a):
-        """Stop waiting for an agent that has not answered."""
+        """Stop waiting for an agent."""
         if a.awaiting is not None and not a.answered:
             self._remaining -= 1
         a.awaiting, a.answered = None, False
 
-    def _collect(self, deadline, clear=True):
+    def _collect(self, deadline):
         """Wait until every awaited agent answered, died or the deadline passed; returns those that
         answered (and stops waiting for them)."""
         with self._cond:
@@ -291,16 +371,12 @@ class ZenohTransport(Transport):
             answered = [a for a in self._agents if a.answered]
             for a in answered:
                 a.awaiting, a.answered = None, False
-            if clear:
-                for a in self._agents:
-                    a.awaiting = None
-                self._remaining = 0
             return answered
 
-    def _lose(self, a, t):
+    def _lose(self, a, t, why):
         a.alive = False
         a.lost_gen = a.token_gen
-        self.stats["agents_lost"].append({"id": a.id, "time": t})
+        self.stats["agents_lost"].append({"id": a.id, "time": t, "wall": time.time(), "why": why})
         proc = self._procs.get(a.id)
         if proc is not None and proc.poll() is None:
             proc.kill()
@@ -316,7 +392,7 @@ class ZenohTransport(Transport):
             a = self._by_id[int(str(sample.key_expr).rsplit("/", 1)[1])]
         except (ValueError, KeyError):
             with self._cond:
-                self._dropped += 1
+                self._drop("token", P.FOREIGN)
             return
         with self._cond:
             if sample.kind == zenoh.SampleKind.PUT:
@@ -327,38 +403,75 @@ class ZenohTransport(Transport):
                 self._forget(a)
             self._cond.notify_all()
 
-    def _on_pose(self, sample):
+    def _on_answer(self, sample):
+        payload = sample.payload.to_bytes()
         try:
-            msg = P.decode(sample.payload.to_bytes(), self.run_id)
-            a = self._by_id[msg.id]
-            if msg.type not in (P.POSE, P.FAULT) or str(sample.key_expr) != self.keys["pose"].format(id=msg.id):
-                raise P.ProtocolError("wrong key")
-        except (P.ProtocolError, KeyError):
+            msg = self.codec.decode(payload)
+            if msg.type not in (P.POSE, P.READY, P.FAULT, P.REFUSE) or msg.sender != msg.id \
+                    or msg.id not in self._by_id or str(sample.key_expr) != self.keys["pose"].format(id=msg.id):
+                raise P.ProtocolError(P.MALFORMED, "not an answer of this agent on its key", msg.type)
+        except P.ProtocolError as exc:
             with self._cond:
-                self._dropped += 1
+                self._drop(P.type_name(exc.type), exc.reason)
             return
         with self._cond:
+            try:
+                self.codec.check_replay(msg)
+            except P.ProtocolError as exc:
+                self._drop(msg.name, exc.reason)
+                return
+            a = self._by_id[msg.id]
             if a.awaiting != msg.k or a.answered:
-                self._dropped += 1                      # stale, duplicate or unasked
+                if (msg.type, msg.k) == a.last:
+                    self.stats["duplicates"] += 1      # the answer to a repeated STEP or INIT
+                else:
+                    self._drop(msg.name, P.STALE)      # stale or unasked
                 return
             if msg.type == P.FAULT:
                 self._faults.append((msg.id, msg.text))
+            elif msg.type == P.REFUSE or (msg.type == P.READY and msg.digest != a.digest):
+                if a.expect != P.READY:
+                    self._drop(msg.name, P.STALE)
+                    return
+                a.refused = msg.text or "its READY names another identity than the run's"
+                a.lost_gen = a.token_gen
+                self.stats["agents_refused"].append({"id": a.id, "time": a.when,
+                                                     "wall": time.time(), "reason": a.refused})
+            elif msg.type != a.expect:
+                self._drop(msg.name, P.STALE)
+                return
             else:
                 self._poses[a.index] = msg.pose
                 a.dropped = msg.dropped
+                a.last = (msg.type, msg.k)
             a.answered = True
             self._remaining -= 1
             if self._remaining == 0 or self._faults:
                 self._cond.notify_all()
 
+    def _drop(self, name, reason):
+        self._drops[(name, reason)] = self._drops.get((name, reason), 0) + 1
+
     def _update_stats(self):
-        self.stats["dropped_messages"] = int(self._dropped + sum(a.dropped for a in self._agents))
+        with self._cond:
+            by_type, by_reason = {}, {}
+            for (name, reason), count in self._drops.items():
+                by_type[name] = by_type.get(name, 0) + count
+                by_reason[reason] = by_reason.get(reason, 0) + count
+            reported = np.sum([a.dropped for a in self._agents], axis=0) if self._agents else ()
+            for name, count in zip(P.AGENT_DROP_TYPES, reported):
+                if count:
+                    by_type[name] = by_type.get(name, 0) + int(count)
+            self.stats["dropped_by_type"] = dict(sorted(by_type.items()))
+            self.stats["dropped_by_reason"] = dict(sorted(by_reason.items()))     # at the master
+            self.stats["dropped_messages"] = int(sum(by_type.values()))
 
     # ---- close -------------------------------------------------------------------------------
     def close(self):
         if self._session is not None:
             try:
-                self._step_pub.put(P.encode_bye(self.run_id, self._k))
+                if self.codec is not None:
+                    self._bye_pub.put(self.codec.bye(self._k))
             except Exception:
                 pass
             for entity in reversed(self._entities):
@@ -367,6 +480,11 @@ class ZenohTransport(Transport):
                 except Exception:
                     pass
             self._entities = []
+        for proc in self._procs.values():
+            try:
+                proc.stdin.close()
+            except OSError:
+                pass
         deadline = time.monotonic() + 2.0
         for proc in self._procs.values():
             try:
@@ -392,4 +510,7 @@ class ZenohTransport(Transport):
         if self.bus_file is not None:
             self.bus_file.unlink(missing_ok=True)
             self.bus_file = None
-
+        if self._own_key_file and self.key_path is not None:
+            self.key_path.unlink(missing_ok=True)
+            self._own_key_file = False
+        self._update_stats()
