@@ -6,8 +6,8 @@ is its own: if not, it answers REFUSE naming what differs and exits with code 2.
 initialises its FMU, answers READY, steps the FMU on every STEP that lists it and publishes the
 pose; a STEP repeated by the master (its answer was lost) gets the same pose again.
 
-An agent the master dropped (it was silent, its link was down) asks to join again: it withdraws its
-liveliness token and declares it anew, and the master initialises it afresh at its next step. It
+An agent the master dropped (it was silent, its link was down) asks to join again with HELLO, every
+second until the master initialises it afresh (INIT) at one of its next steps. It
 exits on BYE, on SIGINT/SIGTERM/SIGHUP, and when the master's token has been gone for `linger`
 seconds (an agent the master spawned: at once, or when its stdin pipe from the master closes).
 
@@ -48,8 +48,8 @@ def _drop_index(kind):
 
 class AgentHost:
     """The agent's state machine. It runs in zenoh's callback threads, one message at a time under a
-    lock (FMU calls never overlap); the main thread waits for the end, handles signals and renews
-    the liveliness token. Stepping right in the callback saves a thread hop per message (about
+    lock (FMU calls never overlap); the main thread waits for the end, handles signals and repeats
+    HELLO while the agent asks to join again. Stepping right in the callback saves a thread hop per message (about
     50 us of CPU per step); the callback publishes with congestion control `drop` only (see
     bus.callback), so it never waits for the network."""
 
@@ -62,6 +62,7 @@ class AgentHost:
         self.reason = ""
         self.notes = []                 # lines for the agent's output (rejoins)
         self.k = None                   # index of the FMU's current state; None before INIT
+        self.k_dropped = -1             # the step at which the master dropped this agent
         self.drops = [0] * len(P.AGENT_DROP_TYPES)
         self.drop_reasons = {}
         self.master_seen = threading.Event()
@@ -70,7 +71,7 @@ class AgentHost:
         self.done = threading.Event()
         self._stepped = False
         self._last_pose = None
-        self._renew_token = False
+        self._hello_at = None           # when to say HELLO next (None: not asking to join)
         self._used = False              # the FMU was initialised: a new INIT opens it afresh
         try:
             self.identity = identity.identity(spec)
@@ -141,10 +142,9 @@ class AgentHost:
                     self.finish(f"no master within {wait:g} s", 1)
                 elif self._master_gone_at is not None and now - self._master_gone_at > self.linger:
                     self.finish(f"master gone for {self.linger:g} s")
-                renew, self._renew_token = self._renew_token, False
-            if renew:                    # a fresh token tells the master this agent wants to join
-                self._token.undeclare()
-                self._token = self._declare_token()
+                elif self._hello_at is not None and now >= self._hello_at and self._master_gone_at is None:
+                    self._hello_at = now + 1.0
+                    self._publish(self.codec.hello(self.k_dropped, self.id))
         return self.exit_code
 
     # ---- messages ------------------------------------------------------------------------------
@@ -214,7 +214,7 @@ class AgentHost:
         except Exception as exc:
             self._fault(msg.k, f"initialisation failed: {exc}")
             return
-        self.k, self._stepped, self._last_pose = msg.k, False, pose
+        self.k, self._stepped, self._last_pose, self._hello_at = msg.k, False, pose, None
         self._publish(self.codec.ready(self.k, self.id, self.agent.time, pose, self.digest, self.drops))
 
     def _on_step(self, msg):
@@ -243,8 +243,8 @@ class AgentHost:
         """The master no longer counts this agent in (it was silent or cut off): ask to join again."""
         self.notes.append(f"dropped by the master at step {k}; asking to join again")
         print(f"hetcov agent {self.id}: {self.notes[-1]}", file=sys.stderr, flush=True)
-        self.k, self._stepped = None, False
-        self._renew_token = True
+        self.k, self._stepped, self.k_dropped = None, False, k
+        self._hello_at = time.monotonic()
 
     def _publish(self, buf):
         self._pub.put(buf)

@@ -6,7 +6,7 @@ Every message is little-endian binary: a 36-byte header, a body, and (in an auth
     offset size  field
     0      2     magic     b"hc"
     2      1     version   PROTOCOL_VERSION (2)
-    3      1     type      INIT=1 STEP=2 POSE=3 BYE=4 FAULT=5 READY=6 REFUSE=7
+    3      1     type      INIT=1 STEP=2 POSE=3 BYE=4 FAULT=5 READY=6 REFUSE=7 HELLO=8
     4      1     flags     bit 0: SIGNED (the message ends with a 16-byte tag)
     5      3     reserved  zero
     8      4     sender    u32: the agent's id, MASTER (0xFFFFFFFF) for the master
@@ -31,6 +31,9 @@ Bodies (doubles are IEEE-754 float64, copied bit for bit; nothing is rounded or 
     READY  agent -> master   <P>/pose/<id> the POSE body, then the 32-byte sha256 of the identity the
                                            agent runs: the answer to INIT (state k of the INIT)
     REFUSE agent -> master   <P>/pose/<id> u32 id, UTF-8 text: its identity is not the run's (what differs)
+    HELLO  agent -> master   <P>/pose/<id> u32 id: not in the run (the master dropped it at step k:
+                                           a STEP did not list it) and asking to join again; repeated
+                                           every second until INIT
     FAULT  agent -> master   <P>/pose/<id> u32 id, UTF-8 text: the FMU failed at step k
     BYE    master -> agents  <P>/step      (empty): the run is over
 
@@ -57,6 +60,7 @@ Quality of service, one row per message type (QOS; applied by agents/bus.py):
     INIT    reliable     drop        interactive_high  yes    to one agent; repeated until answered
     POSE    reliable     drop        interactive_high  no     N agents answer at once and a router
     READY                                                     queues them toward the master: batched,
+    HELLO
                                                               they fit in one zenoh batch (express
                                                               takes one of only two queued batches per
                                                               message and drops the rest after 1 ms:
@@ -82,9 +86,9 @@ import numpy as np
 
 PROTOCOL_VERSION = 2
 MAGIC = b"hc"
-INIT, STEP, POSE, BYE, FAULT, READY, REFUSE = 1, 2, 3, 4, 5, 6, 7
+INIT, STEP, POSE, BYE, FAULT, READY, REFUSE, HELLO = 1, 2, 3, 4, 5, 6, 7, 8
 NAMES = {INIT: "INIT", STEP: "STEP", POSE: "POSE", BYE: "BYE", FAULT: "FAULT", READY: "READY",
-         REFUSE: "REFUSE"}
+         REFUSE: "REFUSE", HELLO: "HELLO"}
 MASTER = 0xFFFFFFFF
 SIGNED = 0x01
 TAG_SIZE = 16
@@ -101,6 +105,7 @@ QOS = {
     INIT: ("reliable", "drop", "interactive_high", True),
     POSE: ("reliable", "drop", "interactive_high", False),
     READY: ("reliable", "drop", "interactive_high", False),
+    HELLO: ("reliable", "drop", "interactive_high", False),
     FAULT: ("reliable", "block", "interactive_high", True),
     REFUSE: ("reliable", "block", "interactive_high", True),
     BYE: ("reliable", "block", "interactive_high", True),
@@ -209,6 +214,9 @@ class Codec:
             raise ValueError("identity digest must be 32 bytes")
         return self._wrap(READY, k, _POSE.pack(agent_id, *_u32s(dropped), t, *pose) + digest)
 
+    def hello(self, k, agent_id):
+        return self._wrap(HELLO, k, _ID.pack(agent_id))
+
     def bye(self, k):
         return self._wrap(BYE, k, b"")
 
@@ -298,6 +306,9 @@ def _body(kind, k, body):
     if kind == BYE:
         _exact(body, 0, kind)
         return Message(BYE, k)
+    if kind == HELLO:
+        _exact(body, _ID.size, kind)
+        return Message(HELLO, k, id=_ID.unpack(body)[0])
     if kind in (FAULT, REFUSE):
         if len(body) < _ID.size:
             raise ProtocolError(MALFORMED, f"short {NAMES[kind]}", kind)

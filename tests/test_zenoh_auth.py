@@ -1,7 +1,5 @@
 """`hetcov router` with user/password and TLS: sessions without valid credentials are refused."""
 
-import datetime
-import ipaddress
 import json
 import subprocess
 import sys
@@ -9,16 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from cryptography import x509
-from cryptography.hazmat.primitives import hashes, serialization
-from cryptography.hazmat.primitives.asymmetric import ec
-from cryptography.x509.oid import NameOID
 
 from hetcov.agents import bus
 from hetcov.errors import HetcovError
 from hetcov.scenario.schema import Transport
 from hetcov.transport.zenoh import ZenohTransport
-from zenoh_support import drive, make_specs, reference  # noqa: F401 (fixture)
+from zenoh_support import drive, make_certificates, make_specs, reference  # noqa: F401 (fixture)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -90,35 +84,6 @@ def test_bad_credentials_file_is_a_one_line_error(tmp_path):
                           capture_output=True, text=True, timeout=30)
     assert proc.returncode == 2
     assert proc.stderr.strip().count("\n") == 0 and "user:password" in proc.stderr
-
-
-def make_certificates(directory):
-    def name(cn):
-        return x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, cn)])
-
-    now = datetime.datetime.now(datetime.timezone.utc)
-    valid = dict(not_valid_before=now - datetime.timedelta(minutes=5),
-                 not_valid_after=now + datetime.timedelta(days=1))
-    ca_key, key = ec.generate_private_key(ec.SECP256R1()), ec.generate_private_key(ec.SECP256R1())
-    ca = (x509.CertificateBuilder(subject_name=name("hetcov test CA"), issuer_name=name("hetcov test CA"),
-                                  public_key=ca_key.public_key(), serial_number=x509.random_serial_number(),
-                                  **valid)
-          .add_extension(x509.BasicConstraints(ca=True, path_length=None), critical=True)
-          .sign(ca_key, hashes.SHA256()))
-    cert = (x509.CertificateBuilder(subject_name=name("localhost"), issuer_name=ca.subject,
-                                    public_key=key.public_key(), serial_number=x509.random_serial_number(),
-                                    **valid)
-            .add_extension(x509.SubjectAlternativeName([x509.DNSName("localhost"),
-                                                        x509.IPAddress(ipaddress.ip_address("127.0.0.1"))]),
-                           critical=False)
-            .sign(ca_key, hashes.SHA256()))
-    pem = serialization.Encoding.PEM
-    paths = {n: directory / f"{n}.pem" for n in ("ca", "cert", "key")}
-    paths["ca"].write_bytes(ca.public_bytes(pem))
-    paths["cert"].write_bytes(cert.public_bytes(pem))
-    paths["key"].write_bytes(key.private_bytes(pem, serialization.PrivateFormat.PKCS8,
-                                               serialization.NoEncryption()))
-    return paths
 
 
 def test_tls_router_accepts_only_clients_trusting_its_ca(tmp_path):

@@ -1,9 +1,15 @@
 """Shared by the zenoh tests: agent specs on real FMUs, a fixed input sequence, process checks."""
 
+import datetime
+import ipaddress
 from pathlib import Path
 
 import numpy as np
 import pytest
+from cryptography import x509
+from cryptography.hazmat.primitives import hashes, serialization
+from cryptography.hazmat.primitives.asymmetric import ec
+from cryptography.x509.oid import NameOID
 
 from hetcov.contracts import AgentSpec
 from hetcov.transport.inprocess import InProcessTransport
@@ -56,3 +62,31 @@ def gone(pid):
         return True
 
 
+def make_certificates(directory, addresses=("127.0.0.1",)):
+    """A CA and a router certificate for localhost and `addresses`: {"ca", "cert", "key"} PEM paths."""
+    def name(cn):
+        return x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, cn)])
+
+    now = datetime.datetime.now(datetime.timezone.utc)
+    valid = dict(not_valid_before=now - datetime.timedelta(minutes=5),
+                 not_valid_after=now + datetime.timedelta(days=1))
+    ca_key, key = ec.generate_private_key(ec.SECP256R1()), ec.generate_private_key(ec.SECP256R1())
+    ca = (x509.CertificateBuilder(subject_name=name("hetcov test CA"), issuer_name=name("hetcov test CA"),
+                                  public_key=ca_key.public_key(), serial_number=x509.random_serial_number(),
+                                  **valid)
+          .add_extension(x509.BasicConstraints(ca=True, path_length=None), critical=True)
+          .sign(ca_key, hashes.SHA256()))
+    cert = (x509.CertificateBuilder(subject_name=name("localhost"), issuer_name=ca.subject,
+                                    public_key=key.public_key(), serial_number=x509.random_serial_number(),
+                                    **valid)
+            .add_extension(x509.SubjectAlternativeName(
+                [x509.DNSName("localhost"), *[x509.IPAddress(ipaddress.ip_address(a)) for a in addresses]]),
+                critical=False)
+            .sign(ca_key, hashes.SHA256()))
+    pem = serialization.Encoding.PEM
+    paths = {n: directory / f"{n}.pem" for n in ("ca", "cert", "key")}
+    paths["ca"].write_bytes(ca.public_bytes(pem))
+    paths["cert"].write_bytes(cert.public_bytes(pem))
+    paths["key"].write_bytes(key.private_bytes(pem, serialization.PrivateFormat.PKCS8,
+                                               serialization.NoEncryption()))
+    return paths

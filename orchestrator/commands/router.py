@@ -1,5 +1,6 @@
 """`hetcov router`: a zenoh router for multi-machine runs (masters and agents connect to it)."""
 
+import os
 import signal
 import sys
 import threading
@@ -32,7 +33,14 @@ def check_credentials(path):
                           + (f" (line {bad[0]})" if bad else ", found none"))
 
 
+# zenoh's receiving runtime has 2 threads by default, and closing a link that went dead blocks one
+# for up to 2.5 s: two dead agents' links would stall every other link of the router that long
+# (measured: 2.2 s stalls when 7 agents' links expired together). More threads keep the others going.
+RX_THREADS = "(rx: (worker_threads: 16))"
+
+
 def main(args):
+    os.environ.setdefault("ZENOH_RUNTIME", RX_THREADS)      # read when zenoh starts its runtimes
     # loaded when the command runs: see hetcov.commands
     from hetcov.agents import bus
 

@@ -50,8 +50,9 @@ from hetcov.fmus.build import fmu_path
 
 from .base import StepResult, Transport
 
-_JOIN_ATTEMPTS = 3          # per liveliness token of an agent
 _RESENDS_PER_TIMEOUT = 4    # a STEP or INIT is repeated every timeout / 4 until answered
+_STALL_LIMIT = 10.0         # seconds to wait on while no agent at all is heard (zenoh's lease)
+_JOIN_BACKOFF = (1.0, 30.0) # after a failed join attempt wait 1 s, then twice as long, up to 30 s
 
 
 @dataclass
@@ -64,9 +65,12 @@ class _Agent:
     alive: bool = False               # in the run: stepped, expected to answer every step
     present: bool = False             # its liveliness token is on the bus
     token_gen: int = 0                # how often its token appeared
-    lost_gen: int = 0                 # token_gen when it was lost or refused: joining needs a newer one
-    join_gen: int = 0                 # token_gen of the join attempts counted in join_tries
-    join_tries: int = 0
+    lost_gen: int = 0                 # token_gen when it was lost: joining needs a newer one, or HELLO
+    refused_gen: int = -1             # token_gen when it refused: joining needs a newer one
+    wants_join: bool = False          # it said HELLO since it was lost
+    join_fails: int = 0               # failed join attempts in a row
+    next_join: float = 0.0            # no join attempt before this (monotonic time)
+    heard: float = 0.0                # when the last authentic message of it arrived (monotonic time)
     dropped: tuple = (0, 0, 0, 0)     # what the agent reports having discarded, by AGENT_DROP_TYPES
     awaiting: int | None = None       # the state index the master waits for from it
     expect: int = P.POSE              # POSE, or READY after INIT
@@ -94,7 +98,7 @@ class ZenohTransport(Transport):
         self.zenoh_config = config.config
         self.key_prefix = config.key_prefix
         self.stats = {"dropped_messages": 0, "dropped_by_type": {}, "dropped_by_reason": {},
-                      "resent": 0, "duplicates": 0, "agents_lost": [], "agents_joined": [],
+                      "resent": 0, "duplicates": 0, "stalls": 0, "agents_lost": [], "agents_joined": [],
                       "agents_refused": [], "auth": bool(config.auth)}
         self._session = None
         self._procs = {}
@@ -134,14 +138,14 @@ class ZenohTransport(Transport):
             answered = self._init(present, 0, t0, deadline=time.monotonic() + self.start_timeout)
             self._raise_faults()
             refused = [a for a in present if a.refused]
-            missing = [a.id for a in present if a not in answered and not a.refused]
+            missing = [a.id for a in present if a not in answered]
             if missing:
                 raise RunFault(f"agents {missing} did not initialise within {self.start_timeout:g} s")
             if refused and len(refused) == len(present):
                 raise RunFault(f"every agent refused to join: {refused[0].refused}")
             for a in answered:
-                a.alive = True
-                a.last = (P.READY, 0)
+                if not a.refused:
+                    a.alive = True
             self._update_stats()
             return self._poses.copy()
         except BaseException:
@@ -267,18 +271,18 @@ class ZenohTransport(Transport):
         for a in gone:
             lost.append(a.id)
             self._lose(a, t, "left the bus")
+        now = time.monotonic()
         live = [a for a in self._agents if a.alive]
-        joiners = [a for a in self._agents if self._may_join(a)]
+        with self._cond:
+            joiners = [a for a in self._agents if self._may_join(a, now)]
+            self._expect(live, k + 1, P.POSE, t + h)
+            self._expect(joiners, k + 1, P.READY, t + h)
         setpoints = np.asarray(setpoints, dtype=float)
         masses = np.asarray(masses, dtype=float)
         rows = [a.index for a in live]
-        with self._cond:
-            self._expect(live, k + 1, P.POSE, t + h)
-            self._expect(joiners, k + 1, P.READY, t + h)
         raw = P.step_entries(self._ids[rows], setpoints[rows], masses[rows])
         self._step_pub.put(self.codec.step_entries(k, t, h, raw, len(rows)))
         for a in joiners:
-            a.join_tries += 1
             self._to[a.id].put(self.codec.init(k + 1, a.id, t + h, a.identity))
 
         def resend(a):
@@ -286,16 +290,25 @@ class ZenohTransport(Transport):
                 return self.codec.init(k + 1, a.id, t + h, a.identity)
             return self.codec.step_entries(k, t, h, raw, len(rows))
 
-        answered = self._gather(live + joiners, time.monotonic() + self.timeout, resend)
+        answered, probed_at = self._gather(live + joiners, time.monotonic() + self.timeout, resend,
+                                           probe=live)
         self._raise_faults()
         for a in live:
             if a not in answered:
                 lost.append(a.id)
-                self._lose(a, t + h, f"silent for {self.timeout:g} s")
-        for a in joiners:
-            if a in answered and not a.refused:
-                a.alive = True
-                self.stats["agents_joined"].append({"id": a.id, "time": t + h, "wall": time.time()})
+                self._lose(a, t + h, f"silent for {self.timeout:g} s" if a.present else "left the bus")
+            elif probed_at is not None and a.heard < probed_at:
+                lost.append(a.id)                     # answered, then silent when asked again
+                self._lose(a, t + h, f"silent for {self.timeout:g} s after its answer")
+        with self._cond:
+            for a in joiners:
+                if a in answered and not a.refused:
+                    a.alive, a.wants_join, a.join_fails = True, False, 0
+                    self.stats["agents_joined"].append({"id": a.id, "time": t + h, "wall": time.time()})
+                elif not a.refused:
+                    a.join_fails += 1
+                    a.next_join = time.monotonic() + min(_JOIN_BACKOFF[0] * 2 ** (a.join_fails - 1),
+                                                          _JOIN_BACKOFF[1])
         self._update_stats()
         if lost and not any(a.alive for a in self._agents):
             raise RunFault(f"every agent lost by t={t + h:.6g}")
@@ -308,12 +321,10 @@ class ZenohTransport(Transport):
         """(n,) bool: the agents in the run now."""
         return np.array([a.alive for a in self._agents], dtype=bool)
 
-    def _may_join(self, a):
-        if a.alive or not a.present or a.token_gen <= a.lost_gen:
+    def _may_join(self, a, now):
+        if a.alive or not a.present or a.refused_gen == a.token_gen:
             return False
-        if a.join_gen != a.token_gen:
-            a.join_gen, a.join_tries = a.token_gen, 0
-        return a.join_tries < _JOIN_ATTEMPTS
+        return (a.token_gen > a.lost_gen or a.wants_join) and now >= a.next_join
 
     def _init(self, agents, k, t, deadline):
         """Send INIT to the given agents and collect their READY for state index k."""
@@ -322,30 +333,45 @@ class ZenohTransport(Transport):
             self._expect(agents, k, P.READY, t)
         for a in agents:
             self._to[a.id].put(self.codec.init(k, a.id, t, a.identity))
-        return self._gather(agents, deadline, lambda a: self.codec.init(k, a.id, t, a.identity),
-                            retry=0.5)
+        answered, _ = self._gather(agents, deadline, lambda a: self.codec.init(k, a.id, t, a.identity),
+                                   retry=0.5)
+        return answered
 
-    def _gather(self, agents, deadline, resend, retry=None):
-        """Wait until every agent answered (or refused, or vanished) or the deadline passed, repeating
-        the question to the silent ones every `retry` seconds; returns those that answered."""
+    def _gather(self, agents, deadline, resend, retry=None, probe=None):
+        """Wait until every agent answered (or refused, or vanished) or the deadline passed, asking the
+        silent ones again every `retry` seconds. Returns those that answered and, with `probe`, the
+        time of the first repeat: then the agents of `probe` that had answered were asked again too
+        (the step stalls: is a link down behind them as well?), and while nobody at all is heard the
+        bus itself is stalled, not the agents, and the wait goes on for up to _STALL_LIMIT."""
         retry = retry or self.timeout / _RESENDS_PER_TIMEOUT
-        answered = []
+        answered, probed_at, limit = [], None, time.monotonic() + _STALL_LIMIT
         while True:
-            now = time.monotonic()
-            answered += self._collect(min(deadline, now + retry))
-            if self._faults or time.monotonic() >= deadline:
+            answered += self._collect(min(deadline, time.monotonic() + retry))
+            if self._faults:
                 break
+            now = time.monotonic()
             with self._cond:
                 waiting = [a for a in agents if a.awaiting is not None and not a.answered]
             if not waiting:
                 break
+            if now >= deadline:
+                if probed_at is None or any(a.heard >= probed_at for a in self._agents) or now >= limit:
+                    break
+                deadline = now + self.timeout          # nobody answers anything: wait on
+                self.stats["stalls"] += 1
             for a in waiting:
                 self._to[a.id].put(resend(a))
                 self.stats["resent"] += 1
+            if probe is not None and probed_at is None:
+                probed_at = now
+                for a in probe:
+                    if a in answered:
+                        self._to[a.id].put(resend(a))
+                        self.stats["resent"] += 1
         with self._cond:
             for a in agents:
                 self._forget(a)
-        return answered
+        return answered, probed_at
 
     def _expect(self, agents, k, kind, t):
         for a in agents:
@@ -398,6 +424,7 @@ class ZenohTransport(Transport):
             if sample.kind == zenoh.SampleKind.PUT:
                 a.present = True
                 a.token_gen += 1
+                a.join_fails, a.next_join = 0, 0.0
             else:
                 a.present = False
                 self._forget(a)
@@ -407,7 +434,7 @@ class ZenohTransport(Transport):
         payload = sample.payload.to_bytes()
         try:
             msg = self.codec.decode(payload)
-            if msg.type not in (P.POSE, P.READY, P.FAULT, P.REFUSE) or msg.sender != msg.id \
+            if msg.type not in (P.POSE, P.READY, P.FAULT, P.REFUSE, P.HELLO) or msg.sender != msg.id \
                     or msg.id not in self._by_id or str(sample.key_expr) != self.keys["pose"].format(id=msg.id):
                 raise P.ProtocolError(P.MALFORMED, "not an answer of this agent on its key", msg.type)
         except P.ProtocolError as exc:
@@ -421,6 +448,11 @@ class ZenohTransport(Transport):
                 self._drop(msg.name, exc.reason)
                 return
             a = self._by_id[msg.id]
+            a.heard = time.monotonic()
+            if msg.type == P.HELLO:
+                if not a.alive and a.refused_gen != a.token_gen:
+                    a.wants_join = True
+                return
             if a.awaiting != msg.k or a.answered:
                 if (msg.type, msg.k) == a.last:
                     self.stats["duplicates"] += 1      # the answer to a repeated STEP or INIT
@@ -434,7 +466,7 @@ class ZenohTransport(Transport):
                     self._drop(msg.name, P.STALE)
                     return
                 a.refused = msg.text or "its READY names another identity than the run's"
-                a.lost_gen = a.token_gen
+                a.refused_gen, a.wants_join = a.token_gen, False
                 self.stats["agents_refused"].append({"id": a.id, "time": a.when,
                                                      "wall": time.time(), "reason": a.refused})
             elif msg.type != a.expect:
