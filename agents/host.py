@@ -63,6 +63,7 @@ class AgentHost:
         self.notes = []                 # lines for the agent's output (rejoins)
         self.k = None                   # index of the FMU's current state; None before INIT
         self.k_dropped = -1             # the step at which the master dropped this agent
+        self.linger_after = 0.0         # seconds to stay on the bus after the end
         self.drops = [0] * len(P.AGENT_DROP_TYPES)
         self.drop_reasons = {}
         self.master_seen = threading.Event()
@@ -203,6 +204,7 @@ class AgentHost:
             text = "refused: not the run's agent %d: %s" % (self.id, "; ".join(diffs))
             self._final.put(self.codec.refuse(msg.k, self.id, text))
             self.finish(text, 2)
+            self.linger_after = 0.3             # let the REFUSE reach the master before the token goes
             return
         try:
             if self._used:                       # (re)join afresh at the master's time
@@ -265,6 +267,7 @@ class AgentHost:
     def close(self):
         with self._lock:
             self.finish("closed")
+        time.sleep(self.linger_after)
         for obj in [self._token, *self._subs, self._pub, self._final]:
             try:
                 obj.undeclare()

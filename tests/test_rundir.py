@@ -71,3 +71,19 @@ def test_a_killed_run_plots_reports_exports_and_compares(tmp_path):
     run(load_scenario(SCENARIO, ["timing.stop_time=2"]), out_dir=other)
     assert cli(["compare", str(out), str(other), "--out", str(tmp_path / "cmp")]) == 0
     assert (tmp_path / "cmp" / "compare.csv").read_text().count("\n") == 3
+
+
+def test_rows_of_a_lost_agent_keep_its_last_position_and_have_no_velocity(tmp_path):
+    from hetcov.results.rundir import RunRecorder
+    rec = RunRecorder(tmp_path, {"name": "x"}, [0, 1], ["unicycle", "unicycle"])
+    poses = np.array([[1.0, 2.0, 0.5, 0.3, -0.1], [4.0, 5.0, 1.0, 0.2, 0.2]])
+    rec.agents_sample(0.0, poses, np.zeros((2, 2)), np.ones(2), np.array([True, True]))
+    rec.agents_sample(0.05, poses, np.zeros((2, 2)), np.ones(2), np.array([True, False]))
+    rec.finish({"status": "completed"})
+    lines = (tmp_path / C.AGENTS_CSV).read_text().splitlines()
+    assert lines[4] == "0.05,1,unicycle,4.0,5.0,1.0,nan,nan,0.0,0.0,1.0,0"
+    assert lines[3].startswith("0.05,0,unicycle,1.0,2.0,0.5,0.3,-0.1,")
+    assert poses[1, 3] == 0.2                                    # the caller's array is untouched
+    run_data = load_run(tmp_path)
+    assert np.isnan(run_data.velocities[1, 1]).all() and run_data.positions[1, 1].tolist() == [4.0, 5.0]
+    assert run_data.alive[1].tolist() == [True, False]

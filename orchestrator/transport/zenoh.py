@@ -77,6 +77,7 @@ class _Agent:
     answered: bool = False            # that state arrived (until collected)
     refused: str = ""                 # the agent's REFUSE text for the awaited INIT
     when: float = 0.0                 # simulation time of the awaited state
+    init_k: int | None = None         # the state index of the last INIT it was sent
     last: tuple = (None, None)        # (type, k) of its last accepted answer: repeats are duplicates
 
     @property
@@ -138,7 +139,7 @@ class ZenohTransport(Transport):
             answered = self._init(present, 0, t0, deadline=time.monotonic() + self.start_timeout)
             self._raise_faults()
             refused = [a for a in present if a.refused]
-            missing = [a.id for a in present if a not in answered]
+            missing = [a.id for a in present if a not in answered and not a.refused]
             if missing:
                 raise RunFault(f"agents {missing} did not initialise within {self.start_timeout:g} s")
             if refused and len(refused) == len(present):
@@ -377,7 +378,9 @@ class ZenohTransport(Transport):
         for a in agents:
             if a.awaiting is None or a.answered:
                 self._remaining += 1
-            a.awaiting, a.answered, a.expect, a.refused, a.when = k, False, kind, "", t
+            a.awaiting, a.answered, a.expect, a.when = k, False, kind, t
+            if kind == P.READY:
+                a.init_k, a.refused = k, ""
 
     def _forget(self, a):
         """Stop waiting for an agent."""
@@ -453,6 +456,13 @@ class ZenohTransport(Transport):
                 if not a.alive and a.refused_gen != a.token_gen:
                     a.wants_join = True
                 return
+            if msg.type == P.REFUSE and msg.k == a.init_k and not a.refused and not a.alive:
+                self._refuse(a, msg.text)              # (its token may have gone first)
+                if a.awaiting == msg.k and not a.answered:
+                    a.answered = True
+                    self._remaining -= 1
+                    self._cond.notify_all()
+                return
             if a.awaiting != msg.k or a.answered:
                 if (msg.type, msg.k) == a.last:
                     self.stats["duplicates"] += 1      # the answer to a repeated STEP or INIT
@@ -461,14 +471,11 @@ class ZenohTransport(Transport):
                 return
             if msg.type == P.FAULT:
                 self._faults.append((msg.id, msg.text))
-            elif msg.type == P.REFUSE or (msg.type == P.READY and msg.digest != a.digest):
+            elif msg.type == P.READY and msg.digest != a.digest:
                 if a.expect != P.READY:
                     self._drop(msg.name, P.STALE)
                     return
-                a.refused = msg.text or "its READY names another identity than the run's"
-                a.refused_gen, a.wants_join = a.token_gen, False
-                self.stats["agents_refused"].append({"id": a.id, "time": a.when,
-                                                     "wall": time.time(), "reason": a.refused})
+                self._refuse(a, "its READY names another identity than the run's")
             elif msg.type != a.expect:
                 self._drop(msg.name, P.STALE)
                 return
@@ -480,6 +487,11 @@ class ZenohTransport(Transport):
             self._remaining -= 1
             if self._remaining == 0 or self._faults:
                 self._cond.notify_all()
+
+    def _refuse(self, a, text):
+        a.refused = text
+        a.refused_gen, a.wants_join = a.token_gen, False
+        self.stats["agents_refused"].append({"id": a.id, "time": a.when, "wall": time.time(), "reason": text})
 
     def _drop(self, name, reason):
         self._drops[(name, reason)] = self._drops.get((name, reason), 0) + 1
