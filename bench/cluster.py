@@ -13,6 +13,23 @@ from pathlib import Path
 from hetcov.agents.bus import free_endpoint
 
 ROUTER_PORT = 7447
+KINDS = ("single_integrator", "double_integrator", "unicycle")
+
+
+def spread_team(n, steps, name, **extra):
+    """A scenario (dict) of n agents of the three kinds in turn, spread over the square, running for
+    exactly `steps` communication steps (0.05 s; outer step every 10)."""
+    groups = []
+    for g, kind in enumerate(KINDS):
+        ids = [i for i in range(n) if i % 3 == g]
+        group = {"kind": kind,
+                 "positions": [[0.5 + 9 * ((i * 37) % 97) / 97, 0.5 + 9 * ((i * 61) % 89) / 89] for i in ids]}
+        if kind == "unicycle":
+            group["headings"] = [0.1 * i for i in ids]
+        groups.append(group)
+    return {"name": name, "agents": groups, "control": {"mass_input": "one"},
+            "timing": {"comm_step": 0.05, "outer_period": 0.5, "stop_time": steps * 0.05, "solver_step": 0.01,
+                       "tolerance": 0.0}, **extra}
 
 
 def hetcov(*args):

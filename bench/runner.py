@@ -3,7 +3,8 @@
 import importlib
 import platform
 
-SUITES = ["hetcov.bench.outer_step", "hetcov.bench.fmu_step", "hetcov.bench.cosim", "hetcov.bench.lockstep"]
+SUITES = ["hetcov.bench.outer_step", "hetcov.bench.fmu_step", "hetcov.bench.cosim", "hetcov.bench.lockstep",
+          "hetcov.bench.router"]
 
 
 def machine():
@@ -31,10 +32,15 @@ def run_all(quick=False, only=None, progress=print):
     return rows
 
 
+DETAILS = (("p99_ms", "p99 {:.4g} ms"), ("agents_lost", "lost {}"), ("dropped_messages", "dropped {}"),
+           ("resent", "resent {}"))
+
+
 def table(rows):
     lines = [f"{'benchmark':<22} {'n':>5} {'method':<34} {'median_ms':>11} {'error':>10}"]
     for r in rows:
         err = "" if r.get("error") is None else f"{r['error']:.1e}"
+        detail = ", ".join(text.format(r[key]) for key, text in DETAILS if key in r)
         lines.append(f"{r['benchmark']:<22} {r['n']:>5} {r['method']:<34} {r['median_ms']:>11.4g} "
-                     f"{err:>10}")
+                     f"{err:>10}" + (f"  {detail}" if detail else ""))
     return "\n".join(lines)

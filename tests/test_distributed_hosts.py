@@ -14,7 +14,7 @@ import pytest
 import yaml
 
 from hetcov.agents.keys import write_key_file
-from hetcov.bench.cluster import Cluster
+from hetcov.bench.cluster import Cluster, spread_team as team
 from hetcov.bench.netns import Network, unavailable
 from hetcov.cosim.master import run
 from hetcov.scenario import load_scenario
@@ -25,23 +25,7 @@ WHY_NOT = unavailable()
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(WHY_NOT is not None, reason=f"no network namespaces: {WHY_NOT}")]
 
 
-def team(n, steps, name, **extra):
-    """n agents of the three kinds spread over the square, run for exactly `steps` steps."""
-    kinds = ["single_integrator", "double_integrator", "unicycle"]
-    groups = []
-    for g, kind in enumerate(kinds):
-        ids = [i for i in range(n) if i % 3 == g]
-        group = {"kind": kind,
-                 "positions": [[0.5 + 9 * ((i * 37) % 97) / 97, 0.5 + 9 * ((i * 61) % 89) / 89] for i in ids]}
-        if kind == "unicycle":
-            group["headings"] = [0.1 * i for i in ids]
-        groups.append(group)
-    return {"name": name, "agents": groups, "control": {"mass_input": "one"},
-            "timing": {"comm_step": 0.05, "outer_period": 0.5, "stop_time": steps * 0.05, "solver_step": 0.01,
-                       "tolerance": 0.0}, **extra}
-
-
-def agents_are_ordered_by_kind(scenario_path):
+def alternating_hosts(scenario_path):
     """{agent id: host}: the agents of a scenario alternating between hosts a and b."""
     ids = [spec.id for spec in load_scenario(scenario_path).agents]
     return {i: "a" if i % 2 == 0 else "b" for i in ids}
@@ -99,7 +83,7 @@ def test_a_run_through_a_router_loses_nothing_and_equals_the_in_process_run(
         cluster.start_router()
         out = tmp_path / "run"
         master = cluster.start_master(scenario, out, key_file=key)
-        agents = cluster.start_agents(scenario, agents_are_ordered_by_kind(scenario), key_file=key,
+        agents = cluster.start_agents(scenario, alternating_hosts(scenario), key_file=key,
                                       logs=tmp_path)
         code, stdout, stderr = wait(master, 600)
         assert code == 0, stderr[-3000:]
@@ -144,7 +128,7 @@ def test_a_link_down_loses_exactly_the_agents_behind_it_and_they_rejoin(net, tmp
                                                                              "on_agent_loss": "continue"})))
     key = tmp_path / "run.key"
     write_key_file(key)
-    hosts = agents_are_ordered_by_kind(scenario)
+    hosts = alternating_hosts(scenario)
     behind_b = sorted(i for i, h in hosts.items() if h == "b")
     out = tmp_path / "run"
 
