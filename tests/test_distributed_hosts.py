@@ -164,7 +164,9 @@ def test_a_link_down_loses_exactly_the_agents_behind_it_and_they_rejoin(net, tmp
     joined = [e for e in events if e["event"] == "agent_joined"]
     assert summary["status"] == "interrupted" and summary["signal"] == "SIGTERM"
     assert sorted(e["id"] for e in lost) == behind_b                # exactly those, each once
-    assert all(cut < e["wall"] <= cut + timeout + 0.5 for e in lost), [e["wall"] - cut for e in lost]
+    # silent for `timeout` while asked; those that had answered the step the cut fell into are asked
+    # again after timeout / 4 and get a full timeout too: at most 1.25 timeout after the cut
+    assert all(cut < e["wall"] <= cut + 1.25 * timeout + 0.5 for e in lost), [e["wall"] - cut for e in lost]
     assert max(e["t"] for e in lost) < during                        # the run went on without them
     assert sorted(e["id"] for e in joined) == behind_b
     assert all(e["wall"] > mended for e in joined)

@@ -256,3 +256,26 @@ def test_an_agent_that_cannot_start_is_a_clear_fault(make_specs, tmp_path):
     specs[1] = dataclasses.replace(specs[1], fmu=tmp_path / "missing.fmu")
     with pytest.raises(RunFault, match="agent 1: cannot read its FMU .*missing.fmu"):
         ZenohTransport(Transport(), run_dir=tmp_path).start(specs, 0.0)
+
+
+def test_a_slow_answer_is_asked_again_and_nobody_is_lost(make_specs, tmp_path):
+    """An agent that stalls for less than the timeout: the master repeats its STEP (and asks the
+    others again), the step completes when it answers, and nobody is lost."""
+    import threading
+    specs = make_specs(3)
+    ref = reference(specs, 4)
+    tr = ZenohTransport(Transport.parse({"timeout": 0.8}), run_dir=tmp_path)
+    try:
+        poses = [tr.start(specs, 0.0)]
+        for k in range(4):
+            if k == 2:
+                os.kill(tr._procs[2].pid, signal.SIGSTOP)
+                threading.Timer(0.4, os.kill, (tr._procs[2].pid, signal.SIGCONT)).start()
+            sp, m = setpoints_for(k, 3)
+            result = tr.step(k, k * H, H, sp, m)
+            assert result.alive.all() and result.lost == []
+            poses.append(result.poses)
+    finally:
+        tr.close()
+    assert np.array(poses).tobytes() == ref.tobytes()
+    assert tr.stats["resent"] >= 3 and tr.stats["agents_lost"] == []

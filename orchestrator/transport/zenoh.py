@@ -17,12 +17,15 @@ Scenario `transport` keys (all optional; hetcov.scenario.schema.Transport):
 Lock-step: step k publishes one STEP with every live agent's inputs, then waits for each live agent's
 POSE of state k + 1; an agent that has not answered after timeout / 4 gets the STEP again on its
 own key (a zenoh queue may drop a message under load; the agent answers a repeat with the same
-pose). An agent whose liveliness token disappears (process died, link closed) is lost at once; one
-that stays silent for `timeout` seconds is lost then (its process, if ours, is killed). A lost agent
-keeps its last pose with alive=False. An agent that is not in the run (yet, or again: its token is
-newer than its loss) joins at the end of the next step: INIT at t + h carries the run's identity of
-the agent, which initialises its FMU there from its scenario start and answers READY with the digest
-of what it runs; one whose identity differs answers REFUSE (stats["agents_refused"]) and does not join.
+pose), and so do the agents that had answered (is a link down behind them too?). An agent whose
+liveliness token disappears (process died, link closed) is lost at once; one that stays silent for
+`timeout` seconds while asked is lost then (its process, if ours, is killed) - unless no agent at all
+is heard: then the bus is stalled, not the agents, and the master waits on for up to 10 s. A lost
+agent keeps its last pose with alive=False. An agent that is not in the run (yet; or again: its token
+is newer than its loss, or it said HELLO) joins at the end of the next step: INIT at t + h carries the
+run's identity of the agent, which initialises its FMU there from its scenario start and answers READY
+with the digest of what it runs; one whose identity differs answers REFUSE (stats["agents_refused"])
+and does not join. A failed join attempt is retried after 1 s, then after twice as long each time.
 
 While the run is up, RUN_DIR/bus.json holds the endpoints, key prefix, run id and (with auth) the
 path of the run's key file, RUN_DIR/run.key (0600) unless `key_file` names one; spawned agents get
@@ -340,12 +343,16 @@ class ZenohTransport(Transport):
 
     def _gather(self, agents, deadline, resend, retry=None, probe=None):
         """Wait until every agent answered (or refused, or vanished) or the deadline passed, asking the
-        silent ones again every `retry` seconds. Returns those that answered and, with `probe`, the
-        time of the first repeat: then the agents of `probe` that had answered were asked again too
-        (the step stalls: is a link down behind them as well?), and while nobody at all is heard the
-        bus itself is stalled, not the agents, and the wait goes on for up to _STALL_LIMIT."""
+        silent ones again every `retry` seconds; returns those that answered and a time `probed`.
+
+        With `probe` (the step's live agents): at the first repeat the agents of `probe` that had
+        answered are asked again too (is a link down behind them as well?). If the step then fails
+        (someone stays silent), the wait lasts until every probed agent had `timeout` seconds to
+        answer again, and `probed` is the time of the probe: a probed agent not heard since is silent
+        too. If nobody at all is heard after the probe, the bus is stalled, not the agents, and the
+        wait goes on (up to _STALL_LIMIT). When the step succeeds, `probed` is None."""
         retry = retry or self.timeout / _RESENDS_PER_TIMEOUT
-        answered, probed_at, limit = [], None, time.monotonic() + _STALL_LIMIT
+        answered, probed_at, failed, limit = [], None, False, time.monotonic() + _STALL_LIMIT
         while True:
             answered += self._collect(min(deadline, time.monotonic() + retry))
             if self._faults:
@@ -356,10 +363,15 @@ class ZenohTransport(Transport):
             if not waiting:
                 break
             if now >= deadline:
-                if probed_at is None or any(a.heard >= probed_at for a in self._agents) or now >= limit:
+                if probed_at is not None and now < probed_at + self.timeout:
+                    deadline = probed_at + self.timeout    # the probed agents get a full timeout too
+                elif probed_at is not None and now < limit and \
+                        not any(a.heard >= probed_at for a in self._agents):
+                    deadline = now + self.timeout          # nobody answers anything: wait on
+                    self.stats["stalls"] += 1
+                else:
+                    failed = True
                     break
-                deadline = now + self.timeout          # nobody answers anything: wait on
-                self.stats["stalls"] += 1
             for a in waiting:
                 self._to[a.id].put(resend(a))
                 self.stats["resent"] += 1
@@ -372,7 +384,7 @@ class ZenohTransport(Transport):
         with self._cond:
             for a in agents:
                 self._forget(a)
-        return answered, probed_at
+        return answered, (probed_at if failed else None)
 
     def _expect(self, agents, k, kind, t):
         for a in agents:
