@@ -1,6 +1,7 @@
 """Lock-step overhead of the zenoh transport: 15 agent processes on loopback against in-process,
-time per communication step (median over the steps), same inputs, and the largest position
-difference between the two trajectories as `error` (the protocol passes float64 untouched: 0)."""
+time per communication step (median over the steps), with message authentication (the default) and
+without, same inputs, and the largest position difference to the in-process trajectories as `error`
+(the protocol passes float64 untouched: 0)."""
 
 import tempfile
 import time
@@ -67,12 +68,16 @@ def run(quick=False):
         transport = ZenohTransport(Transport(), run_dir=run_dir)
         t_z, p_z = drive(transport, specs, steps)
         total_s = time.perf_counter() - tick
-    error = float(np.abs(p_z - p_in).max())
-    med_in, med_z = float(np.median(t_in)), float(np.median(t_z))
+    with tempfile.TemporaryDirectory() as run_dir:
+        t_plain, p_plain = drive(ZenohTransport(Transport.parse({"auth": False}), run_dir=run_dir), specs, steps)
+    error = float(max(np.abs(p_z - p_in).max(), np.abs(p_plain - p_in).max()))
+    med_in, med_z, med_plain = float(np.median(t_in)), float(np.median(t_z)), float(np.median(t_plain))
     return [
         row("lockstep", n, "in-process per comm step", med_in, steps=steps),
         row("lockstep", n, "zenoh per comm step", med_z, error, steps=steps,
             p90_ms=float(np.percentile(t_z, 90)), wall_incl_start_close_s=total_s),
+        row("lockstep", n, "zenoh per comm step, auth off", med_plain, error, steps=steps,
+            p90_ms=float(np.percentile(t_plain, 90))),
         row("lockstep", n, f"zenoh overhead per comm step (floor {FLOOR_MS:g})", med_z - med_in,
             within_floor=bool(med_z - med_in <= FLOOR_MS)),
     ]
