@@ -64,6 +64,7 @@ class AgentHost:
         self.k = None                   # index of the FMU's current state; None before INIT
         self.k_dropped = -1             # the step at which the master dropped this agent
         self.linger_after = 0.0         # seconds to stay on the bus after the end
+        self._told_unsigned = False
         self.drops = [0] * len(P.AGENT_DROP_TYPES)
         self.drop_reasons = {}
         self.master_seen = threading.Event()
@@ -169,14 +170,16 @@ class AgentHost:
             self.finish("run over")
 
     def _check_key(self, exc, payload):
-        if self.k is not None or exc.reason != P.UNSIGNED:
+        if self.k is not None or exc.reason not in (P.UNSIGNED, P.NO_KEY):
             return
-        if self.codec.key is None and P.is_signed(payload):
+        if exc.reason == P.NO_KEY:
             self.finish("the run's messages are signed: give its key (--key-file FILE, or --bus "
                         "RUN/bus.json on the master's machine)", 2)
-        elif self.codec.key is not None and not P.is_signed(payload) and exc.type == P.INIT:
-            self.finish("the master does not sign its messages (transport.auth: false): start the "
-                        "agent without a run key", 2)
+        elif self.codec.key is not None and not P.is_signed(payload) and exc.type == P.INIT \
+                and not self._told_unsigned:        # a note only: anybody can send an unsigned INIT
+            self._told_unsigned = True
+            print(f"hetcov agent {self.id}: an unsigned INIT arrived (is the master's transport.auth "
+                  f"false? then start the agent without a run key)", file=sys.stderr, flush=True)
 
     def _drop(self, kind, reason):
         self.drops[_drop_index(kind)] += 1
@@ -369,7 +372,7 @@ def run_agent(spec, connect, run, key_prefix, config_file=None, wait=30.0, key=N
         if parent_gone.is_set() and host.reason == "interrupted":
             host.reason = "master gone"
         dropped = host.drop_summary()
-        if dropped:
+        if dropped and host.exit_code != 2:      # exit 2 (refused, no key): the one line below
             print(f"hetcov agent {spec.id}: {dropped}", file=sys.stderr)
         if host.exit_code:
             print(f"hetcov agent {spec.id}: {host.reason}", file=sys.stderr)

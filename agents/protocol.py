@@ -42,7 +42,7 @@ liveliness: the master holds the token <P>/master, each agent <P>/agent/<id>.
 
 Receivers drop and count, never raise on: malformed messages (short, wrong length, unknown type,
 a type that does not belong on its key), foreign ones (another magic, version or run), unsigned or
-wrongly signed ones in an authenticated run, replays (a counter not above the sender's last), and
+wrongly signed ones in an authenticated run (signed ones where the receiver has no key), replays (a counter not above the sender's last), and
 stale ones (a k that is not the one being waited for, or an answer that came twice). Adding a
 message type: a new number, its body, its QoS row below; old receivers drop it as unknown. A change
 to an existing layout is a new PROTOCOL_VERSION.
@@ -95,8 +95,8 @@ TAG_SIZE = 16
 KEY_SIZE = 32
 
 # drop reasons, as counted in the statistics
-MALFORMED, FOREIGN, UNSIGNED, BAD_SIGNATURE, REPLAYED, STALE = (
-    "malformed", "foreign", "unsigned", "bad signature", "replayed", "stale")
+MALFORMED, FOREIGN, UNSIGNED, BAD_SIGNATURE, REPLAYED, STALE, NO_KEY = (
+    "malformed", "foreign", "unsigned", "bad signature", "replayed", "stale", "signed, no key here")
 # the agents report their drops in POSE by these types, in this order
 AGENT_DROP_TYPES = ("STEP", "INIT", "BYE", "other")
 
@@ -250,7 +250,7 @@ class Codec:
                     hmac.digest(self.key, buf[:end], "sha256")[:TAG_SIZE], buf[end:]):
                 raise ProtocolError(BAD_SIGNATURE, "", kind)
         elif flags & SIGNED:
-            raise ProtocolError(UNSIGNED, "signed, and this receiver has no run key", kind)
+            raise ProtocolError(NO_KEY, "", kind)
         msg = _body(kind, k, memoryview(buf)[HEADER.size:end])
         msg.sender, msg.seq = sender, seq
         return msg

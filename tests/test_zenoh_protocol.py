@@ -111,7 +111,7 @@ def test_a_message_signed_with_another_key_is_refused_and_typed():
     assert (err.value.reason, err.value.type) == (P.BAD_SIGNATURE, P.STEP)
     with pytest.raises(P.ProtocolError) as err:             # signed, and the receiver has no key
         agent(3).decode(forged)
-    assert err.value.reason == P.UNSIGNED and P.is_signed(forged)
+    assert err.value.reason == P.NO_KEY and P.is_signed(forged)
 
 
 def test_lengths_must_match_and_garbage_never_crashes():

@@ -133,3 +133,24 @@ def test_agents_from_another_scenario_are_refused(tmp_path):
     assert "agent 0 refused: " in out_master and "agent 2 refused: " in out_master
     positions = np.load(out / "timeseries.npz")["positions"]
     assert np.all(positions[:, 0] == [1, 1]) and np.all(positions[:, 2] == [4, 7])   # never moved
+
+
+@pytest.mark.slow
+def test_an_agent_without_the_run_key_says_so_in_one_line(tmp_path):
+    scenario = write(tmp_path / "run.yaml", three())
+    endpoint = free_endpoint()
+    out = tmp_path / "out"
+    master = subprocess.Popen([sys.executable, "-m", "hetcov.cli", "run", str(scenario), "--out", str(out),
+                               "--quiet", "--set", f"transport.listen={endpoint}",
+                               "--set", "transport.start_timeout=8"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    agents = [subprocess.Popen([sys.executable, "-m", "hetcov.cli", "agent", "--scenario", str(scenario),
+                                "--id", str(i), "--connect", endpoint, "--wait", "20"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for i in range(3)]
+    results = [(p.wait(60), p.stderr.read()) for p in agents]
+    master.communicate(timeout=60)
+    for code, err in results:
+        assert code == 2 and err.count("\n") == 1, err
+        assert "the run's messages are signed: give its key (--key-file FILE" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "fault"

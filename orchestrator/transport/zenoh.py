@@ -174,7 +174,9 @@ class ZenohTransport(Transport):
         if self.run_dir is not None:             # for agents started by hand on this machine
             self.run_dir.mkdir(parents=True, exist_ok=True)
             self.key_path = self.run_dir / KEY_FILE
-            self.key_path.unlink(missing_ok=True)      # a stale key of an earlier run in this folder
+            if self.key_path.exists():                 # the key of an earlier run killed outright
+                K.read_key_file(self.key_path)         # (anything else there is not ours to replace)
+                self.key_path.unlink()
             K.write_key_file(self.key_path, key)
             self._own_key_file = True
         return key
