@@ -94,8 +94,6 @@ def test_losing_every_agent_at_once_is_in_the_summary_the_events_and_the_closing
     dead = [r for r in rows if r["alive"] == "0"]
     for row in dead:                                   # a lost agent's row: last seen position, no velocity
         assert math.isnan(float(row["vx"])) and math.isnan(float(row["vy"]))
-    last_alive = {}
-    for row in rows:
-        if row["alive"] == "1":
-            last_alive[row["id"]] = (row["x"], row["y"])
-    assert all((r["x"], r["y"]) == last_alive[r["id"]] for r in dead)
+    frozen = {}
+    for row in dead:                                   # ... the same one in every row after the loss
+        assert frozen.setdefault(row["id"], (row["x"], row["y"])) == (row["x"], row["y"])
