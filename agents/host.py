@@ -41,6 +41,9 @@ def spec_from_json(text):
     return AgentSpec.from_dict(json.loads(text))
 
 
+_FROM_MASTER = (P.INIT, P.BYE)
+
+
 def _drop_index(kind):
     name = P.type_name(kind)
     return P.AGENT_DROP_TYPES.index(name) if name in P.AGENT_DROP_TYPES else len(P.AGENT_DROP_TYPES) - 1
@@ -154,8 +157,8 @@ class AgentHost:
         try:
             msg = self.codec.decode(payload)
             # INIT comes on the agent's own key, BYE on the shared one, STEP on either (a repeat)
-            where = {P.INIT: direct, P.BYE: not direct, P.STEP: True}
-            if msg.sender != P.MASTER or not where.get(msg.type, False):
+            kind = msg.type
+            if msg.sender != P.MASTER or not (kind == P.STEP or (kind == P.INIT) == direct and kind in _FROM_MASTER):
                 raise P.ProtocolError(P.MALFORMED, "not a message for an agent here", msg.type)
             self.codec.check_replay(msg)
         except P.ProtocolError as exc:

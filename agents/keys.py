@@ -1,4 +1,4 @@
-"""Run keys: the shared secret that authenticates a run's messages (HMAC, agents/protocol.py).
+"""Run keys: the shared secret that authenticates a run's messages (a keyed BLAKE2b tag, agents/protocol.py).
 
 A key file holds 64 hex digits (32 random bytes) and a newline. hetcov creates key files readable by
 their owner only (0600) and refuses to read one that others may read or write. A master that is not

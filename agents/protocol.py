@@ -15,7 +15,7 @@ Every message is little-endian binary: a 36-byte header, a body, and (in an auth
     28     8     seq       u64, the sender's message counter: strictly increasing per sender
                            (it starts at the sender's clock in ns, so a restarted sender goes on above)
     ...          body
-    end-16 16    tag       HMAC-SHA256(run key, header + body), first 16 bytes (SIGNED only)
+    end-16 16    tag       keyed BLAKE2b-128(run key, header + body) (SIGNED only)
 
 Bodies (doubles are IEEE-754 float64, copied bit for bit; nothing is rounded or converted):
 
@@ -158,12 +158,15 @@ class Message:
         return np.frombuffer(self.raw, dtype=STEP_ENTRY, count=self.count)
 
     def entry(self, agent_id):
-        """(x_ref, y_ref, mass) of one agent in a STEP, or None if it is not listed."""
-        ids = np.frombuffer(self.raw, dtype=STEP_ENTRY, count=self.count)["id"]
-        hit = np.flatnonzero(ids == agent_id)
-        if hit.size == 0:
-            return None
-        return _ENTRY.unpack_from(self.raw, int(hit[0]) * _ENTRY.size)[1:]
+        """(x_ref, y_ref, mass) of one agent in a STEP, or None if it is not listed. (A byte search
+        for the id at entry boundaries: the cheapest lookup in an agent's process, once per step.)"""
+        raw, needle, size = self.raw, _ID.pack(agent_id), _ENTRY.size
+        at = raw.find(needle)
+        while at >= 0:
+            if at % size == 0:
+                return _ENTRY.unpack_from(raw, at)[1:]
+            at = raw.find(needle, at + 1)
+        return None
 
 
 def type_name(kind):
@@ -193,8 +196,11 @@ class Codec:
         flags = SIGNED if self.key is not None else 0
         buf = HEADER.pack(MAGIC, PROTOCOL_VERSION, kind, flags, self.sender, self.run_id, k, self._seq) + body
         if self.key is not None:
-            buf += hmac.digest(self.key, buf, "sha256")[:TAG_SIZE]
+            buf += self._tag(buf)
         return buf
+
+    def _tag(self, data):
+        return hashlib.blake2b(data, key=self.key, digest_size=TAG_SIZE).digest()
 
     def init(self, k, agent_id, t, identity):
         return self._wrap(INIT, k, _INIT.pack(agent_id, t, len(identity)) + identity)
@@ -246,8 +252,7 @@ class Codec:
             if not flags & SIGNED:
                 raise ProtocolError(UNSIGNED, "", kind)
             end -= TAG_SIZE
-            if end < HEADER.size or not hmac.compare_digest(
-                    hmac.digest(self.key, buf[:end], "sha256")[:TAG_SIZE], buf[end:]):
+            if end < HEADER.size or not hmac.compare_digest(self._tag(buf[:end]), buf[end:]):
                 raise ProtocolError(BAD_SIGNATURE, "", kind)
         elif flags & SIGNED:
             raise ProtocolError(NO_KEY, "", kind)

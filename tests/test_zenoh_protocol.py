@@ -1,5 +1,4 @@
 import hashlib
-import hmac
 import math
 import struct
 
@@ -65,7 +64,7 @@ def test_header_layout_is_the_documented_one():
     sender, run, k, seq = struct.unpack_from("<IQqQ", buf, 8)
     assert (sender, run, k) == (1, RUN, -1) and seq == codec._seq
     assert len(buf) == 36 + 4 + 16 + 6 * 8 + 16
-    assert buf[-16:] == hmac.digest(KEY, buf[:-16], "sha256")[:16]
+    assert buf[-16:] == hashlib.blake2b(buf[:-16], key=KEY, digest_size=16).digest()
     unsigned = master().step(0, 0.0, 0.05, [1, 2], np.zeros((2, 2)), np.ones(2))
     assert len(unsigned) == 36 + 20 + 2 * 28 and unsigned[4] == 0
 
