@@ -100,3 +100,16 @@ RUN_ARRAYS = SERIES + OUTER_SERIES + ("ids", "kinds")
 
 EVENTS = ("start", "agent_joined", "agent_lost", "fault", "stop")
 STATUS_EXIT = {"completed": 0, "converged": 0, "interrupted": 130, "fault": 1}
+
+# ---- the study directory (hetcov study; written by hetcov.study) ---------------------------------
+STUDY_FILE = "study.yaml"                  # the checked study, every default filled, paths absolute
+PLAN_CSV = "plan.csv"                      # one row per run: its point, seed, overrides, command
+RUNS_LOG = "runs.jsonl"                    # one line per finished run attempt: status, reason, wall time
+SESSIONS_LOG = "sessions.jsonl"            # one line per `hetcov study` session
+RESULTS_CSV = "results.csv"                # one row per run: axes, status, summary fields
+RESULTS_PARQUET = "results.parquet"        # the same, when pyarrow is installed
+STATS_CSV = "stats.csv"                    # one row per point and field
+FIGURES_DIR = "figures"
+STUDY_RUNS_DIR = "runs"                    # runs/<run id>/: ordinary run directories
+STUDY_MARKERS = (MANIFEST_FILE, STUDY_FILE)
+FINAL_STATUSES = ("completed", "converged", "fault")    # a run with one of these is done

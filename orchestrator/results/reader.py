@@ -128,6 +128,26 @@ def _from_npz(z):
     return d
 
 
+def read_outer(run_dir):
+    """outer.csv of a run as {column: float array} (empty without the file); a line cut off
+    mid-write is dropped."""
+    header, rows = _read_table(Path(run_dir) / C.OUTER_CSV)
+    if not rows:
+        return {name: np.empty(0) for name in header}
+    try:
+        table = np.array(rows, dtype=float)
+    except ValueError:
+        table = np.array([[_float(v) for v in r] for r in rows], dtype=float)
+    return {name: table[:, j] for j, name in enumerate(header)}
+
+
+def _float(text):
+    try:
+        return float(text)
+    except ValueError:
+        return np.nan
+
+
 def _read_table(p):
     """A CSV written incrementally: header + rows; rows with the wrong field count are dropped."""
     lines = p.read_text().splitlines() if p.is_file() else []

@@ -155,16 +155,11 @@ def _yaml_error(file, exc):
     return ScenarioError(file, where, f"YAML syntax error: {problem}")
 
 
-def read_yaml(path):
+def read_yaml(path, text=None):
+    """The scenario data of the file `path`, or of `text` (then `path` only names it in messages)."""
     path = Path(path)
-    if not path.exists():
-        raise ScenarioError(path, None, "no such file")
-    if path.is_dir():
-        raise ScenarioError(path, None, "is a directory, expected a scenario YAML file")
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(path, None, f"cannot read: {exc}") from None
+    if text is None:
+        text = _read_text(path)
     try:
         data = parse_yaml(text)
     except yaml.YAMLError as exc:
@@ -174,6 +169,17 @@ def read_yaml(path):
     if not isinstance(data, dict):
         raise ScenarioError(path, None, f"expected a mapping at the top level, got {schema.describe(data)}")
     return data
+
+
+def _read_text(path):
+    if not path.exists():
+        raise ScenarioError(path, None, "no such file")
+    if path.is_dir():
+        raise ScenarioError(path, None, "is a directory, expected a scenario YAML file")
+    try:
+        return path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(path, None, f"cannot read: {exc}") from None
 
 
 # ---- --set overrides -----------------------------------------------------------------------------
@@ -541,13 +547,14 @@ def region_and_density(resolved, file):
         raise ScenarioError(file, exc.field, exc.message) from None
 
 
-def load_scenario(path, overrides=(), output_dir=None):
+def load_scenario(path, overrides=(), output_dir=None, text=None):
     """Read, override, validate and build a scenario. Raises ScenarioError on any bad input; the
     warnings (non-fatal) are in `Scenario.warnings` for the caller to show. `output_dir` (the
     command line's --out) replaces output.dir. Every path is relative to the current directory
-    and recorded absolute."""
+    and recorded absolute. `text`, when given, is the file's content (read elsewhere, e.g. on
+    another machine); `path` then only names it."""
     path = Path(path)
-    data = read_yaml(path)
+    data = read_yaml(path, text)
     try:
         for text in overrides:
             apply_override(data, text)
