@@ -11,7 +11,7 @@ import traceback
 from .errors import HetcovError
 
 COMMANDS = ["run", "fmus", "reproduce", "plot", "animate", "report", "export", "compare",
-            "agent", "router", "bench"]
+            "study", "agent", "router", "bench"]
 
 
 class Parser(argparse.ArgumentParser):
