@@ -3,7 +3,8 @@
 import importlib
 import platform
 
-SUITES = ["hetcov.bench.outer_step", "hetcov.bench.fmu_step", "hetcov.bench.cosim", "hetcov.bench.lockstep"]
+SUITES = ["hetcov.bench.outer_step", "hetcov.bench.fmu_step", "hetcov.bench.cosim", "hetcov.bench.lockstep",
+          "hetcov.bench.study"]
 
 
 def machine():

@@ -170,6 +170,6 @@ def test_the_tables_figures_and_report_agree_with_the_runs(here):
 
 def _study(here):
     from hetcov.study.load import load_study
-    from hetcov.study.runner import _skip, _View
+    from hetcov.study.runner import skip_runs, SessionView
     s = load_study("study.yaml", "out")
-    return _View(s, _skip(s, ["k=1000000"]))
+    return SessionView(s, skip_runs(s, ["k=1000000"]))

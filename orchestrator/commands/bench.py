@@ -11,7 +11,7 @@ def register(sub):
     p = sub.add_parser("bench", help="run the benchmarks and print a table")
     p.add_argument("--quick", action="store_true", help="small sizes, few repeats")
     p.add_argument("--json", type=Path, help="write the rows as JSON")
-    p.add_argument("--only", action="append", help="run only suites whose name contains this (outer_step, fmu_step, cosim, lockstep); repeatable")
+    p.add_argument("--only", action="append", help="run only suites whose name contains this (outer_step, fmu_step, cosim, lockstep, study); repeatable")
     p.set_defaults(func=main)
 
 

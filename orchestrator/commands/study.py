@@ -55,14 +55,15 @@ def main(args):
 
 
 def _plan(args):
+    # loaded when the command runs: see hetcov.commands
     from hetcov.study.load import load_study
-    from hetcov.study.runner import _skip, _relative
+    from hetcov.study.runner import skip_runs, relative
 
     study = load_study(args.study, args.out, args.overrides)
-    runs = _skip(study, args.skip)
+    runs = skip_runs(study, args.skip)
     points = len(dict.fromkeys(p.run.point_id for p in runs))
     print(f"{study.name}: {len(runs)} runs ({points} points x {study.spec.repetitions.count} "
-          f"repetitions) of {_relative(study.scenario)} into {args.out or _relative(study.out)}")
+          f"repetitions) of {relative(study.scenario)} into {args.out or relative(study.out)}")
     for axis in study.axes:
         target = axis.key or "generators"
         print(f"  {axis.name} ({target}): {', '.join(map(str, axis.columns))}")
@@ -81,28 +82,36 @@ def fmt(value):
     return str(value)
 
 
+def cell(stat):
+    """One field of one point: the mean and its 95 % interval (the value itself for one run); the
+    number of runs when fewer than the point's finished runs have the field."""
+    if not stat["count"]:
+        return f"- (none of {stat['runs']})" if stat["runs"] else "-"
+    text = fmt(stat["mean"]) if stat["count"] == 1 else \
+        f"{fmt(stat['mean'])} [{fmt(stat['ci95_low'])}, {fmt(stat['ci95_high'])}]"
+    return text + (f" ({stat['count']} of {stat['runs']})" if stat["count"] != stat["runs"] else "")
+
+
 def stats_table(outcome):
-    """The statistics as aligned text: one line per point and field."""
+    """The statistics as aligned text: one line per point, one column per field."""
     study = outcome.study
-    axes = study.point_columns
-    header = axes + ["field", "n", "mean", "95% CI", "median", "min", "max"]
-    lines = []
+    axes, fields = study.point_columns, list(study.spec.fields)
+    points = {}
     for r in outcome.stats:
-        ci = f"[{fmt(r['ci95_low'])}, {fmt(r['ci95_high'])}]" if r["ci95_low"] is not None else "-"
-        n = f"{r['count']}/{r['runs'] + r['failed']}" if r["count"] != r["runs"] or r["failed"] else str(r["count"])
-        lines.append([fmt(r[a]) for a in axes] + [r["field"], n, fmt(r["mean"]), ci, fmt(r["median"]),
-                                                  fmt(r["min"]), fmt(r["max"])])
-    widths = [max(len(str(row[i])) for row in [header] + lines) for i in range(len(header))]
-    numeric = set(range(len(axes) + 1, len(header)))
-    out = []
-    for row in [header] + lines:
-        out.append("  ".join(str(c).rjust(w) if i in numeric else str(c).ljust(w)
-                             for i, (c, w) in enumerate(zip(row, widths))).rstrip())
-    return out
+        points.setdefault(tuple(r[a] for a in axes), {})[r["field"]] = r
+    header = axes + ["runs"] + fields
+    lines = []
+    for key, stats in points.items():
+        first = stats[fields[0]]
+        runs = f"{first['runs']}" + (f" ({first['failed']} failed)" if first["failed"] else "")
+        lines.append([fmt(v) for v in key] + [runs] + [cell(stats[f]) for f in fields])
+    widths = [max(len(row[i]) for row in [header] + lines) for i in range(len(header))]
+    return ["  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip() for row in [header] + lines]
 
 
 def print_outcome(outcome, out):
-    from hetcov.study.runner import _relative
+    # loaded when the command runs: see hetcov.commands
+    from hetcov.study.runner import relative
 
     study = outcome.study
     print(f"{study.name}: {outcome.finished} of {outcome.runs} runs finished"
@@ -110,6 +119,7 @@ def print_outcome(outcome, out):
           + (f", {outcome.pending} not run" if outcome.pending else "")
           + (f" ({outcome.done_before} done before)" if outcome.done_before else ""))
     print(f"  {outcome.timing()}")
+    print("  mean [95 % confidence interval] over the finished runs of each point:")
     for line in stats_table(outcome):
-        print(f"  {line}")
-    print(f"  study directory {out or _relative(study.out)} (results.csv, stats.csv, figures/, report.html)")
+        print(f"    {line}")
+    print(f"  study directory {out or relative(study.out)} (results.csv, stats.csv, figures/, report.html)")

@@ -12,6 +12,7 @@ import signal
 import tempfile
 import uuid
 
+import hetcov
 from hetcov.errors import HetcovError
 
 from .worker import probe, run_point
@@ -82,6 +83,7 @@ class DaskCluster:
                     self.client = Client(self.cluster, set_as_default=False)
                 finally:
                     signal.signal(signal.SIGINT, previous)
+                self._check_workers("the local cluster", str(study_dir))     # also loads hetcov there
                 self.description = f"{n} worker processes (Dask LocalCluster)"
             else:
                 try:
@@ -95,7 +97,7 @@ class DaskCluster:
                     raise HetcovError(f"--scheduler {address}: the cluster has no workers (waited "
                                       f"{WORKERS_TIMEOUT_S} s); start some with `dask worker "
                                       f"{address}`") from None
-                self._check_workers(address, str(study_dir))
+                self._check_workers(f"--scheduler {address}", str(study_dir))
                 self.description = f"{self.workers} workers (Dask cluster at {address})"
         except BaseException:
             self.close()
@@ -105,20 +107,20 @@ class DaskCluster:
     def workers(self):
         return len(self.client.scheduler_info(n_workers=-1)["workers"])
 
-    def _check_workers(self, address, study_dir):
+    def _check_workers(self, where, study_dir):
+        """Every worker imports hetcov, has this version and sees the study directory."""
         try:
             answers = self.client.run(probe, study_dir)
         except Exception as exc:
-            raise HetcovError(f"--scheduler {address}: its workers cannot run hetcov ({type(exc).__name__}: "
+            raise HetcovError(f"{where}: its workers cannot run hetcov ({type(exc).__name__}: "
                               f"{' '.join(str(exc).split())[:160]}); install hetcov on every "
                               "worker") from None
-        import hetcov
         for worker, answer in sorted(answers.items()):
             if answer["version"] != hetcov.__version__:
-                raise HetcovError(f"--scheduler {address}: worker {worker} has hetcov {answer['version']}, "
+                raise HetcovError(f"{where}: worker {worker} has hetcov {answer['version']}, "
                                   f"this machine {hetcov.__version__}; install the same version on every worker")
             if not answer["sees_study"]:
-                raise HetcovError(f"--scheduler {address}: worker {worker} on {answer['host']} cannot see the "
+                raise HetcovError(f"{where}: worker {worker} on {answer['host']} cannot see the "
                                   f"study directory {study_dir}; it must be on a file system every worker "
                                   "shares, at the same path")
 
@@ -157,13 +159,18 @@ class DaskCluster:
             self.scratch.cleanup()
 
 
-def make_executor(study_dir, workers=None, scheduler=None):
-    """Serial for `workers == 1`, else a DaskCluster (local, or on `scheduler`)."""
+def check_executor(workers=None, scheduler=None):
+    """The command line's --workers and --scheduler make sense (raises HetcovError)."""
     if scheduler is not None and workers is not None:
         raise HetcovError("--workers and --scheduler: give one (the cluster behind --scheduler has "
                           "its own workers)")
-    if scheduler is None and workers == 1:
-        return Serial()
     if workers is not None and workers < 1:
         raise HetcovError(f"--workers {workers}: expected a number of worker processes, 1 or more")
+
+
+def make_executor(study_dir, workers=None, scheduler=None):
+    """Serial for `workers == 1`, else a DaskCluster (local, or on `scheduler`)."""
+    check_executor(workers, scheduler)
+    if scheduler is None and workers == 1:
+        return Serial()
     return DaskCluster(study_dir, workers, scheduler)

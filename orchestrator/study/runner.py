@@ -20,12 +20,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from hetcov import contracts as C
+from hetcov.agents.check import check_agent
 from hetcov.errors import HetcovError
+from hetcov.fmus.build import fmu_path
 from hetcov.results.manifest import listed
 
 from . import directory as D
-from .execute import make_executor
+from .execute import check_executor, make_executor
 from .load import load_study, study_yaml
+from .report import page
 from .results import FINISHED, csv_text, parquet_bytes, result_rows, stats_rows
 
 
@@ -41,6 +44,7 @@ class Outcome:
     pending: int = 0            # not run (yet)
     interrupted: bool = False
     wall_s: float = 0.0
+    start_s: float = 0.0        # of wall_s: starting the workers
     executor: str = ""
     workers: int = 0
     stats: list = field(default_factory=list)
@@ -74,7 +78,7 @@ def duration(seconds):
     return f"{hours} h {minutes} min"
 
 
-def _skip(study, texts):
+def skip_runs(study, texts):
     """The runs left after --skip AXIS=LABEL[,LABEL...] (each repeatable)."""
     names = {a.name: a for a in study.axes}
     drop = []
@@ -100,8 +104,6 @@ def _skip(study, texts):
 def _check_fmus(runs, local):
     """The pre-run check of users' FMUs, once per distinct FMU and mapping; with `local`, our own
     FMUs are built here first (the workers then find them in the cache)."""
-    from hetcov.agents.check import check_agent
-
     seen, kinds = set(), set()
     for planned in runs:
         for spec in planned.agents:
@@ -113,7 +115,6 @@ def _check_fmus(runs, local):
                 seen.add(key)
                 check_agent(spec, f"run {planned.run.id}")
     if local:
-        from hetcov.fmus.build import fmu_path
         for kind in sorted(kinds):
             fmu_path(kind)
 
@@ -164,9 +165,10 @@ def run_study(file, out=None, workers=None, scheduler=None, force=False, retry=F
     """One session of the study in `file`; returns an Outcome. Raises HetcovError (one line) on bad
     input; a Ctrl-C ends the session with `interrupted` set and the tables written."""
     say = say or (lambda text: print(f"hetcov: {text}", file=sys.stderr))
+    check_executor(workers, scheduler)
     study = load_study(file, out, overrides)
-    runs = _skip(study, skip)
-    shown = out if out is not None else _relative(study.out)
+    runs = skip_runs(study, skip)
+    shown = out if out is not None else relative(study.out)
     for warning in dict.fromkeys(w for p in runs for w in p.warnings):
         say(f"warning: {study.scenario}: {warning}")
     D.prepare_study_dir(study.out, study.name, shown)
@@ -195,7 +197,8 @@ def run_study(file, out=None, workers=None, scheduler=None, force=False, retry=F
             outcome.ran = _execute(study, todo, states, again, log, outcome, workers, scheduler, progress,
                                    say)
         outcome.wall_s = time.perf_counter() - start
-        sessions.append({"started": started, "wall_time_s": outcome.wall_s, "executor": outcome.executor,
+        sessions.append({"started": started, "wall_time_s": outcome.wall_s, "start_s": outcome.start_s,
+                         "executor": outcome.executor,
                          "workers": outcome.workers, "runs": len(runs), "ran": outcome.ran,
                          "interrupted": outcome.interrupted})
         write_outputs(study, runs, log, sessions, outcome)
@@ -205,7 +208,9 @@ def run_study(file, out=None, workers=None, scheduler=None, force=False, retry=F
 def _execute(study, todo, states, again, log, outcome, workers, scheduler, progress, say):
     tasks = [{"run": p.run.id, "dir": str(p.dir), "source": str(study.scenario), "scenario": p.text,
               "replace": again[states[p.run.id][0]]} for p in todo]
+    started = time.perf_counter()
     executor = make_executor(study.out, workers, scheduler)
+    outcome.start_s = time.perf_counter() - started
     outcome.executor = executor.description
     outcome.workers = executor.workers
     say(f"study {study.name}: {outcome.runs} runs, {outcome.done_before} done before, "
@@ -229,7 +234,7 @@ def _execute(study, todo, states, again, log, outcome, workers, scheduler, progr
     return ran
 
 
-def _relative(path):
+def relative(path):
     try:
         return Path(path).relative_to(Path.cwd())
     except ValueError:
@@ -238,10 +243,10 @@ def _relative(path):
 
 def write_outputs(study, runs, log, sessions, outcome):
     """results.csv (+ .parquet), stats.csv, figures/, report.html of the planned `runs`."""
+    # matplotlib loads only when the figures are drawn, after the runs
     from . import figures as F
-    from .report import page
 
-    view = _View(study, runs)
+    view = SessionView(study, runs)
     states = {p.run.id: D.run_state(p) for p in runs}
     records = {}
     for entry in log.entries():
@@ -273,7 +278,7 @@ def write_outputs(study, runs, log, sessions, outcome):
     return files
 
 
-class _View:
+class SessionView:
     """The study with only this session's runs (after --skip)."""
 
     def __init__(self, study, runs):

@@ -51,7 +51,8 @@ class Axis(Section):
 class Generate(Section):
     generator: str = setting("str", REQUIRED, choices=tuple(GENERATORS), doc="a named generator of "
                              "scenario fields (docs/studies.md, Generators)")
-    args: dict = setting("dict", {}, doc="its parameters: an axis name (the point's value) or a number")
+    args: dict = setting("dict", {}, doc="its parameters: an axis name (the point's value), `seed` or "
+                         "`rep` (the repetition's), or a number")
 
 
 @section
@@ -84,8 +85,8 @@ class StudyFile(Section):
     scenario: str = setting("str", REQUIRED, doc="the base scenario file (a path: see Paths above)")
     set: dict = setting("dict", {}, doc="fixed overrides for every run: a mapping of `--set` paths to "
                         "values")
-    axes: tuple = setting("list", REQUIRED, section=Axis, doc="the axes; the points are every "
-                          "combination of their values (a grid)")
+    axes: tuple = setting("list", [], section=Axis, doc="the axes; the points are every combination "
+                          "of their values (a grid); none: one point, its repetitions")
     generate: tuple = setting("list", [], section=Generate, doc="scenario fields computed from the "
                               "axes' values by named generators")
     repetitions: Repetitions = setting("dict", {}, section=Repetitions, doc="runs per point and "
@@ -125,16 +126,25 @@ Paths: `scenario` is relative to the current directory where you start hetcov, l
 GENERATORS_HEAD = """
 ## Generators
 
-A generator computes scenario fields from the values of the axes it names in `args` (numbers are
-passed as they are), e.g. a family of regions from two axes `depth` and `width`:
+A generator computes scenario fields from the values of the axes it names in `args` (`seed` and
+`rep` are the repetition's seed and index; numbers are passed as they are), e.g. a family of
+regions from two axes `depth` and `width`, and clustered random starts that change with every
+repetition:
 
 ```yaml
 axes:
   - {name: depth, values: [2.5, 5, 7.5]}
   - {name: width, values: [2, 3.33, 5]}
+repetitions: {count: 10, seed: 1}
 generate:
   - {generator: notch, args: {depth: depth, width: width}}
+  - {generator: cluster_starts, args: {seed: seed, x: 0, y: 0, size: 1.5}}
 ```
+
+The overrides of a run are applied in this order: the study's `set` (and `--set`), the axes' own
+keys, the generators (in order, each seeing the scenario as the ones before left it), then
+`repetitions.random_starts` and `repetitions.seed_keys`. `plan.csv` in the study directory lists
+every run's overrides and the `hetcov run` command that makes the same run directory by hand.
 
 | generator | parameters | sets |
 |---|---|---|
@@ -150,11 +160,35 @@ every scalar field of every run's summary.json anyway). The fields of summary.js
 """
 
 
-def reference_page():
-    from .generators import GENERATORS
+DIRECTORY = """
+## The study directory
 
+`hetcov study STUDY.yaml --out DIR` (default `studies/<name>`) writes:
+
+| file | content |
+|---|---|
+| `study.yaml` | the study, every default filled in, `scenario` absolute (it loads again as a study) |
+| `plan.csv` | one row per run: `run`, the axes' values, `rep` (and `seed`), its `--set` overrides and the `hetcov run` command that makes the same run directory |
+| `runs/<run>/` | every run, an ordinary run directory (README.md, "The run directory"): `hetcov plot`, `report`, `compare`, ... work on it; `<run>` is `axis=label,...,rep=NN` |
+| `results.csv` | one row per run: `run`, the axes, `rep`, `seed`, `status`, `reason`, then the `fields`, then every other scalar summary field and the derived ones; floats written exactly, no wall-clock figures, so the same study gives the same file wherever it ran |
+| `results.parquet` | the same table, when pyarrow is installed (`pip install 'hetcov[parquet]'`) |
+| `stats.csv` | one row per point and field: the axes, `field`, `runs` (finished runs), `failed`, `count` (runs with a value), `mean`, `std`, `ci95_low`, `ci95_high` (Student's t), `min`, `q1`, `median`, `q3`, `max` |
+| `figures/` | `by_<axis>.png` (box or violin plots of every field per value of the axis), `cost_bands.png` (median and quartiles of `bands` against time per point), `figure<N>_<kind>_<field>.png` (the study's `figures`) |
+| `report.html` | one self-contained page: axes, statistics, figures, failed runs with their reasons, every run linked |
+| `runs.jsonl`, `sessions.jsonl` | one line per finished run (status, reason, wall time, worker) and per session (executor, runs run, wall time) |
+| `hetcov-files.txt` | the study's own files (above, but runs/): what hetcov may replace in a later session |
+
+A run is done when its run directory has a final status (completed, converged, fault) and the
+scenario the study would run now: a later session skips it. A run that was interrupted or killed
+is run again (its run directory replaced); one made from another scenario (the study file or its
+base scenario changed) stops the study unless `--force`; one ended by a fault runs again only with
+`--retry`. Statistics and figures use the finished runs (completed, converged) only.
+"""
+
+
+def reference_page():
     rows = [f"| `{name}` | {g.params} | {g.doc} |" for name, g in GENERATORS.items()]
     fields = [f"- `{name}`: {doc}" for name, doc in DERIVED.items()]
     known = ", ".join(f"`{f}`" for f in SUMMARY_FIELDS)
     return (PAGE_HEAD + "\n".join(reference(StudyFile)) + "\n" + GENERATORS_HEAD + "\n".join(rows)
-            + "\n" + FIELDS_HEAD + "\n".join(fields) + f"\n\nSummary fields: {known}.\n")
+            + "\n" + FIELDS_HEAD + "\n".join(fields) + f"\n\nSummary fields: {known}.\n" + DIRECTORY)

@@ -14,7 +14,12 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
+import hetcov
+from hetcov.agents.check import check_agents
+from hetcov.cosim.master import run
 from hetcov.errors import HetcovError
+from hetcov.results.manifest import prepare_run_dir
+from hetcov.scenario import load_scenario
 
 
 @contextmanager
@@ -37,11 +42,6 @@ def _locked(folder):
 
 def run_point(task):
     """Run one study run; returns {run, status, reason, wall_time_s, worker}."""
-    # loaded when a run starts: a worker imports this module before it has work
-    from hetcov.cosim.master import run
-    from hetcov.results.manifest import prepare_run_dir
-    from hetcov.scenario import load_scenario
-
     start = time.perf_counter()
     record = {"run": task["run"], "status": "error", "reason": "",
               "worker": f"{socket.gethostname()}:{os.getpid()}"}
@@ -52,7 +52,6 @@ def run_point(task):
             scenario = load_scenario(task["source"], output_dir=run_dir, text=task["scenario"])
             prepare_run_dir(run_dir, None, force=task["replace"], option="run directory")
             if scenario.control.move != "jump":
-                from hetcov.agents.check import check_agents
                 check_agents(scenario.agents, scenario.source,
                              instantiate=scenario.transport.kind == "inprocess")
             summary = run(scenario, out_dir=run_dir)
@@ -70,7 +69,5 @@ def run_point(task):
 def probe(study_dir):
     """What a worker reports before a study starts: hetcov's version and whether it sees the study
     directory (it must, at the same path, on every worker)."""
-    import hetcov
-
     return {"version": getattr(hetcov, "__version__", "?"), "sees_study": os.path.isdir(study_dir),
             "host": socket.gethostname()}
