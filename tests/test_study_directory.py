@@ -158,7 +158,7 @@ def test_the_tables_figures_and_report_agree_with_the_runs(here):
     assert n == 2 and med[k] == pytest.approx(np.median(values), rel=1e-15)
     assert q1[k] == pytest.approx(np.percentile(values, 25), rel=1e-15)
     figures = sorted(p.name for p in (out / C.FIGURES_DIR).iterdir())
-    assert figures == ["by_k.png", "cost_bands.png"]
+    assert figures == ["bands_H_centroid.png", "by_k.png"]
     report = (out / C.REPORT_FILE).read_text()
     assert report.count("data:image/png;base64,") == 2
     assert all(f"href='runs/{r['run']}/'" in report for r in table)

@@ -3,7 +3,7 @@
 # bimodal density unknown to the agents, each agent learning its own estimate) from 20 seeded random
 # starts, without consensus (zeta = 0) and with it (zeta = 1): the final average parameter error,
 # the spread of the agents' estimates and the final partition energy under the true density.
-# 40 runs; about 8 min on two cores.
+# 40 runs; about 6 min on two cores (a run takes about 15 s).
 name: adaptive_consensus
 scenario: configs/thesis/ch4_adaptive_random.yaml
 axes:

@@ -5,7 +5,7 @@
 # what drives agents across the notch), for every d and c: time outside the region (summed over the
 # agents), the farthest excursion and the final partition energy. d = 0 is plain Lloyd (c has no
 # effect there). Runs stop at 30 s: excursions happen early, the costs have settled by then.
-# 360 runs; about 1 h 10 min on two cores (a heuristic run takes about 15 s, a plain one 1 s).
+# 360 runs; about 35 min on two cores (a heuristic run takes about 15 s, a plain one 1 s).
 name: heuristic_d_c
 scenario: configs/thesis/ch5_nonconvex_heuristic.yaml
 set:

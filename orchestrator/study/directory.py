@@ -14,6 +14,8 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
+import yaml
+
 from hetcov import contracts as C
 from hetcov.errors import HetcovError
 from hetcov.results.manifest import is_run_dir, listed, record
@@ -168,10 +170,15 @@ def _comparable(resolved):
     return data
 
 
+LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)    # libyaml's when there: 10x faster
+
+
 def _recorded_scenario(run_dir):
+    """The run directory's scenario.yaml (written by hetcov with yaml.safe_dump, so the plain YAML
+    loader reads it exactly)."""
     try:
-        data = parse_yaml((Path(run_dir) / C.SCENARIO_FILE).read_text())
-    except (OSError, UnicodeDecodeError, YamlError):
+        data = yaml.load((Path(run_dir) / C.SCENARIO_FILE).read_text(), Loader=LOADER)
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
         return None
     return data if isinstance(data, dict) else None
 
@@ -188,6 +195,6 @@ def run_state(planned):
     if summary is None or summary.get("status") not in C.FINAL_STATUSES or not is_run_dir(path):
         return UNFINISHED, summary
     recorded = _recorded_scenario(path)
-    if recorded is None or _comparable(recorded) != _comparable(parse_yaml(planned.text)):
+    if recorded is None or _comparable(recorded) != _comparable(planned.resolved):
         return CHANGED, summary
     return (FAULT if summary["status"] == "fault" else COMPLETE), summary

@@ -277,8 +277,9 @@ def fig_declared(study, rows, spec):
     return fig
 
 
-def figures(study, rows):
-    """[(file name, figure, caption)] of every figure that fits the study."""
+def figures(study, rows, notes):
+    """[(file name, figure, caption)] of every figure that fits the study; what could not be drawn
+    is added to `notes`."""
     out = []
     for axis in study.axes:
         if len(axis.values) > 1:
@@ -288,8 +289,13 @@ def figures(study, rows):
     if not any(len(a.values) > 1 for a in study.axes):
         out.append(("fields.png", fig_by_axis_all(study, rows), "Every run's value of each field."))
     bands = fig_bands(study, rows)
+    if bands is None and _finished(rows):
+        planned = next(p for p, r in zip(study.runs, rows) if r["status"] in FINISHED)
+        columns = ", ".join(read_outer(planned.dir)) or "none"
+        notes.append(f"bands: no finished run's outer.csv has the column {study.spec.bands!r} (its columns: "
+                     f"{columns}); no figure against time")
     if bands is not None:
-        out.append(("cost_bands.png", bands, f"{study.spec.bands} against time: median (line) and "
+        out.append((f"bands_{study.spec.bands}.png", bands, f"{study.spec.bands} against time: median (line) and "
                     "quartiles (band) over the runs of each point; a run that converged early holds "
                     "its last value; drawn up to where every band has settled."))
     for i, spec in enumerate(study.data["figures"]):

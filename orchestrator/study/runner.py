@@ -49,6 +49,7 @@ class Outcome:
     workers: int = 0
     stats: list = field(default_factory=list)
     files: list = field(default_factory=list)
+    notes: list = field(default_factory=list)       # what the figures could not show
 
     @property
     def runs_per_minute(self):
@@ -202,6 +203,8 @@ def run_study(file, out=None, workers=None, scheduler=None, force=False, retry=F
                          "workers": outcome.workers, "runs": len(runs), "ran": outcome.ran,
                          "interrupted": outcome.interrupted})
         write_outputs(study, runs, log, sessions, outcome)
+    for note in outcome.notes:
+        say(f"warning: {study.file}: {note}")
     return outcome
 
 
@@ -264,7 +267,8 @@ def write_outputs(study, runs, log, sessions, outcome):
     outcome.pending = len(rows) - outcome.finished - outcome.failed
     outcome.stats = stats
     drawn = []
-    for name, fig, caption in F.figures(view, rows):
+    notes = []
+    for name, fig, caption in F.figures(view, rows, notes):
         data = F.png(fig)
         files.append(D.write_file(study.out, f"{C.FIGURES_DIR}/{name}", data))
         drawn.append((name, data, caption))
@@ -275,6 +279,7 @@ def write_outputs(study, runs, log, sessions, outcome):
                "pending": outcome.pending, "timing": outcome.timing(), "sessions": sessions.entries()}
     files.append(D.write_file(study.out, C.REPORT_FILE, page(view, summary, stats, rows, drawn)))
     outcome.files = files
+    outcome.notes = notes
     return files
 
 

@@ -170,10 +170,10 @@ DIRECTORY = """
 | `study.yaml` | the study, every default filled in, `scenario` absolute (it loads again as a study) |
 | `plan.csv` | one row per run: `run`, the axes' values, `rep` (and `seed`), its `--set` overrides and the `hetcov run` command that makes the same run directory |
 | `runs/<run>/` | every run, an ordinary run directory (README.md, "The run directory"): `hetcov plot`, `report`, `compare`, ... work on it; `<run>` is `axis=label,...,rep=NN` |
-| `results.csv` | one row per run: `run`, the axes, `rep`, `seed`, `status`, `reason`, then the `fields`, then every other scalar summary field and the derived ones; floats written exactly, no wall-clock figures, so the same study gives the same file wherever it ran |
+| `results.csv` | one row per run: `run`, the axes, `rep`, `seed`, `status`, `reason`, then the `fields`, then every other scalar summary field and the derived ones; floats written exactly, no wall-clock figures, so the same study gives the same file on any executor (same software) |
 | `results.parquet` | the same table, when pyarrow is installed (`pip install 'hetcov[parquet]'`) |
 | `stats.csv` | one row per point and field: the axes, `field`, `runs` (finished runs), `failed`, `count` (runs with a value), `mean`, `std`, `ci95_low`, `ci95_high` (Student's t), `min`, `q1`, `median`, `q3`, `max` |
-| `figures/` | `by_<axis>.png` (box or violin plots of every field per value of the axis), `cost_bands.png` (median and quartiles of `bands` against time per point), `figure<N>_<kind>_<field>.png` (the study's `figures`) |
+| `figures/` | `by_<axis>.png` (box or violin plots of every field per value of the axis), `bands_<column>.png` (median and quartiles of the outer.csv column `bands`, default H_centroid, against time per point), `figure<N>_<kind>_<field>.png` (the study's `figures`) |
 | `report.html` | one self-contained page: axes, statistics, figures, failed runs with their reasons, every run linked |
 | `runs.jsonl`, `sessions.jsonl` | one line per finished run (status, reason, wall time, worker) and per session (executor, runs run, wall time) |
 | `hetcov-files.txt` | the study's own files (above, but runs/): what hetcov may replace in a later session |
