@@ -49,7 +49,7 @@ def page(study, summary, stats, rows, figures):
              f"<code>{html.escape(str(study.scenario))}</code>, study directory "
              f"<code>{html.escape(str(study.out))}</code>.</p>",
              f"<p><b>{s['runs']}</b> runs: {s['finished']} finished, {s['failed']} failed, "
-             f"{s['pending']} not run. {html.escape(s['timing'])}</p>"]
+             f"{s['pending']} not run. {html.escape(s['timing'])}{html.escape(_total(s))}</p>"]
     parts.append("<h2>Axes</h2>")
     axis_rows = []
     for axis in study.axes:
@@ -86,12 +86,14 @@ def page(study, summary, stats, rows, figures):
         b64 = base64.b64encode(data).decode()
         parts.append(f"<figure><img alt='{html.escape(name)}' src='data:image/png;base64,{b64}'>"
                      f"<figcaption>{html.escape(caption)}</figcaption></figure>")
-    if s.get("sessions"):
-        parts.append("<h2>Sessions</h2>")
+    sessions = [x for x in s.get("sessions") or () if x.get("ran")]
+    if sessions:
+        parts.append("<h2>Sessions</h2><p class='muted'>The sessions that ran something; wall time "
+                     "includes starting the workers.</p>")
         parts.append(_table(["started", "ran on", "runs run", "wall time", "interrupted"],
                             [[_e(x.get("started")), _e(x.get("executor") or "-"), _e(x.get("ran")),
                               _e(_seconds(x.get("wall_time_s"))), _e(x.get("interrupted"))]
-                             for x in s["sessions"]], numeric=("runs run", "wall time")))
+                             for x in sessions], numeric=("runs run", "wall time")))
     failed = [r for r in rows if r["status"] in ("fault", "error", "interrupted")]
     if failed:
         parts.append("<h2>Runs that did not finish</h2>")
@@ -106,6 +108,15 @@ def page(study, summary, stats, rows, figures):
     parts.append(f"<p><small>Written by <code>hetcov study</code>; the tables are {C.RESULTS_CSV} and "
                  f"{C.STATS_CSV} beside this page.</small></p></body></html>")
     return "\n".join(parts)
+
+
+def _total(summary):
+    sessions = [x for x in summary.get("sessions") or () if x.get("ran")]
+    if len(sessions) < 2 and summary["timing"].startswith("This session"):
+        return ""
+    ran = sum(x["ran"] for x in sessions)
+    wall = sum(x.get("wall_time_s") or 0 for x in sessions)
+    return f" All sessions: {ran} runs in {wall:.1f} s." if sessions else ""
 
 
 def _seconds(value):
