@@ -24,6 +24,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import textwrap
 import time
 from pathlib import Path
 
@@ -108,12 +109,12 @@ def run_study(name):
         axes = [a["name"] for a in study["axes"]]
         figure = (out / "figures" / FIGURE.format(axis=axes[0])).read_bytes()
         rate = 60 * session["ran"] / session["wall_time_s"]
-        body = (f"\n    $ {' '.join(command[:-3])}\n\n"
-                f"{session['ran']} runs in {duration(session['wall_time_s'])} on {WORKERS} worker processes "
+        prose = (f"{session['ran']} runs in {duration(session['wall_time_s'])} on {WORKERS} worker processes "
                 f"({rate:.3g} runs per minute; the whole command, checking and figures included, "
                 f"{duration(whole)}), on {machine()} with a load average of {load:.2g} at the start, "
                 f"{time.strftime('%Y-%m-%d')}. Mean [95 % confidence interval] over the {reps} runs of each "
-                f"point:\n\n"
+                f"point:")
+        body = (f"\n    $ {' '.join(command[:-3])}\n\n" + textwrap.fill(prose, 100) + "\n\n"
                 f"{table(out / 'stats.csv', axes)}\n\n"
                 f"![{name}: the fields by {axes[0]}](docs/figures/study_{name}.png)\n\n")
     return body, figure

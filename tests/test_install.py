@@ -34,7 +34,8 @@ def test_the_wheel_adds_exactly_one_import_name(wheel):
     tops = {n.split("/")[0] for n in names if not n.split("/")[0].endswith(".dist-info")}
     assert tops == {"hetcov"}
     for source in ("hetcov/fmus/common/fmi2_wrapper.c", "hetcov/fmus/common/describe.c",
-                   "hetcov/fmus/unicycle/model.c", "hetcov/configs/thesis/ch3_uniform_random.yaml"):
+                   "hetcov/fmus/unicycle/model.c", "hetcov/configs/thesis/ch3_uniform_random.yaml",
+                   "hetcov/configs/studies/polar_vs_projection.yaml", "hetcov/study/worker.py"):
         assert source in names, source
 
 
@@ -71,3 +72,8 @@ def test_a_fresh_environment_elsewhere_builds_and_runs(wheel, tmp_path):
     bus = json.loads((work / "bus" / C.SUMMARY_FILE).read_text())
     assert local["status"] == bus["status"] == "completed"
     assert local["cost_final"] == bus["cost_final"]
+    (work / "study.yaml").write_text("scenario: s.yaml\nset: {timing.stop_time: 1}\n"
+                                     "axes: [{name: law, key: agents.2.controller, values: [polar, projection]}]\n")
+    out = run("study", "study.yaml", "--workers", "2", "--out", "study")      # worker processes, installed hetcov
+    assert "2 of 2 runs finished" in out and "on 2 worker processes" in out
+    assert (work / "study" / C.RESULTS_CSV).read_text().count(",completed,") == 2

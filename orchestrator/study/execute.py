@@ -71,7 +71,9 @@ class DaskCluster:
             if address is None:
                 n = workers or local_cores()
                 self.scratch = tempfile.TemporaryDirectory(prefix="hetcov-dask-")
-                self.config = dask.config.set({"temporary-directory": self.scratch.name})
+                # a run whose process dies (an FMU crash) is tried once more, then recorded as failed
+                self.config = dask.config.set({"temporary-directory": self.scratch.name,
+                                               "distributed.scheduler.allowed-failures": 1})
                 # Worker processes inherit an ignored SIGINT: Ctrl-C stops the study here, in the
                 # client, which then stops the workers (instead of each printing a traceback).
                 previous = signal.signal(signal.SIGINT, signal.SIG_IGN)

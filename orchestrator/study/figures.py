@@ -63,8 +63,8 @@ def _box(ax, groups, positions, kind, color=None, width=0.6):
         ax.boxplot(data, positions=pos, widths=width * 0.8, showfliers=False, **props)
     for g, p in zip(groups, positions):
         if not len(g):
-            ax.annotate("no values", (p, 0.02), xycoords=("data", "axes fraction"), ha="center",
-                        color="0.45", fontsize=8)
+            ax.annotate("no values", (p, 0.5), xycoords=("data", "axes fraction"), ha="center",
+                        va="center", color="0.45", fontsize=9)
     for g, p in keep:
         ax.scatter(p + _jitter(len(g), width * 0.3), g, s=9, alpha=0.55, zorder=3,
                    color=color if color is not None else "0.25", linewidths=0)
@@ -89,6 +89,7 @@ def fig_by_axis(study, rows, axis):
         data = [groups.get((v,), np.empty(0)) for v in values]
         _box(ax, data, np.arange(len(values)), study.spec.plot)
         ax.set_xticks(np.arange(len(values)), labels, rotation=30 if len(values) > 5 else 0)
+        ax.set_xlim(-0.6, len(values) - 0.4)
         ax.set_xlabel(axis)
         ax.set_ylabel(field)
         counts = [len(d) for d in data]
