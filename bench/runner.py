@@ -4,7 +4,8 @@ import importlib
 import platform
 
 SUITES = ["hetcov.bench.outer_step", "hetcov.bench.fmu_step", "hetcov.bench.cosim", "hetcov.bench.lockstep",
-          "hetcov.bench.coveragecontrol"]
+          "hetcov.bench.coveragecontrol",
+          "hetcov.bench.study"]
 
 
 def machine():
