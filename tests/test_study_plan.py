@@ -111,7 +111,7 @@ def test_the_notch_generator_against_its_closed_form(depth, width, center):
 
 def test_the_notch_generator_reproduces_the_thesis_notch():
     from hetcov.geometry.region import Region
-    mine = shapely.Polygon(notch(None, 5, 3.34)["region"]["exterior"])
+    mine = shapely.Polygon(notch(None, 5, 10 / 3)["region"]["exterior"])
     thesis = Region.from_preset("notch").polygon
     assert mine.symmetric_difference(thesis).area < 1e-12
 

@@ -1,6 +1,6 @@
 # Thesis section 6.2: which class of non-convexity does the heuristic solve? A family of notch
 # regions (the square [0, 10]^2 with a notch cut from its top edge, depth x width on a grid; the
-# thesis' notch is depth 5, width 3.34) and three ways to partition them: plain Voronoi cells
+# thesis' notch is depth 5, width 10/3; 3.34 in this grid) and three ways to partition them: plain Voronoi cells
 # clipped to the region, the thesis' heuristic (d = 2, c = 0.5) and geodesic cells. The thesis'
 # team and unit-square start (configs/thesis/ch5_nonconvex.yaml); the figure: time outside the
 # region against the notch's depth, one line per partition, one panel per width.

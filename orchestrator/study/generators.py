@@ -26,7 +26,7 @@ class Generator:
 
 def notch(base, depth, width, center=None, size=10.0):
     """The square [0, size]^2 with a rectangular notch cut from its top edge: `width` wide, `depth`
-    deep, centred at x = `center` (default the middle). The thesis' notch is depth 5, width 3.34."""
+    deep, centred at x = `center` (default the middle). The thesis' notch is depth 5, width 10/3."""
     for name, value in (("depth", depth), ("width", width), ("size", size)):
         if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value) \
                 or value <= 0:
@@ -109,7 +109,7 @@ GENERATORS = {
     "notch": Generator(notch, "`depth`, `width`; optional `center` (default: the middle), `size` "
                        "(default 10)", "`region`: the square [0, size]^2 with a notch `width` wide "
                        "and `depth` deep cut from its top edge (the thesis' notch: depth 5, width "
-                       "3.34)", ("depth", "width"), ("center", "size")),
+                       "10/3)", ("depth", "width"), ("center", "size")),
     "random_starts": Generator(random_starts, "`seed`; optional `min_spacing`, `margin`",
                                "`agents.N.positions`, `count`, `placement` of every group: seeded "
                                "random starts (also `repetitions.random_starts`)", ("seed",),
