@@ -201,7 +201,14 @@ def test_a_study_killed_midway_resumes_without_running_anything_twice(slow_refer
     before = complete_summaries(out)
     assert 5 <= len(before) < 18
     logged = len(records(out))
-    time.sleep(1.0)                                     # orphaned workers, if any, have gone
+    gone = time.monotonic() + 60                        # every process of the killed group has ended
+    while True:
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            break
+        assert time.monotonic() < gone, "processes of the killed study are still running"
+        time.sleep(0.1)
     hetcov("study", "study.yaml", "--out", "study", "--workers", str(workers), cwd=tmp_path)
     after = complete_summaries(out)
     assert len(after) == 18
