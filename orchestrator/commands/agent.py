@@ -30,6 +30,7 @@ def main(args):
     from hetcov.agents.host import run_agent
     from hetcov.agents.keys import read_key_file
     from hetcov.scenario import load_scenario
+    from hetcov.scenario.schema import key_prefix_problem
 
     connect, run, prefix, key_file = args.connect, args.run, args.key_prefix, args.key_file
     if args.bus is not None:
@@ -44,6 +45,10 @@ def main(args):
             raise HetcovError(f"{args.bus}: not a hetcov bus.json ({exc})") from None
         if info.get("auth") and key_file is None:
             raise HetcovError(f"{args.bus}: the run is authenticated and names no key file; give --key-file")
+    if prefix is not None:
+        problem = key_prefix_problem(prefix)
+        if problem:
+            raise HetcovError(f"--key-prefix: {problem}")
     if not connect:
         raise HetcovError("hetcov agent: give --connect ENDPOINT or --bus RUN/bus.json")
     if run is not None:

@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry.arcs import cap_moments
 from ..geometry.moments import gaussian_component_moments, gaussian_mixture_moments, polygon_moments
 from .base import Density
+from .gaussian import gaussian_cap_moments
 
 
 class Basis(Density):
@@ -44,6 +46,13 @@ class Basis(Density):
         out = gaussian_mixture_moments(cells, self.a, self.centers, self._covs)
         if self.constant:
             out = out + polygon_moments(cells).scaled(self.constant)
+        return out
+
+    def cap_moments(self, arcs):
+        """The Gaussians as GaussianMixture's (Gauss-Legendre on the caps), the constant in closed form."""
+        out = gaussian_cap_moments(arcs, self.a, self.centers, self._covs)
+        if self.constant:
+            out = out + cap_moments(arcs).scaled(self.constant)
         return out
 
     def scaled(self, c):

@@ -28,6 +28,45 @@ _EPS = 1e-12
 MERGE = 1e-8            # generators closer than this (relative to the scene) count as one
 
 
+class _Derived:
+    """A Cells attribute computed from the segments on first use unless given (None: not yet)."""
+
+    def __init__(self, name, compute):
+        self.slot, self.compute = "_" + name, compute
+
+    def __get__(self, cells, owner=None):
+        if cells is None:
+            return self
+        value = cells.__dict__.get(self.slot)
+        if value is None:
+            value = cells.__dict__[self.slot] = self.compute(cells)
+        return value
+
+    def __set__(self, cells, value):
+        cells.__dict__[self.slot] = value
+
+
+def _edges_and_owner(cells):
+    inner = cells.right >= 0
+    cells.owner = np.concatenate([cells.left, cells.right[inner]])
+    return np.concatenate([cells.segments, cells.segments[inner][:, [2, 3, 0, 1]]])
+
+
+def _owner(cells):
+    cells.edges                                  # sets the owner too
+    return cells.__dict__["_owner"]
+
+
+def _neighbours(cells):
+    inner = cells.right >= 0
+    lr = np.sort(np.stack([cells.left[inner], cells.right[inner]], axis=1), axis=1)
+    if not len(lr):
+        return np.zeros((0, 2), dtype=int)
+    n = cells.n
+    code = np.unique(lr[:, 0] * n + lr[:, 1])
+    return np.stack([code // n, code % n], axis=1)
+
+
 @dataclass
 class Cells:
     n: int
@@ -67,6 +106,12 @@ class Cells:
                 geoms[0] = self.region.polygon            # the whole region as one cell
             self._geoms = list(geoms)
         return self._geoms
+
+
+# edges, owner and neighbours passed as None are derived from segments, left, right when first read
+Cells.edges = _Derived("edges", _edges_and_owner)
+Cells.owner = _Derived("owner", _owner)
+Cells.neighbours = _Derived("neighbours", _neighbours)
 
 
 def _empty(n, pts, region):
@@ -111,6 +156,9 @@ def _distinct(pts):
 
 
 VORONOI_MAX = 600       # below this many generators qhull's own Voronoi output is faster
+# scipy's default for 2-d is "Qbb Qc Qz Q12"; Qbb (rescaling the lifted coordinate) costs a fifth of
+# the time and is not needed: the points are centred and scaled by _frame, the ghosts at 3x the scene
+QHULL_DELAUNAY = "Qc Qz Q12"
 
 
 def _ridges(local, m):
@@ -143,7 +191,7 @@ def _ridges_delaunay(local, m):
 
     Returns (ra, rb, P, r, used): ridge from P to P + r with point ra on its left and rb on its
     right (ra < m or rb < m); `used` marks the points qhull kept."""
-    tri = Delaunay(local)
+    tri = Delaunay(local, qhull_options=QHULL_DELAUNAY)
     simp, nbr = tri.simplices, tri.neighbors
     used = np.zeros(len(local), dtype=bool)
     used[simp.ravel()] = True
@@ -163,17 +211,8 @@ def _ridges_delaunay(local, m):
 def _finish(n, pts, region, gen, centre, segments, left, right, vor, used):
     segments = segments + np.concatenate([centre, centre])
     left = gen[left]
-    inner = right >= 0
-    right = np.where(inner, gen[np.maximum(right, 0)], -1)
-    edges = np.concatenate([segments, segments[inner][:, [2, 3, 0, 1]]])
-    owner = np.concatenate([left, right[inner]])
-    lr = np.sort(np.stack([left[inner], right[inner]], axis=1), axis=1)
-    if len(lr):
-        code = np.unique(lr[:, 0] * n + lr[:, 1])
-        neighbours = np.stack([code // n, code % n], axis=1)
-    else:
-        neighbours = np.zeros((0, 2), dtype=int)
-    return Cells(n, edges, owner, neighbours, pts, segments, left, right, region, gen[used[:len(gen)]],
+    right = np.where(right >= 0, gen[np.maximum(right, 0)], -1)
+    return Cells(n, None, None, None, pts, segments, left, right, region, gen[used[:len(gen)]],
                  vor + (gen, centre))
 
 
@@ -211,17 +250,21 @@ def _region_frame(region):
     return fr
 
 
-def _clipped(n, pts, region, gen, g):
-    m = len(g)
+def frame_for(region, g):
+    """The local frame of generators g in `region` (the region's cached one when g lies in its box)."""
     xmin, ymin, xmax, ymax = region.bounds
     gx0, gy0 = g.min(axis=0)
     gx1, gy1 = g.max(axis=0)
     if gx0 >= xmin and gy0 >= ymin and gx1 <= xmax and gy1 <= ymax:
-        centre, scale, ghosts, Q, s = _region_frame(region)     # the common case, cached
-    else:
-        lo = np.minimum((gx0, gy0), (xmin, ymin))
-        hi = np.maximum((gx1, gy1), (xmax, ymax))
-        centre, scale, ghosts, Q, s = _frame(region, lo, hi)
+        return _region_frame(region)                    # the common case, cached
+    lo = np.minimum((gx0, gy0), (xmin, ymin))
+    hi = np.maximum((gx1, gy1), (xmax, ymax))
+    return _frame(region, lo, hi)
+
+
+def _clipped(n, pts, region, gen, g):
+    m = len(g)
+    centre, scale, ghosts, Q, s = frame_for(region, g)
     local = np.concatenate([g - centre, ghosts])
     ra, rb, P, r, used = _ridges(local, m)
     real = (ra < m) & (rb < m)
@@ -235,8 +278,24 @@ def _clipped(n, pts, region, gen, g):
         keep = ~drop
         return _clipped(n, pts, region, gen[keep], g[keep])
     vor = (ra, rb, P, r, m)
-    ra, rb, P, r = ra[real], rb[real], P[real], r[real]
+    alive = np.flatnonzero(used[:m])
 
+    def nearest(midb):
+        if len(alive) * len(midb) <= 2000:
+            d2 = ((midb[:, None, :] - local[alive][None]) ** 2).sum(-1)
+            return alive[np.argmin(d2, axis=1)]
+        return alive[cKDTree(local[alive]).query(midb)[1]]
+
+    segments, left, right = clip_ridges(region, centre, scale, Q, s, ra[real], rb[real], P[real],
+                                        r[real], nearest)
+    return _finish(n, pts, region, gen, centre, segments, left, right, vor, used)
+
+
+def clip_ridges(region, centre, scale, Q, s, ra, rb, P, r, owner, extra=None):
+    """Ridges P + t r (t in [0, 1], `ra` on the left, `rb` on the right) clipped to the region, and
+    the region's boundary split where they cross it (and at `extra` = (segment index, u) crossings
+    of other curves), each boundary piece going to `owner(probe points (k, 2), local frame)`.
+    Returns (segments (S, 4) in the local frame, left, right)."""
     # intersections ridge x region boundary
     S, B = len(P), len(Q)
     denom = r[:, None, 0] * s[None, :, 1] - r[:, None, 1] * s[None, :, 0]
@@ -262,6 +321,8 @@ def _clipped(n, pts, region, gen, g):
     seg_r = np.concatenate([Pp + t0[:, None] * rp, Pp + t1[:, None] * rp], axis=1)
 
     # region boundary pieces, each owned by the generator nearest to its midpoint
+    if extra is not None:
+        hb, hu = np.concatenate([hb, extra[0]]), np.concatenate([hu, extra[1]])
     bid, u0, u1 = _split(hb, hu, B)
     slen = np.hypot(s[:, 0], s[:, 1])
     keep = (u1 - u0) * slen[bid] > tol
@@ -272,14 +333,9 @@ def _clipped(n, pts, region, gen, g):
     # with a boundary edge) then goes to the generator on the region's side
     inward = np.stack([-sb_[:, 1], sb_[:, 0]], axis=1) / slen[bid][:, None]
     midb = Qb + (0.5 * (u0 + u1))[:, None] * sb_ + (1e-9 * scale) * inward
-    alive = np.flatnonzero(used[:m])
-    if len(alive) * len(midb) <= 2000:
-        d2 = ((midb[:, None, :] - local[alive][None]) ** 2).sum(-1)
-        own_b = alive[np.argmin(d2, axis=1)]
-    else:
-        own_b = alive[cKDTree(local[alive]).query(midb)[1]]
+    own_b = owner(midb)
 
     segments = np.concatenate([seg_r, seg_b])
     left = np.concatenate([ra[pid], own_b])
     right = np.concatenate([rb[pid], np.full(len(own_b), -1)])
-    return _finish(n, pts, region, gen, centre, segments, left, right, vor, used)
+    return segments, left, right

@@ -5,6 +5,7 @@ as one line and exits 2. Field paths use the `--set` syntax: `agents.0.count`, `
 The checks of single keys are the schema's (schema.py); the rules between keys are here.
 """
 
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,15 +15,16 @@ import shapely
 import yaml
 
 from hetcov.contracts import CONTROLLERS, DEFAULT_CONTROLLER, DOUBLE_INTEGRATOR, KIND_GAINS, POSITIVE_GAINS
-from hetcov.contracts import UNICYCLE, AgentSpec, kind_gains
+from hetcov.contracts import SIMULINK_UNICYCLE, UNICYCLE, AgentSpec, kind_gains
 from hetcov.density import DensitySpecError, make_density
 from hetcov.errors import ScenarioError
 from hetcov.geometry.region import Region
 
 from . import schema
-from .placement import random_positions
+from .placement import packing_bound, random_positions
 from .schema import FieldError
 
+MAX_AGENTS = 100_000
 OVERRIDE_HELP = "expected KEY.PATH=VALUE, e.g. timing.stop_time=20 or agents.0.count=3"
 
 
@@ -94,27 +96,70 @@ _StrictLoader.add_implicit_resolver(
     list("-+0123456789"))
 
 
+YamlError = yaml.YAMLError
+MAX_VALUES = 1_000_000     # values in a YAML document with its aliases expanded
+MAX_DEPTH = 40             # nesting of lists and mappings
+
+
+class YamlLimitError(yaml.YAMLError):
+    """A document that is recursive, nested too deeply or far too large once its aliases are
+    expanded (a few lines of anchors and aliases can stand for billions of values)."""
+
+
+def _check_size(data):
+    """Count the values of `data` with every alias expanded, each shared part counted once per
+    use but walked only once; raises YamlLimitError past MAX_VALUES, MAX_DEPTH or on a cycle."""
+    sizes, open_ = {}, set()
+
+    def size(value, depth):
+        if not isinstance(value, (list, dict)):
+            return 1
+        key = id(value)
+        if key in sizes:
+            return sizes[key]
+        if key in open_:
+            raise YamlLimitError("an alias refers to the list or mapping that contains it (a "
+                                 "recursive structure)")
+        if depth > MAX_DEPTH:
+            raise YamlLimitError(f"lists and mappings are nested more than {MAX_DEPTH} levels deep")
+        open_.add(key)
+        total = 1
+        for item in (value.values() if isinstance(value, dict) else value):
+            total += size(item, depth + 1)
+            if total > MAX_VALUES:
+                raise YamlLimitError(f"more than {MAX_VALUES} values once its aliases are expanded "
+                                     "(an alias bomb?); write the values out or use fewer aliases")
+        open_.discard(key)
+        sizes[key] = total
+        return total
+
+    size(data, 0)
+    return data
+
+
 def parse_yaml(text):
-    return yaml.load(text, Loader=_StrictLoader)
+    """YAML text -> data, with duplicate keys refused and the size limits above."""
+    try:
+        return _check_size(yaml.load(text, Loader=_StrictLoader))
+    except RecursionError:
+        raise YamlLimitError(f"lists and mappings are nested more than {MAX_DEPTH} levels "
+                             "deep") from None
 
 
 def _yaml_error(file, exc):
+    if isinstance(exc, YamlLimitError):
+        return ScenarioError(file, None, str(exc))
     mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
     problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
     where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else None
     return ScenarioError(file, where, f"YAML syntax error: {problem}")
 
 
-def read_yaml(path):
+def read_yaml(path, text=None):
+    """The scenario data of the file `path`, or of `text` (then `path` only names it in messages)."""
     path = Path(path)
-    if not path.exists():
-        raise ScenarioError(path, None, "no such file")
-    if path.is_dir():
-        raise ScenarioError(path, None, "is a directory, expected a scenario YAML file")
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(path, None, f"cannot read: {exc}") from None
+    if text is None:
+        text = _read_text(path)
     try:
         data = parse_yaml(text)
     except yaml.YAMLError as exc:
@@ -124,6 +169,17 @@ def read_yaml(path):
     if not isinstance(data, dict):
         raise ScenarioError(path, None, f"expected a mapping at the top level, got {schema.describe(data)}")
     return data
+
+
+def _read_text(path):
+    if not path.exists():
+        raise ScenarioError(path, None, "no such file")
+    if path.is_dir():
+        raise ScenarioError(path, None, "is a directory, expected a scenario YAML file")
+    try:
+        return path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(path, None, f"cannot read: {exc}") from None
 
 
 # ---- --set overrides -----------------------------------------------------------------------------
@@ -138,6 +194,8 @@ def apply_override(data, text):
         raise FieldError(f"--set {text}", OVERRIDE_HELP)
     try:
         value = parse_yaml(raw) if raw.strip() else None
+    except YamlLimitError as exc:
+        raise FieldError(f"--set {key}", str(exc)) from None
     except yaml.YAMLError:
         raise FieldError(f"--set {key}", f"value is not valid YAML: {raw!r}") from None
     node = data
@@ -286,7 +344,13 @@ def _check_gains(g, kind, own_fmu, path):
     return out
 
 
-def _check_agent_group(g, i, base_dir):
+def user_path(text):
+    """A path the user gave (in a scenario file or on the command line): `~` expanded, relative
+    to the current directory, made absolute (not resolved: symbolic links stay as given)."""
+    return Path(os.path.abspath(Path(text).expanduser()))
+
+
+def _check_agent_group(g, i, agent_models):
     path = f"agents.{i}"
     kind = g["kind"]
     if g["positions"] is not None:
@@ -318,49 +382,105 @@ def _check_agent_group(g, i, base_dir):
     if g["controller"] is not None and kind != UNICYCLE:
         raise FieldError(f"{path}.controller", f"only {UNICYCLE} agents have an inner-controller choice, not {kind}")
     if kind == UNICYCLE and g["controller"] is None:
-        g["controller"] = DEFAULT_CONTROLLER
+        g["controller"] = SIMULINK_UNICYCLE["controller"] if agent_models == "simulink" else DEFAULT_CONTROLLER
     if g["mapping"] is not None and g["fmu"] is None:
         raise FieldError(f"{path}.mapping", "a variable mapping needs 'fmu' (the external FMU it maps)")
     if g["fmu"] is not None:
-        fmu = Path(g["fmu"]).expanduser()
-        fmu = fmu if fmu.is_absolute() else (base_dir / fmu)
+        fmu = user_path(g["fmu"])
         if not fmu.is_file():
-            raise FieldError(f"{path}.fmu", f"no such file: {fmu}")
-        g["fmu"] = str(fmu.resolve())
+            raise FieldError(f"{path}.fmu", f"no such file: {fmu}" + _relative_hint(g["fmu"]))
+        g["fmu"] = str(fmu)
     g["gains"] = _check_gains(g["gains"], kind, g["fmu"] is None, f"{path}.gains")
+    cap = g["capability"]
+    if cap["speed"] is None:
+        model = kind_gains(kind) if g["fmu"] is None else {}
+        if kind == UNICYCLE and g["fmu"] is None and agent_models == "simulink":
+            model.update({k: v for k, v in SIMULINK_UNICYCLE.items() if k in model})
+        v_max = {**model, **g["gains"]}.get("v_max", 0.0)
+        cap["speed"] = float(v_max) if v_max > 0 else schema.NOMINAL_SPEED
 
 
-def _check_adaptive(a, density):
+def _check_partition(r):
+    """Capability-aware partitions are exact Euclidean cells: not with the thesis grid, the Chapter 4
+    estimator or the Chapter 5 options (which work on Voronoi cells)."""
+    kind = r["control"]["partition"]
+    if kind == "voronoi":
+        return
+    if r["control"]["integration"] != "exact":
+        raise FieldError("control.partition", f"partition {kind} needs control.integration: exact "
+                         f"(the thesis grid uses Voronoi cells)")
+    if r["adaptive"] is not None and r["adaptive"]["enabled"]:
+        raise FieldError("control.partition", f"partition {kind} cannot be combined with adaptive "
+                         "(the Chapter 4 estimator works on Voronoi cells)")
+    if r["nonconvex"] is not None:
+        raise FieldError("control.partition", f"partition {kind} cannot be combined with nonconvex "
+                         "(the heuristic and geodesic cells are Voronoi cells); holed and non-convex "
+                         "regions work without it")
+    if kind == "power" and not any(g["capability"]["sensing_radius"] > 0 for g in r["agents"]):
+        raise FieldError("control.partition", "partition power needs agents.N.capability.sensing_radius "
+                         "(> 0) in at least one group")
+
+
+def _check_adaptive(a, density, area):
+    """Returns the warnings."""
     if density["kind"] != "basis":
         raise FieldError("adaptive", "needs density.kind: basis (the estimated parameters are the basis weights)")
-    lowest = min(density["weights"])
-    if a["a_min"] > lowest * (1 + 1e-12):
-        raise FieldError("adaptive.a_min", f"{a['a_min']:g} is above the lowest true weight {lowest:g} "
-                         "(the estimate is kept >= a_min, so every true weight must be >= a_min)")
+    truth = list(density["weights"]) + ([density["constant"] * area] if a["estimate_constant"] else [])
+    m = len(truth)
+    for key, positive in (("Gamma", True), ("a_min", False)):
+        value = a[key]
+        values = value if isinstance(value, list) else [value]
+        if isinstance(value, list) and len(value) != m:
+            raise FieldError(f"adaptive.{key}", f"has {len(value)} entries for {m} estimated parameters"
+                             + (" (the weights and the constant)" if a["estimate_constant"] else ""))
+        for j, v in enumerate(values):
+            where = f"adaptive.{key}" + (f".{j}" if isinstance(value, list) else "")
+            if not schema.is_number(v) or v < 0 or (positive and v == 0):
+                raise FieldError(where, f"expected a {'positive' if positive else 'non-negative'} number, "
+                                 f"got {schema.describe(v)}")
+    a_min = a["a_min"] if isinstance(a["a_min"], list) else [a["a_min"]] * m
+    for j, (lo, true) in enumerate(zip(a_min, truth)):
+        if lo > true * (1 + 1e-12):
+            what = "the constant's weight (density.constant x area)" if j == len(density["weights"]) else \
+                f"density.weights.{j}"
+            raise FieldError("adaptive.a_min" + (f".{j}" if isinstance(a["a_min"], list) else ""),
+                             f"{lo:g} is above {what} = {true:g} (the estimate is kept >= a_min, so every "
+                             "true weight must be >= a_min)")
     a0 = a["a_hat0"]
     if a0 is not None:
         values = a0 if isinstance(a0, list) else [a0]
         if not all(schema.is_number(v) and v >= 0 for v in values) or \
-                (isinstance(a0, list) and len(a0) != len(density["weights"])):
-            raise FieldError("adaptive.a_hat0", f"expected a number or a list of {len(density['weights'])} "
+                (isinstance(a0, list) and len(a0) != m):
+            raise FieldError("adaptive.a_hat0", f"expected a number or a list of {m} "
                              f"non-negative numbers, got {schema.describe(a0)}")
+    if a["memory"] == "forgetting" and not a["forgetting"] > 0:
+        raise FieldError("adaptive.forgetting", "memory: forgetting needs a positive forgetting rate")
+    w = a["weighting"]
+    if a["memory"] == "integral" and w["kind"] == "constant" and w["until"] is None:
+        return ["adaptive.weighting: w(t) = 1 for the whole run is not integrable, so Lambda grows "
+                "without bound and the convergence proof does not apply; set weighting.until, "
+                "weighting.kind: exponential, or adaptive.memory: forgetting"]
+    return []
 
 
-def _check_transport(t, base_dir):
+def _relative_hint(text):
+    return "" if Path(text).expanduser().is_absolute() else " (paths are relative to the current directory)"
+
+
+def _check_transport(t):
     if t["config"] is not None:
-        cfg = Path(t["config"]).expanduser()
-        cfg = cfg if cfg.is_absolute() else base_dir / cfg
+        cfg = user_path(t["config"])
         if not cfg.is_file():
-            raise FieldError("transport.config", f"no such file: {cfg}")
-        t["config"] = str(cfg.resolve())
+            raise FieldError("transport.config", f"no such file: {cfg}" + _relative_hint(t["config"]))
+        t["config"] = str(cfg)
     if t["key_file"] is not None:
         if not t["auth"]:
             raise FieldError("transport.key_file", "is set, and transport.auth is false (nothing is signed)")
-        key = Path(t["key_file"]).expanduser()
-        key = key if key.is_absolute() else base_dir / key
+        key = user_path(t["key_file"])
         if not key.is_file():
-            raise FieldError("transport.key_file", f"no such file: {key} (make one with `hetcov key FILE`)")
-        t["key_file"] = str(key.resolve())
+            raise FieldError("transport.key_file", f"no such file: {key} (make one with `hetcov key FILE`)"
+                             + _relative_hint(t["key_file"]))
+        t["key_file"] = str(key)
 
 
 def _place(groups, polygon):
@@ -371,11 +491,21 @@ def _place(groups, polygon):
         if g["positions"] is not None:
             continue
         r = g["placement"]["random"]
-        pts = random_positions(polygon, g["count"], r["seed"], r["min_spacing"], r["margin"], taken)
-        if pts is None:
-            raise FieldError(f"agents.{i}.placement.random", f"cannot place {g['count']} agents "
-                             f"{r['min_spacing']:g} apart and {r['margin']:g} from the boundary; lower "
-                             "min_spacing or margin")
+        where = f"agents.{i}.placement.random"
+        what = (f"cannot place {g['count']} agents {r['min_spacing']:g} apart"
+                + (f" and {r['margin']:g} from the boundary" if r["margin"] else ""))
+        bound = packing_bound(polygon, r["min_spacing"], r["margin"])
+        if bound == 0:
+            raise FieldError(where, f"{what}: no room is left {r['margin']:g} from the boundary; lower margin")
+        if g["count"] + len(taken) > bound:
+            raise FieldError(where, f"{what}: at most {bound} fit in the region at that spacing"
+                             + (f", {len(taken)} places taken already" if len(taken) else "")
+                             + "; lower count or min_spacing")
+        result = random_positions(polygon, g["count"], r["seed"], r["min_spacing"], r["margin"], taken)
+        if not result.complete:
+            raise FieldError(where, f"{what}: random placement fits {len(result.points)}; lower count or "
+                             "min_spacing (or give positions)")
+        pts = result.points
         g["positions"] = pts.round(12).tolist()
         g["placement"] = None
         taken = np.concatenate([taken, pts])
@@ -411,6 +541,8 @@ def _agent_specs(spec):
     specs, poses = [], []
     for gi, g in enumerate(spec.agents):
         gains = kind_gains(g.kind) if g.fmu is None else {}
+        if g.kind == UNICYCLE and g.fmu is None and spec.control.agent_models == "simulink":
+            gains.update({k: v for k, v in SIMULINK_UNICYCLE.items() if k in gains})
         gains.update(g.gains)
         for j in range(g.count):
             x, y = map(float, g.positions[j])
@@ -430,27 +562,38 @@ def _agent_specs(spec):
     return specs, np.array(poses, dtype=float).reshape(-1, 5)
 
 
+def default_name(file):
+    """The run name of a scenario file without `name`: its file name without .yaml, with every
+    character that is not file-name safe replaced by '_'."""
+    name = re.sub(r"[^\w.+-]", "_", Path(file).stem).lstrip(".+-") or "scenario"
+    return name[:schema.NAME_LENGTH]
+
+
 def _resolve(data, file):
     """Raw YAML data -> (ScenarioFile, Region, warnings). Raises FieldError."""
     r = schema.check(data, schema.ScenarioFile)
     if not r["agents"]:
         raise FieldError("agents", "needs at least one agent group")
-    r["name"] = r["name"] or file.stem
+    r["name"] = r["name"] or default_name(file)
     warnings = _check_timing(r["timing"])
     region = build_region(r["region"])
     _check_density(r["density"])
     for i, g in enumerate(r["agents"]):
-        _check_agent_group(g, i, file.parent)
+        _check_agent_group(g, i, r["control"]["agent_models"])
+    _check_partition(r)
+    total = sum(g["count"] for g in r["agents"])
+    if total > MAX_AGENTS:
+        raise FieldError("agents", f"{total} agents in all; hetcov runs at most {MAX_AGENTS}")
     if r["adaptive"] is not None and r["adaptive"]["enabled"]:
-        _check_adaptive(r["adaptive"], r["density"])
+        warnings += _check_adaptive(r["adaptive"], r["density"], region.area)
     if r["nonconvex"] is not None:
         heur = r["nonconvex"]["heuristic"]
         if heur is True:
             r["nonconvex"]["heuristic"] = schema.check({}, schema.Heuristic, "nonconvex.heuristic")
         elif heur is False:
             r["nonconvex"]["heuristic"] = None
-    _check_transport(r["transport"], file.parent)
-    r["output"]["dir"] = r["output"]["dir"] or f"runs/{r['name']}"
+    _check_transport(r["transport"])
+    r["output"]["dir"] = str(user_path(r["output"]["dir"] or f"runs/{r['name']}"))
     _place(r["agents"], region.polygon)
     _check_inside(r["agents"], region.polygon)
     return schema.ScenarioFile.build(r), region, tuple(warnings)
@@ -469,14 +612,21 @@ def region_and_density(resolved, file):
         raise ScenarioError(file, exc.field, exc.message) from None
 
 
-def load_scenario(path, overrides=()):
+def load_scenario(path, overrides=(), output_dir=None, text=None):
     """Read, override, validate and build a scenario. Raises ScenarioError on any bad input; the
-    warnings (non-fatal) are in `Scenario.warnings` for the caller to show."""
+    warnings (non-fatal) are in `Scenario.warnings` for the caller to show. `output_dir` (the
+    command line's --out) replaces output.dir. Every path is relative to the current directory
+    and recorded absolute. `text`, when given, is the file's content (read elsewhere, e.g. on
+    another machine); `path` then only names it."""
     path = Path(path)
-    data = read_yaml(path)
+    data = read_yaml(path, text)
     try:
         for text in overrides:
             apply_override(data, text)
+        if output_dir is not None:
+            output = data.get("output")
+            if output is None or isinstance(output, dict):
+                data["output"] = dict(output or {}, dir=str(output_dir))
         spec, region, warnings = _resolve(data, path)
         density = _build_density(spec.density, region)
     except FieldError as exc:

@@ -10,9 +10,10 @@ re-check. Rules that involve several keys are in load.py.
 import dataclasses
 import difflib
 import math
+import re
 from dataclasses import dataclass
 
-from hetcov.contracts import CONTROLLERS, KEY_PREFIX, KINDS
+from hetcov.contracts import AGENT_MODELS, CONTROLLERS, DEFAULT_AGENT_MODELS, KEY_PREFIX, KINDS
 from hetcov.geometry.region import PRESETS
 
 REQUIRED = dataclasses.MISSING
@@ -23,6 +24,34 @@ DENSITY_KIND_KEYS = {     # the density keys each kind uses; the others must be 
     "basis": ("centers", "constant", "sigma", "weights"),
 }
 SPAWN_START_TIMEOUT = 60.0     # seconds to wait for spawned agents when start_timeout is not given
+NAME_LENGTH = 100
+_NAME = re.compile(r"\w[\w.+-]*")
+
+
+def name_problem(text):
+    """Why `text` is not a file-name-safe run name, or None."""
+    if len(text) > NAME_LENGTH:
+        return f"a run name has at most {NAME_LENGTH} characters, got {len(text)}"
+    if not _NAME.fullmatch(text):
+        return (f"expected a file-name-safe run name (letters, digits, '_', '.', '+', '-'; starting with "
+                f"a letter, digit or '_'), got {text!r}")
+    return None
+
+
+def key_prefix_problem(text):
+    """Why `text` is not a zenoh key prefix of plain chunks, or None."""
+    bad = sorted(set(text) & set("*$#?"))
+    if bad:
+        return (f"must not contain {' '.join(bad)} (zenoh wildcards and reserved characters); got "
+                f"{text!r}")
+    if not text or any(not chunk for chunk in text.split("/")):
+        return f"expected chunks separated by single '/', none empty (no leading or trailing '/'); got {text!r}"
+    if any(c.isspace() for c in text):
+        return f"must not contain spaces; got {text!r}"
+    return None
+
+
+FORMATS = {"name": name_problem, "key_prefix": key_prefix_problem}
 
 
 class FieldError(ValueError):
@@ -41,9 +70,11 @@ class Rule:
     choices: tuple = ()
     positive: bool = False       # > 0
     nonneg: bool = False         # >= 0
-    nullable: bool = False       # an explicit null is allowed (for a nested section: "off")
+    nullable: bool = False       # null has a meaning of its own ("off", "always"); any optional key
+                                 # takes null as "not given" (its default)
     section: type | None = None  # nested section class (a dict, or each item of a list)
     union: tuple = ()            # alternative types, e.g. ("bool",) for `heuristic: true`
+    format: str = ""             # a key of FORMATS: a further rule for a string
     doc: str = ""
 
 
@@ -167,6 +198,20 @@ class Placement(Section):
                                       doc="uniform rejection sampling in the region")
 
 
+NOMINAL_SPEED = 1.0        # capability.speed of a group whose FMU declares no speed limit
+PARTITIONS = ("voronoi", "power", "speed", "adaptive-weights")
+
+
+@section
+class Capability(Section):
+    sensing_radius: float = setting("number", 0.0, nonneg=True, doc="sensing radius r: power weight "
+                                    "r^2 (partition power)")
+    speed: float | None = setting("number", positive=True, doc="speed for the speed partition (default: "
+                                  f"the unicycle's v_max when > 0, else {NOMINAL_SPEED:g})")
+    share: float = setting("number", 1.0, positive=True, doc="relative share of the density's mass "
+                           "(partition adaptive-weights; normalised over the team)")
+
+
 @section
 class AgentGroup(Section):
     kind: str = setting("str", REQUIRED, choices=KINDS, doc="agent kinematics")
@@ -179,9 +224,11 @@ class AgentGroup(Section):
     gains: dict = setting("dict", {}, doc="FMU gains of the kind (k; k1, k2; k3, gamma, h, omega_max, "
                           "v_max), default thesis Table 3.1")
     controller: str | None = setting("str", choices=tuple(CONTROLLERS), doc="unicycle inner controller "
-                                     "(default polar)")
-    fmu: str | None = setting("str", doc="your own FMU (path relative to the scenario file)")
+                                     "(default: polar, or simulink under control.agent_models: simulink)")
+    fmu: str | None = setting("str", doc="your own FMU (a path: see Paths above)")
     mapping: dict | None = setting("dict", doc="with fmu: its variable names for the contract variables")
+    capability: Capability = setting("dict", {}, section=Capability, doc="what the agents can do, for "
+                                     "capability-aware partitions (docs/partitions.md)")
 
 
 @section
@@ -206,11 +253,20 @@ class Control(Section):
     move: str = setting("str", "dynamics", choices=("dynamics", "jump"), doc="agents follow their FMU "
                         "dynamics or jump to the setpoint (discrete Lloyd)")
     grid_spacing: float = setting("number", 0.1, positive=True, doc="thesis-grid node spacing")
+    agent_models: str = setting("str", DEFAULT_AGENT_MODELS, choices=AGENT_MODELS, doc="unicycles as the "
+                                "thesis' equations state them (eq. 3.7, |omega| <= pi) or as its Simulink "
+                                "model ran them (chart law, |v| <= 0.1 pi, omega unlimited); see docs/thesis.md")
+    partition: str = setting("str", "voronoi", choices=PARTITIONS, doc="the agents' cells: Voronoi, power "
+                             "(sensing radii), speed-weighted, or power cells adapted to each agent's "
+                             "share (docs/partitions.md)")
+    share_tolerance: float = setting("number", 1e-9, positive=True, doc="adaptive-weights: largest "
+                                     "relative error of a cell's mass against its share")
 
 
 @section
 class Weighting(Section):
-    kind: str = setting("str", "constant", choices=("constant", "exponential"), doc="data weighting w(t)")
+    kind: str = setting("str", "constant", choices=("constant", "exponential"), doc="data weighting w(t); "
+                        "with memory: integral the convergence proof needs it integrable")
     until: float | None = setting("number", nullable=True, nonneg=True, doc="constant: w = 1 up to this "
                                   "time (null: always)")
     rate: float = setting("number", 1.0, positive=True, doc="exponential: w = exp(-rate t)")
@@ -225,21 +281,34 @@ class Noise(Section):
 @section
 class Adaptive(Section):
     enabled: bool = setting("bool", True, doc="estimate the basis weights online (Chapter 4)")
-    gamma_a: float = setting("number", 20.0, positive=True, doc="adaptation gain")
-    Gamma: float = setting("number", 1e-2, positive=True, doc="adaptation gain matrix Gamma = this * I")
-    a_min: float = setting("number", 0.1, nonneg=True, doc="lower bound of every estimated weight")
+    gamma_a: float = setting("number", 20.0, positive=True, doc="adaptation gain of the sensor term")
+    Gamma: object = setting("number", 1e-2, union=("list",), doc="adaptation gain matrix: Gamma = this * I, "
+                            "or its diagonal (one positive number per estimated parameter)")
+    a_min: object = setting("number", 0.1, union=("list",), doc="lower bound of the estimated weights: "
+                            "one for all, or one per parameter (in the units of density.weights)")
     a_hat0: object = setting("any", doc="initial estimate: a number or a list (default a_min)")
-    weighting: Weighting = setting("dict", {}, section=Weighting, doc="integrable data weighting")
+    estimate_constant: bool = setting("bool", False, doc="estimate density.constant too, as the weight of "
+                                      "the basis function 1/area (weight = constant x area; the thesis "
+                                      "code's m + 1 parameters)")
+    memory: str = setting("str", "integral", choices=("integral", "forgetting", "instantaneous"),
+                          doc="the data term: integral of w K K^T (the thesis' eqs. 4.9-4.10), with "
+                          "forgetting rate `forgetting`, or the latest sample only (the thesis code's "
+                          "forgetting factor alpha = 1)")
+    forgetting: float = setting("number", 0.0, nonneg=True, doc="memory forgetting: rate beta (1/s) in "
+                                "Lambda' = -beta Lambda + w K K^T")
+    weighting: Weighting = setting("dict", {}, section=Weighting, doc="data weighting w(t)")
     zeta: float = setting("number", 0.0, nonneg=True, doc="consensus gain over Voronoi neighbours (0: off)")
     noise: Noise = setting("dict", {}, section=Noise, doc="sensor noise")
 
 
 @section
 class Heuristic(Section):
-    d: float = setting("number", 2.0, nonneg=True, doc="weight of the boundary-distance term (Table 5.1)")
+    d: float = setting("number", 2.0, nonneg=True, doc="weight of the boundary-distance term, for a density "
+                       "of integral 1 and D in metres (Table 5.1's d = 2 is its code's: about 2050 here, "
+                       "docs/thesis.md)")
     c: float = setting("number", 0.5, nonneg=True, doc="its decay rate")
     clock: str = setting("str", "seconds", choices=("seconds", "iterations"), doc="t in exp(-c t): "
-                         "seconds or outer iterations")
+                         "seconds, or the outer step's number 1, 2, ... (the thesis code's iterations)")
 
 
 @section
@@ -257,7 +326,8 @@ class Transport(Section):
                              "e.g. tcp/10.0.0.1:7447")
     listen: tuple = setting("endpoints", [], doc="zenoh endpoint(s) the master listens on "
                             "(default: a free loopback port)")
-    config: str | None = setting("str", nullable=True, doc="zenoh JSON5 config file (user/password, TLS)")
+    config: str | None = setting("str", nullable=True, doc="zenoh JSON5 config file (user/password, TLS; "
+                                 "a path: see Paths above)")
     on_agent_loss: str = setting("str", "continue", choices=("continue", "stop"), doc="what a lost agent "
                                  "does to the run")
     timeout: float = setting("number", 0.8, positive=True, doc="seconds an agent may stay silent before it "
@@ -267,7 +337,8 @@ class Transport(Section):
     start_timeout: float | None = setting("number", nullable=True, positive=True, doc="seconds to wait for "
                                           f"every agent at the start (default {SPAWN_START_TIMEOUT:g} "
                                           "when spawning, no limit otherwise)")
-    key_prefix: str = setting("str", KEY_PREFIX, doc="zenoh key prefix; the run's keys are <prefix>/<run id>/...")
+    key_prefix: str = setting("str", KEY_PREFIX, format="key_prefix", doc="zenoh key prefix, chunks "
+                              "separated by '/', no wildcards; the run's keys are <prefix>/<run id>/...")
     auth: bool = setting("bool", True, doc="sign every message with the run key and drop unsigned, "
                          "forged and replayed ones")
     key_file: str | None = setting("str", nullable=True, doc="the run key (`hetcov key FILE`, mode 0600) "
@@ -283,12 +354,14 @@ class Transport(Section):
 
 @section
 class Output(Section):
-    dir: str | None = setting("str", doc="run directory (default runs/<name>)")
+    dir: str | None = setting("str", doc="run directory (default runs/<name>; a path: see Paths above); "
+                              "`hetcov run --out DIR` replaces it")
 
 
 @section
 class ScenarioFile(Section):
-    name: str | None = setting("str", doc="run name (default: the file name without .yaml)")
+    name: str | None = setting("str", format="name", doc="run name, file-name safe: letters, digits, "
+                               "_ . + - (default: the file name without .yaml)")
     region: Region = setting("dict", {}, section=Region, doc="the region Q")
     density: Density = setting("dict", {}, section=Density, doc="the importance density phi")
     agents: tuple = setting("list", REQUIRED, section=AgentGroup, doc="agent groups, in id order")
@@ -325,7 +398,13 @@ Rules the table cannot show: `timing.outer_period` is a whole multiple of `timin
 (count = their number) or `placement`, and every start lies inside the region (the boundary counts)
 with no two starts equal; `gains` accepts only the gains of the group's kind unless `fmu` is given;
 `adaptive` needs `density.kind: basis`; `nonconvex.heuristic: true` means `{d: 2, c: 0.5, clock:
-seconds}`; an explicit `null` for an optional key means "not given". Numbers may be written `1e-3`.
+seconds}`; an explicit `null` for an optional key means "not given" (`timing: null` is the default
+timing, `adaptive: null` is off), for a required key it is an error. Numbers may be written `1e-3`.
+
+Paths: every path, in a scenario file (`agents.N.fmu`, `transport.config`, `output.dir`) and on the
+command line (`hetcov run --out`, `--set`, `hetcov agent --zenoh-config`, `hetcov router --auth`), is
+relative to the current directory where you start hetcov, not to the scenario file; `~` is expanded.
+The run directory's `scenario.yaml` records them absolute, so it runs again from anywhere.
 
 """
 
@@ -425,13 +504,22 @@ def suggest(key, known):
     return f"; did you mean '{close[0]}'?" if close else ""
 
 
+def _absent(rule, path):
+    """The value of a key that is not given (or given as null): its default."""
+    if rule.default is REQUIRED:
+        raise FieldError(path, "is required")
+    if isinstance(rule.default, dict) and rule.section is not None:
+        return check({}, rule.section, path)
+    if isinstance(rule.default, (dict, list)):
+        return type(rule.default)(rule.default)
+    return rule.default
+
+
 def check_value(value, rule, path):
-    if value is None:
-        if rule.nullable or rule.default is None:     # null = absent for optional keys
-            return None
-        if isinstance(rule.default, list):             # null = empty for list-valued keys
-            return []
-        raise FieldError(path, f"expected {_TYPE_NAMES.get(rule.type, rule.type)}, got null")
+    if value is None:                                  # null = not given
+        if rule.default is REQUIRED:
+            raise FieldError(path, "is required, got null")
+        return _absent(rule, path)
     if not any(is_type(t, value) for t in (rule.type,) + rule.union):
         if rule.type == "points" and isinstance(value, list):
             bad = next(i for i, p in enumerate(value) if not is_point(p))
@@ -441,6 +529,10 @@ def check_value(value, rule, path):
     if rule.choices and value not in rule.choices:
         raise FieldError(path, f"expected one of {', '.join(map(str, rule.choices))}, got {value!r}"
                          + suggest(value, rule.choices))
+    if rule.format:
+        problem = FORMATS[rule.format](value)
+        if problem:
+            raise FieldError(path, problem)
     if rule.positive and value <= 0:
         raise FieldError(path, f"must be positive, got {value}")
     if rule.nonneg and value < 0:
@@ -473,15 +565,6 @@ def check(data, cls, path=""):
     out = {}
     for key, rule in rules.items():
         where = join(path, key)
-        if key in data:
-            out[key] = check_value(data[key], rule, where)
-        elif rule.default is REQUIRED:
-            raise FieldError(where, "is required")
-        elif isinstance(rule.default, dict) and rule.section is not None:
-            out[key] = check({}, rule.section, where)
-        elif isinstance(rule.default, (dict, list)):
-            out[key] = type(rule.default)(rule.default)
-        else:
-            out[key] = rule.default
+        out[key] = check_value(data[key], rule, where) if key in data else _absent(rule, where)
     return out
 
