@@ -17,14 +17,14 @@ import pytest
 import yaml
 from matplotlib.image import imread
 
-from hetcov.agents import bus, protocol as P
+from hetcov.agents import bus, keys as K, protocol as P
 from hetcov.control.base import OuterDecision
 from hetcov.errors import HetcovError
 from hetcov.geometry.cells import voronoi_cells
 from hetcov.geometry.region import Region
 from hetcov.results.rundir import RunRecorder
 from hetcov.view import sources, timeline as T
-from hetcov.view.follow_zenoh import ZenohFeed, message_decoder, read_key
+from hetcov.view.follow_zenoh import ZenohFeed, message_decoder, run_key
 from hetcov.view.scene import HEAT_RES, Scene
 from hetcov.view.server import ViewServer, parse_listen
 from hetcov.viz.fields import raster
@@ -285,33 +285,45 @@ def test_file_follower_reads_a_run_directory_as_the_writer_fills_it(tmp_path, ru
 
 # ---- zenoh ----------------------------------------------------------------------------------------
 def test_zenoh_feed_assembles_frames_from_the_bus(tmp_path):
-    """A real zenoh bus: a 'master' session publishes POSE and STEP messages as the run does; the
-    feed builds frame k on STEP k from the poses of state k, the live set from the STEP's list."""
+    """A real zenoh bus: a 'master' session publishes POSE and STEP messages as an authenticated run
+    does; the feed builds frame k on STEP k from the poses of state k, the live set from the STEP's
+    list. The key comes from the key file bus.json names; forged, unsigned, replayed and foreign
+    messages are dropped and change nothing."""
     scene = Scene({**SQUARE}, tmp_path / "s.yaml", [0, 1, 2], ["unicycle"] * 3)   # outer every 2 steps
     run_id = 0x1234
+    key = K.write_key_file(tmp_path / "run.key")
     endpoint = bus.free_endpoint()
     master = bus.open_session(bus.make_config("peer", listen=[endpoint]))
     prefix = P.run_prefix("hetcov", run_id)
     (tmp_path / "bus.json").write_text(json.dumps({"endpoint": endpoint, "key_prefix": prefix,
-                                                   "run_id": f"{run_id:016x}"}))
+                                                   "run_id": f"{run_id:016x}", "auth": True,
+                                                   "key_file": str(tmp_path / "run.key")}))
     feed = ZenohFeed(tmp_path / "bus.json", scene)
     keys = P.keys(prefix)
+    boss = P.Codec(run_id, P.MASTER, key)
+    agents = {i: P.Codec(run_id, i, key) for i in range(3)}
+    forger = P.Codec(run_id, 0, K.new_key())
     try:
         time.sleep(0.5)
 
         def state(k, ids):
             for i in ids:
                 master.put(keys["pose"].format(id=i),
-                           P.encode_pose(run_id, k, i, 0.1 * k, [i + 0.1 * k, 2.0, 0.5, 0.0, 0.0]))
+                           agents[i].pose(k, i, 0.1 * k, [i + 0.1 * k, 2.0, 0.5, 0.0, 0.0]))
 
         def step(k, ids):
-            master.put(keys["step"], P.encode_step(run_id, k, 0.1 * k, 0.1, np.array(ids),
-                                                   np.array([[9.0, float(k)]] * len(ids)), np.ones(len(ids))))
+            master.put(keys["step"], boss.step(k, 0.1 * k, 0.1, np.array(ids),
+                                               np.array([[9.0, float(k)]] * len(ids)), np.ones(len(ids))))
 
         state(0, [0, 1, 2])
         step(0, [0, 1, 2])
-        state(1, [0, 1, 2])
-        master.put(keys["pose"].format(id=0), P.encode_pose(run_id + 1, 1, 0, 0.1, [7, 7, 7, 7, 7]))
+        replay = agents[0].pose(1, 0, 0.1, [0.1, 2.0, 0.5, 0.0, 0.0])
+        master.put(keys["pose"].format(id=0), replay)
+        state(1, [1, 2])
+        master.put(keys["pose"].format(id=0), replay)                                  # replayed
+        master.put(keys["pose"].format(id=0), P.Codec(run_id + 1, 0, key).pose(1, 0, 0.1, [7] * 5))  # another run
+        master.put(keys["pose"].format(id=0), forger.pose(1, 0, 0.1, [7] * 5))         # wrong key
+        master.put(keys["pose"].format(id=0), P.Codec(run_id, 0).pose(1, 0, 0.1, [7] * 5))  # unsigned
         master.put(keys["step"], b"garbage")
         step(1, [0, 2])                                  # agent 1 lost at step 1
         wait = time.monotonic() + 5
@@ -323,7 +335,7 @@ def test_zenoh_feed_assembles_frames_from_the_bus(tmp_path):
         np.testing.assert_array_equal(alive, [True, False, True])
         np.testing.assert_array_equal(setpoints[[0, 2]], [[9.0, 1.0], [9.0, 1.0]])
         assert gen[0] == 0 and gen[1][1, 0] == 1.0        # cells from the outer step 0
-        assert feed.dropped == 2
+        assert feed.dropped == 5
         step(2, [0, 2])                                  # the STEP before the poses it was made from
         time.sleep(0.3)
         assert feed.latest[0] == 1
@@ -333,25 +345,28 @@ def test_zenoh_feed_assembles_frames_from_the_bus(tmp_path):
             time.sleep(0.02)
         assert feed.latest[0] == 2 and feed.latest[2][:, 0].tolist() == [0.2, 1.1, 2.2]
         assert feed.latest[5][0] == 2 and feed.incomplete == 0      # an outer step: new cells
-        master.put(keys["step"], P.encode_bye(run_id, 2))
+        master.put(keys["step"], boss.bye(2))
         assert feed.ended.wait(5)
     finally:
         feed.close()
         master.close()
 
 
-def test_a_run_key_is_read_but_this_protocol_cannot_check_it(tmp_path):
-    (tmp_path / "key").write_bytes(b"  s3cret\n")
-    assert read_key(tmp_path / "key") == b"s3cret"
-    (tmp_path / "empty").write_bytes(b"\n")
-    with pytest.raises(HetcovError, match="empty"):
-        read_key(tmp_path / "empty")
-    with pytest.raises(HetcovError, match="cannot read"):
-        read_key(tmp_path / "missing")
-    with pytest.raises(HetcovError, match="no message authentication"):
-        message_decoder(1, b"s3cret")
-    msg = message_decoder(7)(P.encode_bye(7, 3))
-    assert msg.type == P.BYE and msg.k == 3
+def test_the_feed_of_an_authenticated_run_needs_its_key(tmp_path):
+    info = {"endpoint": "tcp/127.0.0.1:1", "key_prefix": "hetcov/00", "run_id": "00", "auth": True}
+    with pytest.raises(HetcovError, match="authenticated; give --key-file"):
+        run_key(info, "bus.json")
+    (tmp_path / "open.key").write_text(K.new_key().hex())
+    (tmp_path / "open.key").chmod(0o644)
+    with pytest.raises(HetcovError, match="accessible to others"):
+        run_key({**info, "key_file": str(tmp_path / "open.key")}, "bus.json")
+    key = K.write_key_file(tmp_path / "run.key")
+    assert run_key({**info, "key_file": str(tmp_path / "run.key")}, "bus.json") == key
+    assert run_key({**info, "auth": False}, "bus.json") is None
+    decode = message_decoder(7)                          # an unauthenticated run
+    assert decode(P.Codec(7, P.MASTER).bye(3)).type == P.BYE
+    with pytest.raises(P.ProtocolError):
+        decode(P.Codec(7, P.MASTER, key).bye(3))         # signed, and nothing to check it with
 
 
 # ---- server ----------------------------------------------------------------------------------------

@@ -8,7 +8,8 @@ the subscriber has the whole frame k: the poses of state k, the setpoints of ste
 whose poses are not all in yet waits for them. The subscriber publishes nothing and declares no
 liveliness token: the run does not know it is watched. The costs come from the run directory's outer.csv (sources.FileFollower).
 
-Every payload goes through `message_decoder`, the one place where a run key would verify it.
+Every payload goes through `message_decoder`: with the run's key (given, or the key file bus.json
+names) it is authenticated and checked against replay like every other receiver's.
 """
 
 import threading
@@ -18,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import zenoh
 
-from hetcov.agents import bus, protocol as P
+from hetcov.agents import bus, keys as K, protocol as P
 from hetcov.errors import HetcovError
 
 from .sources import read_bus
@@ -26,28 +27,33 @@ from .sources import read_bus
 _KEEP_STATES = 3          # poses kept per agent: states k-2..k (the STEP of k may trail the pose)
 
 
-def read_key(path):
-    """The run key from a key file (its bytes, surrounding whitespace removed)."""
-    try:
-        key = Path(path).read_bytes().strip()
-    except OSError as exc:
-        raise HetcovError(f"{path}: cannot read the key file ({exc.strerror})") from None
-    if not key:
-        raise HetcovError(f"{path}: the key file is empty")
-    return key
-
-
 def message_decoder(run_id, key=None):
     """decode(payload) -> protocol.Message of this run; raises protocol.ProtocolError for anything
-    else. With a run key the message is authenticated first."""
-    if key is not None:
-        raise HetcovError("--key-file: this hetcov's wire protocol (version "
-                          f"{P.PROTOCOL_VERSION}) carries no message authentication to check")
+    else. With a run key every message is authenticated and its sender's counter checked, as the
+    master and the agents check theirs. Safe to call from zenoh's threads."""
+    codec, lock = P.Codec(run_id, P.MASTER, key), threading.Lock()
 
     def decode(payload):
-        return P.decode(payload, run_id)
+        msg = codec.decode(payload)
+        with lock:
+            codec.check_replay(msg)
+        return msg
 
     return decode
+
+
+def run_key(info, bus_file, key=None):
+    """The key to check the run's messages with: the one given, else the key file bus.json names
+    (readable on the master's machine by its user); None for a run without authentication."""
+    if key is not None or not info.get("auth"):
+        return key
+    if info.get("key_file"):
+        try:
+            return K.read_key_file(info["key_file"])
+        except HetcovError as exc:
+            raise HetcovError(f"{bus_file}: the run's messages are authenticated and its key file "
+                              f"cannot be used ({exc}); give --key-file FILE") from None
+    raise HetcovError(f"{bus_file}: the run's messages are authenticated; give --key-file FILE (the run key)")
 
 
 class ZenohFeed:
@@ -59,7 +65,7 @@ class ZenohFeed:
         self.scene = scene
         self.run_id = int(info["run_id"], 16)
         self.prefix = info["key_prefix"]
-        self.decode = message_decoder(self.run_id, key)
+        self.decode = message_decoder(self.run_id, run_key(info, bus_file, key))
         n = len(scene.ids)
         self.index = {int(i): j for j, i in enumerate(scene.ids)}
         self.poses = np.full((n, 5), np.nan)

@@ -6,6 +6,7 @@ import time
 from pathlib import Path
 
 from hetcov import contracts as C
+from hetcov.agents.keys import read_key_file
 from hetcov.errors import HetcovError
 
 from . import sources
@@ -79,8 +80,7 @@ def serve_run_dir(run_dir, listen=None, key_file=None, zenoh_config=None):
     state = sources.run_state(run_dir)
     key = None
     if key_file is not None:
-        from .follow_zenoh import read_key          # loads zenoh: only when a key is given
-        key = read_key(key_file)
+        key = read_key_file(key_file)
     if state == "finished":
         timeline = sources.finished_timeline(run_dir)
     else:
