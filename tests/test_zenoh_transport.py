@@ -85,7 +85,10 @@ def test_silent_agent_times_out_and_stop_policy_raises(make_specs, tmp_path):
         os.kill(tr._procs[2].pid, signal.SIGSTOP)         # alive for the OS, silent on the bus
         start = time.monotonic()
         with pytest.raises(RunFault, match="agent 2 lost"):
-            tr.step(1, H, H, sp, m)
+            result = tr.step(1, H, H, sp, m)
+            a = tr._agents[2]                           # (what the master saw, should this fail)
+            print(f"not lost: {result.lost}, {result.alive}, agent 2 last {a.last}, present {a.present}, "
+                  f"{time.monotonic() - start:.3f} s, stats {tr.stats}")
         assert time.monotonic() - start < 1.0
         pids = [p.pid for p in tr._procs.values()]
     finally:
