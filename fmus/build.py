@@ -2,8 +2,10 @@
 
 Each FMU is one zip: modelDescription.xml (printed by fmus/common/describe.c from the model's own
 variable table, so the table in model.c is the single source of truth), binaries/<platform>/<kind>.so
-and sources/ (wrapper + model, listed in the model description so fmpy can rebuild the binary).
-FMI headers come from the installed fmpy. `fmu_path(kind)` builds on first use and caches the result
+and sources/ (wrapper, laws and model, listed in the model description so fmpy can rebuild the
+binary). A model is one of contracts.MODELS: an agent kind (kinematics and inner controller in one
+FMU) or a kind's standalone controller or plant. FMI headers come from the installed fmpy.
+`fmu_path(kind)` builds on first use and caches the result
 in hetcov's cache (hetcov.fmus.cache: $HETCOV_CACHE, default ~/.cache/hetcov), keyed by a hash of
 everything that goes into it. `stepper_path()` does the same for the batch stepper
 (common/stepper.c), the shared library the in-process transport steps many FMI 2.0 instances with."""
@@ -20,12 +22,12 @@ import uuid
 import zipfile
 from pathlib import Path
 
-from ..contracts import KINDS
+from ..contracts import KINDS, MODELS
 from ..errors import HetcovError
 from .cache import cache_root
 
 FMUS_DIR = Path(__file__).resolve().parent
-COMMON = ("common/fmi2_wrapper.c", "common/fmi2_wrapper.h")
+COMMON = ("common/fmi2_wrapper.c", "common/fmi2_wrapper.h", "common/laws.c", "common/laws.h")
 DESCRIBE = "common/describe.c"
 STEPPER = "common/stepper.c"
 CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra"]
@@ -56,8 +58,8 @@ def find_compiler() -> list[str]:
 
 
 def _check_kind(kind: str) -> None:
-    if kind not in KINDS:
-        raise HetcovError(f"unknown FMU kind {kind!r}; expected one of {', '.join(KINDS)}")
+    if kind not in MODELS:
+        raise HetcovError(f"unknown FMU model {kind!r}; expected one of {', '.join(MODELS)}")
 
 
 def _inputs(kind: str) -> list[tuple[str, Path]]:
@@ -121,11 +123,12 @@ def build_fmu(kind: str, out_file: str | os.PathLike) -> Path:
     with tempfile.TemporaryDirectory(prefix=f"hetcov-{kind}-") as tmp:
         tmp = Path(tmp)
         lib = tmp / f"{kind}{ext}"
+        laws = common / "laws.c"
         _run(cc + CFLAGS + ["-shared", "-fPIC", f'-DMODEL_GUID="{guid}"', *includes, "-o", str(lib),
-                            str(common / "fmi2_wrapper.c"), str(model), "-lm"], tmp, f"compiling {kind}")
+                            str(common / "fmi2_wrapper.c"), str(model), str(laws), "-lm"], tmp, f"compiling {kind}")
         describe = tmp / "describe"
-        _run(cc + CFLAGS + [*includes, "-o", str(describe), str(common / "describe.c"), str(model), "-lm"],
-             tmp, f"compiling the {kind} model description generator")
+        _run(cc + CFLAGS + [*includes, "-o", str(describe), str(common / "describe.c"), str(model), str(laws),
+                            "-lm"], tmp, f"compiling the {kind} model description generator")
         xml = _run([str(describe), guid], tmp, f"writing the {kind} model description")
         try:
             fd, partial = tempfile.mkstemp(prefix=f".{kind}-", suffix=".fmu.part", dir=out_file.parent)
@@ -138,6 +141,8 @@ def build_fmu(kind: str, out_file: str | os.PathLike) -> Path:
                 z.write(lib, f"binaries/{platform}/{kind}{ext}")
                 z.write(common / "fmi2_wrapper.c", "sources/fmi2_wrapper.c")
                 z.write(common / "fmi2_wrapper.h", "sources/fmi2_wrapper.h")
+                z.write(common / "laws.c", "sources/laws.c")
+                z.write(common / "laws.h", "sources/laws.h")
                 z.write(model, "sources/model.c")
             os.replace(partial, out_file)
         except BaseException:
@@ -146,10 +151,13 @@ def build_fmu(kind: str, out_file: str | os.PathLike) -> Path:
     return out_file
 
 
-def build_fmus(out_dir: str | os.PathLike) -> dict[str, Path]:
-    """Build all three FMUs into out_dir as <kind>.fmu."""
+def build_fmus(out_dir: str | os.PathLike, models=KINDS) -> dict[str, Path]:
+    """Build FMUs into out_dir as <model>.fmu: the three agent kinds by default, or the given models
+    (MODELS: the kinds and their standalone controllers and plants)."""
     out_dir = Path(out_dir)
-    return {kind: build_fmu(kind, out_dir / f"{kind}.fmu") for kind in KINDS}
+    for model in models:
+        _check_kind(model)
+    return {model: build_fmu(model, out_dir / f"{model}.fmu") for model in models}
 
 
 def cache_dir() -> Path:

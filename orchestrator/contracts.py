@@ -46,6 +46,21 @@ GAINS = tuple(GAIN_DEFAULTS)
 PARAMETERS = GAINS + ("controller", "solver_step")
 
 
+# ---- each kind's agent split in two: a controller FMU and a plant FMU (systems of FMUs) -------------
+# The controller takes the setpoint and the measured state and gives the command (velocity, acceleration,
+# or speed and turn rate); the plant integrates the command. Connected as SPLIT_CONNECTIONS says, the
+# pair is the kind's agent (the same law and limits: fmus/common/laws.c).
+CONTROLLER_MODELS = {kind: f"{kind}_controller" for kind in KINDS}
+PLANT_MODELS = {kind: f"{kind}_plant" for kind in KINDS}
+MODELS = KINDS + tuple(CONTROLLER_MODELS.values()) + tuple(PLANT_MODELS.values())   # `hetcov fmus build`
+_MEASURED = {SINGLE_INTEGRATOR: ("x", "y"), DOUBLE_INTEGRATOR: ("x", "y", "vx", "vy"),
+             UNICYCLE: ("x", "y", "phi")}                      # plant output -> controller input, same name
+_COMMANDS = {SINGLE_INTEGRATOR: ("vx_cmd", "vy_cmd"), DOUBLE_INTEGRATOR: ("ax_cmd", "ay_cmd"),
+             UNICYCLE: ("v_cmd", "omega_cmd")}                 # controller output -> plant input, same name
+SPLIT_CONNECTIONS = {kind: tuple((f"plant.{n}", f"controller.{n}") for n in _MEASURED[kind])
+                     + tuple((f"controller.{n}", f"plant.{n}") for n in _COMMANDS[kind]) for kind in KINDS}
+
+
 def kind_gains(kind):
     """The default gains of an agent kind: {name: value}."""
     return {name: GAIN_DEFAULTS[name] for name in KIND_GAINS[kind]}

@@ -65,8 +65,8 @@ def test_variable_contract(kind):
     assert md.coSimulation is not None and md.modelExchange is not None
     files = set(zipfile.ZipFile(fmu(kind)).namelist())
     sources = md.buildConfigurations[0].sourceFileSets[0].sourceFiles
-    assert sources == ["fmi2_wrapper.c", "model.c"]
-    assert {f"sources/{s}" for s in sources} | {"sources/fmi2_wrapper.h"} <= files
+    assert sources == ["fmi2_wrapper.c", "model.c", "laws.c"]
+    assert {f"sources/{s}" for s in sources} | {"sources/fmi2_wrapper.h", "sources/laws.h"} <= files
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -168,7 +168,7 @@ def test_no_compiler_is_a_clear_error(monkeypatch, tmp_path):
 
 
 def test_unknown_kind_is_a_clear_error():
-    with pytest.raises(HetcovError, match="unknown FMU kind"):
+    with pytest.raises(HetcovError, match="unknown FMU model .hovercraft.; expected one of single_integrator"):
         fmu_build.fmu_path("hovercraft")
 
 
@@ -207,8 +207,8 @@ def test_fmpy_can_rebuild_the_binary_from_the_shipped_sources(tmp_path):
 def test_c_sources_are_warning_free():
     cc = fmu_build.find_compiler()
     include = ["-I", str(fmu_build.fmi_include_dir()), "-I", str(ROOT / "fmus" / "common")]
-    common = [str(ROOT / "fmus" / "common" / name) for name in ("fmi2_wrapper.c", "describe.c")]
-    models = [str(ROOT / "fmus" / kind / "model.c") for kind in KINDS]
+    common = [str(ROOT / "fmus" / "common" / name) for name in ("fmi2_wrapper.c", "describe.c", "laws.c")]
+    models = [str(ROOT / "fmus" / model / "model.c") for model in fmu_build.MODELS]
     cmd = cc + ["-fsyntax-only", "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Werror",
                 *include, *common, *models]
     proc = subprocess.run(cmd, capture_output=True, text=True)

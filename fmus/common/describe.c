@@ -5,7 +5,7 @@
 
 #include "fmi2_wrapper.h"
 
-static const char *SOURCES[] = {"fmi2_wrapper.c", "model.c"};
+static const char *SOURCES[] = {"fmi2_wrapper.c", "model.c", "laws.c"};
 
 static void put_escaped(const char *s) {
     for (; *s; s++) {
@@ -38,6 +38,16 @@ static int is_derivative(int vr) {
     for (i = 0; i < MODEL.n_states; i++)
         if (MODEL.deriv_vr[i] == vr) return 1;
     return 0;
+}
+
+/* the indices (value reference + 1), in increasing order, of the variables in `deps` */
+static void put_dependencies(unsigned deps) {
+    int i, first = 1;
+    for (i = 0; i < MODEL.n_vars && i < 32; i++)
+        if (deps & HC_DEP(i)) {
+            printf(first ? "%d" : " %d", i + 1);
+            first = 0;
+        }
 }
 
 int main(int argc, char **argv) {
@@ -96,10 +106,18 @@ int main(int argc, char **argv) {
 
     printf("  <ModelStructure>\n    <Outputs>\n");
     for (i = 0; i < MODEL.n_vars; i++)
-        if (strcmp(MODEL.vars[i].causality, "output") == 0) printf("      <Unknown index=\"%d\"/>\n", i + 1);
-    printf("    </Outputs>\n    <Derivatives>\n");
-    for (i = 0; i < MODEL.n_states; i++) printf("      <Unknown index=\"%d\"/>\n", MODEL.deriv_vr[i] + 1);
-    printf("    </Derivatives>\n    <InitialUnknowns>\n");
+        if (strcmp(MODEL.vars[i].causality, "output") == 0) {
+            printf("      <Unknown index=\"%d\" dependencies=\"", i + 1);
+            put_dependencies(MODEL.vars[i].deps);
+            printf("\"/>\n");
+        }
+    printf("    </Outputs>\n");
+    if (MODEL.n_states > 0) {
+        printf("    <Derivatives>\n");
+        for (i = 0; i < MODEL.n_states; i++) printf("      <Unknown index=\"%d\"/>\n", MODEL.deriv_vr[i] + 1);
+        printf("    </Derivatives>\n");
+    }
+    printf("    <InitialUnknowns>\n");
     for (i = 0; i < MODEL.n_vars; i++) {
         const VarInfo *v = &MODEL.vars[i];
         int output = strcmp(v->causality, "output") == 0;

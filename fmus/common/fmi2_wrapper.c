@@ -473,15 +473,15 @@ fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
 
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
     CHECK_ME("fmi2SetContinuousStates");
-    if (nx != (size_t)MODEL.n_states || !x) return fail(m, "fmi2SetContinuousStates", "wrong number of states");
-    memcpy(m->s.x, x, nx * sizeof(double));
+    if (nx != (size_t)MODEL.n_states || (nx > 0 && !x)) return fail(m, "fmi2SetContinuousStates", "wrong number of states");
+    if (nx > 0) memcpy(m->s.x, x, nx * sizeof(double));
     m->dirty = 1;
     return fmi2OK;
 }
 
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
     CHECK_ME("fmi2GetDerivatives");
-    if (nx != (size_t)MODEL.n_states || !derivatives) return fail(m, "fmi2GetDerivatives", "wrong number of states");
+    if (nx != (size_t)MODEL.n_states || (nx > 0 && !derivatives)) return fail(m, "fmi2GetDerivatives", "wrong number of states");
     refresh(m);
     MODEL.derivatives(m->s.v, m->s.x, derivatives);
     return fmi2OK;
@@ -495,16 +495,16 @@ fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], s
 
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
     CHECK_ME("fmi2GetContinuousStates");
-    if (nx != (size_t)MODEL.n_states || !x) return fail(m, "fmi2GetContinuousStates", "wrong number of states");
+    if (nx != (size_t)MODEL.n_states || (nx > 0 && !x)) return fail(m, "fmi2GetContinuousStates", "wrong number of states");
     refresh(m);
-    memcpy(x, m->s.x, nx * sizeof(double));
+    if (nx > 0) memcpy(x, m->s.x, nx * sizeof(double));
     return fmi2OK;
 }
 
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
     size_t i;
     CHECK_ME("fmi2GetNominalsOfContinuousStates");
-    if (nx != (size_t)MODEL.n_states || !x_nominal) return fail(m, "fmi2GetNominalsOfContinuousStates", "wrong number of states");
+    if (nx != (size_t)MODEL.n_states || (nx > 0 && !x_nominal)) return fail(m, "fmi2GetNominalsOfContinuousStates", "wrong number of states");
     for (i = 0; i < nx; i++) x_nominal[i] = 1.0;
     return fmi2OK;
 }
@@ -531,7 +531,7 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
                       fmi2Boolean noSetFMUStatePriorToCurrentCommunicationPoint) {
-    double h = communicationStepSize, ss;
+    double h = communicationStepSize, ss = 0.0;
     double n_sub;
     long i, n;
     CHECK_INSTANCE("fmi2DoStep");
@@ -540,12 +540,14 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     if (m->s.phase != PH_STEP) return fail(m, "fmi2DoStep", "not in step mode (call fmi2ExitInitializationMode first)");
     if (!(h >= 0.0) || !isfinite(h) || !isfinite(currentCommunicationPoint))
         return fail(m, "fmi2DoStep", "the communication step size must be finite and >= 0");
-    ss = m->s.v[m->solver_step_vr];
-    n_sub = ceil(h / ss - 1e-9);
-    if (n_sub > 1e9) return fail(m, "fmi2DoStep", "more than 1e9 solver steps in one communication step");
-    n = h > 0.0 ? (long)(n_sub < 1.0 ? 1.0 : n_sub) : 0;
-    for (i = 0; i + 1 < n; i++) rk4(m, ss);
-    if (n > 0) rk4(m, h - (double)(n - 1) * ss);
+    if (MODEL.n_states > 0) {
+        ss = m->s.v[m->solver_step_vr];
+        n_sub = ceil(h / ss - 1e-9);
+        if (n_sub > 1e9) return fail(m, "fmi2DoStep", "more than 1e9 solver steps in one communication step");
+        n = h > 0.0 ? (long)(n_sub < 1.0 ? 1.0 : n_sub) : 0;
+        for (i = 0; i + 1 < n; i++) rk4(m, ss);
+        if (n > 0) rk4(m, h - (double)(n - 1) * ss);
+    }
     m->s.time = currentCommunicationPoint + h;
     m->dirty = 1;
     if (!states_finite(m)) {

@@ -3,7 +3,8 @@
  * A model file (fmus/<kind>/model.c) defines `const Model MODEL` and nothing FMI-specific:
  * its variables (one table, the single source of truth for the binary AND modelDescription.xml),
  * its continuous states, and its equations. fmi2_wrapper.c turns it into a Co-Simulation
- * (fixed-step RK4) and Model Exchange FMU; describe.c prints its modelDescription.xml. */
+ * (fixed-step RK4) and Model Exchange FMU; describe.c prints its modelDescription.xml. A model without
+ * continuous states (a controller) needs no `solver_step`: its fmi2DoStep only advances the time. */
 #ifndef HETCOV_FMI2_WRAPPER_H
 #define HETCOV_FMI2_WRAPPER_H
 
@@ -24,7 +25,11 @@ typedef struct {
     int derivative_of;        /* value reference of the state this is the derivative of, or -1 */
     double min, max;          /* written only when min < max */
     const char *description;
+    unsigned deps;            /* outputs: the inputs and states it depends on directly, HC_DEP(vr) | ...
+                                 (ModelStructure dependencies; a host finds algebraic loops with them) */
 } VarInfo;
+
+#define HC_DEP(vr) (1u << (vr))   /* MAX_VARS <= 32: one bit per value reference */
 
 /* v: every variable by value reference (parameters, inputs, outputs, locals; integers stored as double).
  * x: the continuous states. mem: the model's one piece of discrete memory (the held heading). */
