@@ -4,7 +4,7 @@ the inputs (x_ref, y_ref, mass) are set before each communication step, the outp
 
 Our own FMUs use the contract names (mapping None); an external FMU is bound to the contract by a
 mapping (agents/mapping.py). FMI 2.0 and 3.0, Co-Simulation or Model Exchange; every FMI call goes
-through one adapter per FMI version (_Fmi2, _Fmi3). A Model Exchange FMU is integrated here with
+through one adapter per FMI version (agents/fmi_calls.py). A Model Exchange FMU is integrated here with
 classic fixed-step RK4 over the ME interface, `solver_step` dividing each communication step (the
 same method our own FMUs use inside doStep), with time events hit exactly, and step and state events
 (event-indicator sign changes) handled at the end of the RK4 step in which they occur (located to
@@ -21,7 +21,9 @@ from pathlib import Path
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
+from hetcov.agents.fmi_calls import make_calls, vrs as _vrs
 from hetcov.agents.mapping import MappingError, read_description, resolve
+from hetcov.agents.system import open_system
 from hetcov.contracts import INPUTS
 from hetcov.fmus.build import fmu_path
 from hetcov.fmus.cache import unzipped
@@ -35,150 +37,6 @@ def _description(path):
     if key not in _descriptions:
         _descriptions[key] = read_description(path)
     return _descriptions[key]
-
-
-def _vrs(variables):
-    return (ctypes.c_uint32 * max(1, len(variables)))(*[v.valueReference for v in variables])
-
-
-class _Fmi2:
-    """FMI 2.0 calls on one instance (fmpy FMU2Slave / FMU2Model)."""
-
-    def __init__(self, md, unzipdir, identifier, name, me):
-        from fmpy.fmi2 import FMU2Model, FMU2Slave
-        cls = FMU2Model if me else FMU2Slave
-        self.me = me
-        self.fmu = cls(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=identifier,
-                       instanceName=name)
-
-    def native(self):
-        """(fmi2SetReal, fmi2DoStep, fmi2GetReal, component) as addresses, for stepping this
-        Co-Simulation instance from native code (hetcov.agents.batch); None where the calls must
-        go through fmpy (Model Exchange, an FMI call logger attached, not instantiated)."""
-        fmu = self.fmu
-        if self.me or fmu.fmiCallLogger is not None or not fmu.component:
-            return None
-        address = [ctypes.cast(getattr(fmu.dll, name), ctypes.c_void_p).value
-                   for name in ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")]
-        return (*address, int(fmu.component))
-
-    def instantiate(self, t0):
-        self.fmu.instantiate()
-        self.fmu.setupExperiment(startTime=t0)
-
-    def enter_init(self, t0):
-        self.fmu.enterInitializationMode()
-
-    def exit_init(self):
-        self.fmu.exitInitializationMode()
-
-    def set_start(self, var, value):
-        fmu, vr = self.fmu, [var.valueReference]
-        if var.type == "Real":
-            fmu.setReal(vr, [value])
-        elif var.type in ("Integer", "Enumeration"):
-            fmu.setInteger(vr, [value])
-        elif var.type == "Boolean":
-            fmu.setBoolean(vr, [value])
-        else:
-            fmu.setString(vr, [value])
-
-    def get_reals(self, vrs, n, out):
-        self.fmu.fmi2GetReal(self.fmu.component, vrs, n, out)
-
-    def set_reals(self, vrs, n, values):
-        self.fmu.fmi2SetReal(self.fmu.component, vrs, n, values)
-
-    def do_step(self, t, h):
-        self.fmu.fmi2DoStep(self.fmu.component, t, h, 1)
-
-    # model exchange (fmpy gives FMU2Model and FMU3Model the same names for these)
-    def enter_event_mode(self):
-        self.fmu.enterEventMode()
-
-    def enter_continuous_time_mode(self):
-        self.fmu.enterContinuousTimeMode()
-
-    def update_discrete(self):
-        needed, terminate, _, changed, defined, next_time = self.fmu.newDiscreteStates()
-        return needed, terminate, changed, defined, next_time
-
-    def set_time(self, t):
-        self.fmu.setTime(t)
-
-    def get_states(self, x, nx):
-        self.fmu.getContinuousStates(x, nx)
-
-    def set_states(self, x, nx):
-        self.fmu.setContinuousStates(x, nx)
-
-    def derivatives(self, dx, nx):
-        self.fmu.getDerivatives(dx, nx)
-
-    def event_indicators(self, z, nz):
-        self.fmu.getEventIndicators(z, nz)
-
-    def completed_integrator_step(self):
-        """(enter event mode, terminate simulation)"""
-        step_event, terminate = self.fmu.completedIntegratorStep()
-        return step_event, terminate
-
-    def close(self, status=0):
-        """FMI 2.0/3.0: after Error only freeInstance is allowed, after Fatal no call at all (the
-        instance is left to the process exit; PythonFMU crashes the process otherwise)."""
-        if status >= 4:
-            return
-        try:
-            if status < 3:
-                self.fmu.terminate()
-        finally:
-            self.fmu.freeInstance()
-
-
-class _Fmi3(_Fmi2):
-    """FMI 3.0 calls on one instance (fmpy FMU3Slave / FMU3Model)."""
-
-    SETTERS = {"Float64": "setFloat64", "Float32": "setFloat32", "Int8": "setInt8",
-               "UInt8": "setUInt8", "Int16": "setInt16", "UInt16": "setUInt16", "Int32": "setInt32",
-               "UInt32": "setUInt32", "Int64": "setInt64", "UInt64": "setUInt64",
-               "Enumeration": "setInt64", "Boolean": "setBoolean", "String": "setString"}
-
-    def __init__(self, md, unzipdir, identifier, name, me):
-        from fmpy.fmi3 import FMU3Model, FMU3Slave
-        cls = FMU3Model if me else FMU3Slave
-        self.me = me
-        self.fmu = cls(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=identifier,
-                       instanceName=name)
-
-    def native(self):
-        return None                      # FMI 3.0 instances are stepped through fmpy
-
-    def instantiate(self, t0):
-        self.fmu.instantiate()
-
-    def enter_init(self, t0):
-        self.fmu.enterInitializationMode(startTime=t0)
-
-    def set_start(self, var, value):
-        getattr(self.fmu, self.SETTERS[var.type])([var.valueReference], [value])
-
-    def get_reals(self, vrs, n, out):
-        self.fmu.fmi3GetFloat64(self.fmu.component, vrs, n, out, n)
-
-    def set_reals(self, vrs, n, values):
-        self.fmu.fmi3SetFloat64(self.fmu.component, vrs, n, values, n)
-
-    def do_step(self, t, h):
-        _, terminate, _, _ = self.fmu.doStep(t, h)
-        if terminate:
-            raise MappingError("", f"FMU asked to terminate the simulation at t={t + h:.6g}")
-
-    def update_discrete(self):
-        needed, terminate, _, changed, defined, next_time = self.fmu.updateDiscreteStates()
-        return needed, terminate, changed, defined, next_time
-
-    def derivatives(self, dx, nx):
-        self.fmu.getContinuousStateDerivatives(dx, nx)
 
 
 class FmuAgent:
@@ -201,8 +59,8 @@ class FmuAgent:
         # An FMU that can be instantiated only once per process gets a private copy of its files
         # per FmuAgent, so that its shared library is loaded separately; the others share one.
         unzipdir = str(unzipped(self.path, private=b.only_once_per_process))
-        self._make_api = lambda: (_Fmi3 if b.fmi_version == "3.0" else _Fmi2)(
-            md, unzipdir, b.model_identifier, name, b.interface == "me")
+        self._make_api = lambda: make_calls(b.fmi_version, md, unzipdir, b.model_identifier, name,
+                                            b.interface == "me")
         try:
             self._api = self._make_api()
         except Exception as exc:
@@ -427,7 +285,10 @@ class FmuAgent:
 
 
 def open_agent(spec, t0=0.0):
-    """The FmuAgent of an AgentSpec: our own FMU of its kind, or the user's FMU through its mapping."""
+    """The agent of an AgentSpec: a system of FMUs (hetcov.agents.system), our own FMU of its kind,
+    or the user's FMU through its mapping."""
+    if spec.system is not None:
+        return open_system(spec, t0)
     if spec.fmu is None:
         return FmuAgent(fmu_path(spec.kind), f"agent{spec.id}", spec.parameters, t0)
     return FmuAgent(spec.fmu, f"agent{spec.id}", spec.parameters, t0, mapping=spec.mapping)

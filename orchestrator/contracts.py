@@ -70,24 +70,27 @@ def kind_gains(kind):
 class AgentSpec:
     """One agent: its id (0..n-1 in scenario order), kind, group index in the scenario, FMU (None:
     ours of its kind), FMU parameters by contract name (gains, controller, initial state,
-    solver_step), and the variable mapping of a user's FMU."""
+    solver_step), the variable mapping of a user's FMU or system, and a system of FMUs instead of
+    one FMU: {"ssp": path} or {"components": [...], "connections": [...]} (the scenario's keys,
+    paths absolute; hetcov.agents.system)."""
     id: int
     kind: str
     group: int
     fmu: Path | None
     parameters: dict
     mapping: dict | None = None
+    system: dict | None = None
 
     def to_dict(self):
         return {"id": self.id, "kind": self.kind, "group": self.group,
                 "fmu": None if self.fmu is None else str(self.fmu),
-                "parameters": dict(self.parameters), "mapping": self.mapping}
+                "parameters": dict(self.parameters), "mapping": self.mapping, "system": self.system}
 
     @classmethod
     def from_dict(cls, d):
         return cls(int(d["id"]), str(d["kind"]), int(d.get("group", 0)),
                    None if d.get("fmu") is None else Path(d["fmu"]), dict(d.get("parameters") or {}),
-                   d.get("mapping"))
+                   d.get("mapping"), d.get("system"))
 
     def start_pose(self):
         """[x, y, heading, vx, vy] from the initial-state parameters."""
