@@ -385,6 +385,34 @@ def _check_agent_group(g, i, agent_models):
             raise FieldError(f"{path}.fmu", f"no such file: {fmu}" + _relative_hint(g["fmu"]))
         g["fmu"] = str(fmu)
     g["gains"] = _check_gains(g["gains"], kind, g["fmu"] is None, f"{path}.gains")
+    cap = g["capability"]
+    if cap["speed"] is None:
+        model = kind_gains(kind) if g["fmu"] is None else {}
+        if kind == UNICYCLE and g["fmu"] is None and agent_models == "simulink":
+            model.update({k: v for k, v in SIMULINK_UNICYCLE.items() if k in model})
+        v_max = {**model, **g["gains"]}.get("v_max", 0.0)
+        cap["speed"] = float(v_max) if v_max > 0 else schema.NOMINAL_SPEED
+
+
+def _check_partition(r):
+    """Capability-aware partitions are exact Euclidean cells: not with the thesis grid, the Chapter 4
+    estimator or the Chapter 5 options (which work on Voronoi cells)."""
+    kind = r["control"]["partition"]
+    if kind == "voronoi":
+        return
+    if r["control"]["integration"] != "exact":
+        raise FieldError("control.partition", f"partition {kind} needs control.integration: exact "
+                         f"(the thesis grid uses Voronoi cells)")
+    if r["adaptive"] is not None and r["adaptive"]["enabled"]:
+        raise FieldError("control.partition", f"partition {kind} cannot be combined with adaptive "
+                         "(the Chapter 4 estimator works on Voronoi cells)")
+    if r["nonconvex"] is not None:
+        raise FieldError("control.partition", f"partition {kind} cannot be combined with nonconvex "
+                         "(the heuristic and geodesic cells are Voronoi cells); holed and non-convex "
+                         "regions work without it")
+    if kind == "power" and not any(g["capability"]["sensing_radius"] > 0 for g in r["agents"]):
+        raise FieldError("control.partition", "partition power needs agents.N.capability.sensing_radius "
+                         "(> 0) in at least one group")
 
 
 def _check_adaptive(a, density, area):
@@ -407,10 +435,10 @@ def _check_adaptive(a, density, area):
     a_min = a["a_min"] if isinstance(a["a_min"], list) else [a["a_min"]] * m
     for j, (lo, true) in enumerate(zip(a_min, truth)):
         if lo > true * (1 + 1e-12):
-            what = "the constant's weight (constant x area)" if j == len(density["weights"]) else \
-                f"the true weight {j}"
+            what = "the constant's weight (density.constant x area)" if j == len(density["weights"]) else \
+                f"density.weights.{j}"
             raise FieldError("adaptive.a_min" + (f".{j}" if isinstance(a["a_min"], list) else ""),
-                             f"{lo:g} is above {what}, {true:g} (the estimate is kept >= a_min, so every "
+                             f"{lo:g} is above {what} = {true:g} (the estimate is kept >= a_min, so every "
                              "true weight must be >= a_min)")
     a0 = a["a_hat0"]
     if a0 is not None:
@@ -538,6 +566,7 @@ def _resolve(data, file):
     _check_density(r["density"])
     for i, g in enumerate(r["agents"]):
         _check_agent_group(g, i, r["control"]["agent_models"])
+    _check_partition(r)
     total = sum(g["count"] for g in r["agents"])
     if total > MAX_AGENTS:
         raise FieldError("agents", f"{total} agents in all; hetcov runs at most {MAX_AGENTS}")
