@@ -1,10 +1,13 @@
-"""The pre-run check of agents with a user's FMU: model description, mapping, platform binary and a
-real instantiate + initialise + free, each mistake reported in one line naming the agent group."""
+"""The pre-run check of agents with a user's FMU or a system of FMUs: model descriptions, mapping,
+connections, platform binaries and a real instantiate + initialise + free, each mistake reported in
+one line naming the agent group."""
 
 from pathlib import Path
 
 from hetcov.agents.fmu_agent import FmuAgent
 from hetcov.agents.mapping import MappingError, check_binary, read_description, resolve
+from hetcov.agents.system import SystemAgent
+from hetcov.agents.wiring import CompositionError
 from hetcov.errors import HetcovError, ScenarioError
 
 
@@ -16,6 +19,8 @@ def check_agent(spec, source=None, instantiate=True):
     """Check one AgentSpec with an external FMU before the run: model description, mapping, platform
     binary and (with `instantiate`) a real instantiate + initialise + free. Raises one line naming the
     agent group (ScenarioError when `source`, the scenario file, is given, else HetcovError)."""
+    if spec.system is not None:
+        return _check_system(spec, source, instantiate)
     if spec.fmu is None:
         return
     path = Path(spec.fmu)
@@ -42,12 +47,34 @@ def check_agent(spec, source=None, instantiate=True):
         raise HetcovError(f"agent group {spec.group}: {where}: {message}") from None
 
 
+def _check_system(spec, source, instantiate):
+    system = dict(spec.system)
+    try:
+        agent = SystemAgent(system, f"check{spec.id}", spec.parameters, mapping=spec.mapping,
+                            ordering=system["coupling"], load=instantiate)
+        if instantiate:
+            try:
+                agent.initialize()
+            except (MappingError, CompositionError):
+                raise
+            except Exception as exc:
+                raise CompositionError("", "the system failed to instantiate or initialise: "
+                                       f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+            finally:
+                agent.close()
+    except (MappingError, CompositionError) as exc:
+        where = f"agents.{spec.group}" + (f".{exc.field}" if exc.field else "")
+        if source is not None:
+            raise ScenarioError(source, where, exc.message) from None
+        raise HetcovError(f"agent group {spec.group}: {where}: {exc.message}") from None
+
+
 def check_agents(specs, source=None, instantiate=True):
     """check_agent once per agent group (the first agent of each group stands for it). With
     instantiate=False only files are read (model description, mapping, binary present)."""
     seen = set()
     for spec in specs:
-        if spec.fmu is None or spec.group in seen:
+        if (spec.fmu is None and spec.system is None) or spec.group in seen:
             continue
         seen.add(spec.group)
         check_agent(spec, source, instantiate=instantiate)

@@ -57,6 +57,8 @@ _MEASURED = {SINGLE_INTEGRATOR: ("x", "y"), DOUBLE_INTEGRATOR: ("x", "y", "vx", 
              UNICYCLE: ("x", "y", "phi")}                      # plant output -> controller input, same name
 _COMMANDS = {SINGLE_INTEGRATOR: ("vx_cmd", "vy_cmd"), DOUBLE_INTEGRATOR: ("ax_cmd", "ay_cmd"),
              UNICYCLE: ("v_cmd", "omega_cmd")}                 # controller output -> plant input, same name
+# how a system of FMUs couples its components (hetcov.agents.system, docs/systems.md)
+COUPLINGS = ("gauss-seidel", "jacobi", "model-exchange")
 SPLIT_CONNECTIONS = {kind: tuple((f"plant.{n}", f"controller.{n}") for n in _MEASURED[kind])
                      + tuple((f"controller.{n}", f"plant.{n}") for n in _COMMANDS[kind]) for kind in KINDS}
 

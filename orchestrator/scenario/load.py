@@ -15,7 +15,7 @@ import shapely
 import yaml
 
 from hetcov.contracts import CONTROLLERS, DEFAULT_CONTROLLER, DOUBLE_INTEGRATOR, KIND_GAINS, POSITIVE_GAINS
-from hetcov.contracts import SIMULINK_UNICYCLE, UNICYCLE, AgentSpec, kind_gains
+from hetcov.contracts import COUPLINGS, SIMULINK_UNICYCLE, UNICYCLE, AgentSpec, kind_gains
 from hetcov.density import DensitySpecError, make_density
 from hetcov.errors import ScenarioError
 from hetcov.geometry.region import Region
@@ -377,14 +377,14 @@ def _check_agent_group(g, i, agent_models):
         raise FieldError(f"{path}.controller", f"only {UNICYCLE} agents have an inner-controller choice, not {kind}")
     if kind == UNICYCLE and g["controller"] is None:
         g["controller"] = SIMULINK_UNICYCLE["controller"] if agent_models == "simulink" else DEFAULT_CONTROLLER
-    if g["mapping"] is not None and g["fmu"] is None:
-        raise FieldError(f"{path}.mapping", "a variable mapping needs 'fmu' (the external FMU it maps)")
+    _check_system(g, path)
+    if g["mapping"] is not None and g["fmu"] is None and g["ssp"] is None and g["components"] is None:
+        raise FieldError(f"{path}.mapping", "a variable mapping needs 'fmu' (the external FMU it maps), "
+                         "'ssp' or 'components' (the system it maps)")
     if g["fmu"] is not None:
-        fmu = user_path(g["fmu"])
-        if not fmu.is_file():
-            raise FieldError(f"{path}.fmu", f"no such file: {fmu}" + _relative_hint(g["fmu"]))
-        g["fmu"] = str(fmu)
-    g["gains"] = _check_gains(g["gains"], kind, g["fmu"] is None, f"{path}.gains")
+        g["fmu"] = _existing(g["fmu"], f"{path}.fmu")
+    g["gains"] = _check_gains(g["gains"], kind, g["fmu"] is None and g["ssp"] is None
+                              and g["components"] is None, f"{path}.gains")
     cap = g["capability"]
     if cap["speed"] is None:
         model = kind_gains(kind) if g["fmu"] is None else {}
@@ -392,6 +392,35 @@ def _check_agent_group(g, i, agent_models):
             model.update({k: v for k, v in SIMULINK_UNICYCLE.items() if k in model})
         v_max = {**model, **g["gains"]}.get("v_max", 0.0)
         cap["speed"] = float(v_max) if v_max > 0 else schema.NOMINAL_SPEED
+
+
+def _existing(text, where):
+    path = user_path(text)
+    if not path.is_file():
+        raise FieldError(where, f"no such file: {path}" + _relative_hint(text))
+    return str(path)
+
+
+def _check_system(g, path):
+    """An agent group that is a system of FMUs: an SSP package, or components and connections (their
+    fit to the FMUs is checked before the run, hetcov.agents.check)."""
+    given = [key for key in ("fmu", "ssp", "components") if g[key] is not None]
+    if len(given) > 1:
+        raise FieldError(f"{path}.{given[1]}", f"give one of fmu, ssp and components, not both {given[0]} "
+                         f"and {given[1]}")
+    if g["connections"] and g["components"] is None:
+        raise FieldError(f"{path}.connections", "connections need 'components' (an SSP package has its own)")
+    if g["coupling"] is not None and not (g["ssp"] or g["components"] is not None):
+        raise FieldError(f"{path}.coupling", "is for a system of FMUs (ssp or components)")
+    if g["ssp"] is not None:
+        g["ssp"] = _existing(g["ssp"], f"{path}.ssp")
+    if g["components"] is not None:
+        if not g["components"]:
+            raise FieldError(f"{path}.components", "needs at least one component")
+        for i, c in enumerate(g["components"]):
+            c["fmu"] = _existing(c["fmu"], f"{path}.components.{i}.fmu")
+    if g["coupling"] is None and (g["ssp"] or g["components"] is not None):
+        g["coupling"] = COUPLINGS[0]
 
 
 def _check_partition(r):
@@ -527,6 +556,7 @@ def _agent_specs(spec):
     specs, poses = [], []
     for gi, g in enumerate(spec.agents):
         gains = kind_gains(g.kind) if g.fmu is None else {}
+        system = _system(g)
         if g.kind == UNICYCLE and g.fmu is None and spec.control.agent_models == "simulink":
             gains.update({k: v for k, v in SIMULINK_UNICYCLE.items() if k in gains})
         gains.update(g.gains)
@@ -543,9 +573,19 @@ def _agent_specs(spec):
             params["solver_step"] = float(spec.timing.solver_step)
             fmu = Path(g.fmu) if g.fmu is not None else None
             specs.append(AgentSpec(id=len(specs), kind=g.kind, group=gi, fmu=fmu, parameters=params,
-                                   mapping=g.mapping))
+                                   mapping=g.mapping, system=system))
             poses.append([x, y, heading, vx, vy])
     return specs, np.array(poses, dtype=float).reshape(-1, 5)
+
+
+def _system(g):
+    """An AgentSpec's `system` of a group, or None."""
+    if g.ssp is not None:
+        return {"ssp": g.ssp, "coupling": g.coupling}
+    if g.components is None:
+        return None
+    return {"components": [c.to_dict() for c in g.components],
+            "connections": [c.to_dict() for c in g.connections], "coupling": g.coupling}
 
 
 def default_name(file):

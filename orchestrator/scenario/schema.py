@@ -13,7 +13,7 @@ import math
 import re
 from dataclasses import dataclass
 
-from hetcov.contracts import AGENT_MODELS, CONTROLLERS, DEFAULT_AGENT_MODELS, KEY_PREFIX, KINDS
+from hetcov.contracts import AGENT_MODELS, CONTROLLERS, COUPLINGS, DEFAULT_AGENT_MODELS, KEY_PREFIX, KINDS
 from hetcov.geometry.region import PRESETS
 
 REQUIRED = dataclasses.MISSING
@@ -213,6 +213,23 @@ class Capability(Section):
 
 
 @section
+class SystemComponent(Section):
+    name: str = setting("str", REQUIRED, doc="the component's name (connections say component.variable)")
+    fmu: str = setting("str", REQUIRED, doc="its FMU (a path: see Paths above)")
+    set: dict = setting("dict", {}, doc="start values of its variables, by their own names")
+    feedthrough: bool | None = setting("bool", doc="false: no output depends directly on an input (for an "
+                                       "FMU that declares no output dependencies)")
+
+
+@section
+class Connection(Section):
+    output: str = setting("str", REQUIRED, doc="component.variable, an output")
+    input: str = setting("str", REQUIRED, doc="component.variable, an input: input = scale * output + offset")
+    scale: float = setting("number", 1.0, doc="factor")
+    offset: float = setting("number", 0.0, doc="offset")
+
+
+@section
 class AgentGroup(Section):
     kind: str = setting("str", REQUIRED, choices=KINDS, doc="agent kinematics")
     count: int | None = setting("int", positive=True, doc="number of agents (default: number of positions)")
@@ -226,7 +243,17 @@ class AgentGroup(Section):
     controller: str | None = setting("str", choices=tuple(CONTROLLERS), doc="unicycle inner controller "
                                      "(default: polar, or simulink under control.agent_models: simulink)")
     fmu: str | None = setting("str", doc="your own FMU (a path: see Paths above)")
-    mapping: dict | None = setting("dict", doc="with fmu: its variable names for the contract variables")
+    mapping: dict | None = setting("dict", doc="with fmu, ssp or components: its variable names for the "
+                                   "contract variables (a system's: component.variable)")
+    ssp: str | None = setting("str", doc="instead of one FMU, a system of FMUs as an SSP package (.ssp, a "
+                              "path; docs/systems.md)")
+    components: tuple | None = setting("list", section=SystemComponent, doc="instead of one FMU, a system "
+                                       "of FMUs: its components (docs/systems.md)")
+    connections: tuple = setting("list", default=[], section=Connection, doc="with components: output -> "
+                                 "input connections")
+    coupling: str | None = setting("str", choices=COUPLINGS, doc="with ssp or components: how the "
+                                   "components are stepped together (default gauss-seidel; "
+                                   "docs/systems.md)")
     capability: Capability = setting("dict", {}, section=Capability, doc="what the agents can do, for "
                                      "capability-aware partitions (docs/partitions.md)")
 
