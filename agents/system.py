@@ -41,6 +41,7 @@ from hetcov.agents.mapping import MappingError, check_binary, resolve
 from hetcov.agents.ssp import read_ssp
 from hetcov.agents.wiring import ComponentDef, CompositionError, ConnectionDef, SystemDef, Wiring
 from hetcov.contracts import GAINS, INPUTS, COUPLINGS
+from hetcov.fmus.build import fmu_path
 from hetcov.fmus.cache import unzipped
 
 
@@ -57,7 +58,8 @@ def system_from_scenario(system):
         return read_ssp(system["ssp"])
     components = []
     for i, c in enumerate(system.get("components") or ()):
-        components.append(ComponentDef(c["name"], Path(c["fmu"]), f"components.{i}",
+        fmu = Path(c["fmu"]) if c.get("fmu") else fmu_path(c["model"])
+        components.append(ComponentDef(c["name"], fmu, f"components.{i}",
                                        dict(c.get("set") or {}), c.get("feedthrough")))
     names = [c.name for c in components]
     for i, name in enumerate(names):

@@ -2,6 +2,8 @@
 
 from pathlib import Path
 
+from hetcov.contracts import KINDS
+
 
 def _build(args):
     # loaded when the command runs: see hetcov.commands
@@ -30,8 +32,6 @@ def register(subparsers):
     build.add_argument("--out", type=Path, default=Path("build/fmus"), metavar="DIR",
                        help="output directory (default: build/fmus)")
     build.set_defaults(func=_build)
-    # loaded when the command runs: see hetcov.commands
-    from hetcov.contracts import KINDS
     ssp = actions.add_parser("export-ssp", help="write a kind's controller and plant FMUs as an SSP package",
                              description="Write KIND's controller FMU and plant FMU, connected, as an SSP "
                                          "1.0 package (.ssp) that hetcov (agents.N.ssp) and other SSP "

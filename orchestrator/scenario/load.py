@@ -418,7 +418,11 @@ def _check_system(g, path):
         if not g["components"]:
             raise FieldError(f"{path}.components", "needs at least one component")
         for i, c in enumerate(g["components"]):
-            c["fmu"] = _existing(c["fmu"], f"{path}.components.{i}.fmu")
+            if (c["fmu"] is None) == (c["model"] is None):
+                raise FieldError(f"{path}.components.{i}", "give its FMU: 'fmu' (a file) or 'model' (one of "
+                                 "hetcov's), one of the two")
+            if c["fmu"] is not None:
+                c["fmu"] = _existing(c["fmu"], f"{path}.components.{i}.fmu")
     if g["coupling"] is None and (g["ssp"] or g["components"] is not None):
         g["coupling"] = COUPLINGS[0]
 

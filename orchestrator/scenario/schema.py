@@ -13,7 +13,8 @@ import math
 import re
 from dataclasses import dataclass
 
-from hetcov.contracts import AGENT_MODELS, CONTROLLERS, COUPLINGS, DEFAULT_AGENT_MODELS, KEY_PREFIX, KINDS
+from hetcov.contracts import (AGENT_MODELS, CONTROLLERS, COUPLINGS, DEFAULT_AGENT_MODELS, KEY_PREFIX, KINDS,
+                              MODELS)
 from hetcov.geometry.region import PRESETS
 
 REQUIRED = dataclasses.MISSING
@@ -215,7 +216,9 @@ class Capability(Section):
 @section
 class SystemComponent(Section):
     name: str = setting("str", REQUIRED, doc="the component's name (connections say component.variable)")
-    fmu: str = setting("str", REQUIRED, doc="its FMU (a path: see Paths above)")
+    fmu: str | None = setting("str", doc="its FMU (a path: see Paths above)")
+    model: str | None = setting("str", choices=MODELS, doc="instead of fmu, one of hetcov's own FMUs, e.g. "
+                                "unicycle_controller")
     set: dict = setting("dict", {}, doc="start values of its variables, by their own names")
     feedthrough: bool | None = setting("bool", doc="false: no output depends directly on an input (for an "
                                        "FMU that declares no output dependencies)")

@@ -12,7 +12,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 SOURCES = {"ExtSingleIntegrator.fmu": ("pythonfmu", "ext_single_integrator.py"),
            "ExtSiFmi3.fmu": ("pythonfmu3", "ext_si_fmi3.py"),
-           "ExtSiMe.fmu": ("pythonfmu3", "ext_si_me.py")}
+           "ExtSiMe.fmu": ("pythonfmu3", "ext_si_me.py"),
+           "ExtDiffDrive.fmu": ("pythonfmu", "ext_diff_drive.py")}
 
 
 def build(dest=HERE, names=None):
