@@ -1,0 +1,13 @@
+# exit: 2
+# error: agents.0.connections: input 'controller.phi' is not connected
+agents:
+  - kind: unicycle
+    positions: [[1, 2], [3, 4]]
+    components:
+      - {name: controller, model: unicycle_controller}
+      - {name: plant, model: unicycle_plant}
+    connections:
+      - {output: plant.x, input: controller.x}
+      - {output: plant.y, input: controller.y}
+      - {output: controller.v_cmd, input: plant.v_cmd}
+      - {output: controller.omega_cmd, input: plant.omega_cmd}
