@@ -51,7 +51,7 @@ def _check_system(spec, source, instantiate):
     system = dict(spec.system)
     try:
         agent = SystemAgent(system, f"check{spec.id}", spec.parameters, mapping=spec.mapping,
-                            ordering=system["coupling"], load=instantiate)
+                            coupling=system["coupling"], load=instantiate)
         if instantiate:
             try:
                 agent.initialize()

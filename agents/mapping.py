@@ -226,7 +226,8 @@ def _check_output(variables, link, field):
     return var
 
 
-def _check_start(variables, link_or_name, value, field):
+def check_start(variables, link_or_name, value, field):
+    """(variable, value in its type) of a start value to set before initialisation; raises MappingError."""
     name = link_or_name.name if isinstance(link_or_name, Link) else link_or_name
     var = variables.get(name)
     if var is None:
@@ -332,9 +333,9 @@ def resolve(mapping, md, parameters, interface_hint=None):
                                        _names(variables, lambda v: v.causality == "parameter")))
             ignored.append(name)
             continue
-        starts.append(_check_start(variables, link, value, field))
+        starts.append(check_start(variables, link, value, field))
     for name, value in mapping.set.items():
-        starts.append(_check_start(variables, name, value, f"set.{name}"))
+        starts.append(check_start(variables, name, value, f"set.{name}"))
 
     solver_step = mapping.solver_step
     if interface == "me" and solver_step is None:

@@ -37,7 +37,7 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from hetcov.agents.fmi_calls import make_calls
-from hetcov.agents.mapping import MappingError, check_binary, resolve
+from hetcov.agents.mapping import MappingError, check_binary, check_start, resolve
 from hetcov.agents.ssp import read_ssp
 from hetcov.agents.wiring import ComponentDef, CompositionError, ConnectionDef, SystemDef, Wiring
 from hetcov.contracts import GAINS, INPUTS, COUPLINGS
@@ -118,14 +118,14 @@ class SystemAgent:
     Raises CompositionError / MappingError (one line, `field` relative to the agent group) when the
     system does not fit its FMUs or the contract."""
 
-    def __init__(self, system, name, parameters, start_time=0.0, mapping=None, ordering="gauss-seidel",
+    def __init__(self, system, name, parameters, start_time=0.0, mapping=None, coupling="gauss-seidel",
                  load=True):
         self.name = name
         self.time = float(start_time)
-        self.ordering = ordering
+        self.coupling = coupling
         self.definition = system if isinstance(system, SystemDef) else system_from_scenario(system)
         self.wiring = w = Wiring(self.definition)
-        self.me = ordering == "model-exchange"
+        self.me = coupling == "model-exchange"
         for comp, md in w.md.items():
             if self.me and (md.modelExchange is None or md.numberOfEventIndicators):
                 raise CompositionError(self._component_field(comp), f"component '{comp}' has no Model "
@@ -169,21 +169,22 @@ class SystemAgent:
             for comp, name, factor, offset in self.table.targets[var.valueReference]:
                 real = w.variables[comp][name]
                 if real.type in ("Real", "Float64") and (factor != 1.0 or offset != 0.0):
-                    value = (float(value) - offset) / factor
+                    value = factor * float(value) + offset          # component = factor * system + offset
                 self._starts[comp].append((real, value))
                 given.add((comp, name))
         for c in self.definition.components:
             for name, value in c.starts.items():
-                real = w.variables[c.name].get(name)
-                if real is None:
-                    raise CompositionError(self._component_field(c.name, "set"), f"component '{c.name}' has "
-                                           f"no variable '{name}'")
+                try:
+                    real, value = check_start(w.variables[c.name], name, value, "")
+                except MappingError as exc:
+                    raise CompositionError(self._component_field(c.name, f"set.{name}"),
+                                           f"component '{c.name}': {exc.message.replace('the FMU', 'its FMU')}") from None
                 self._starts[c.name].insert(0, (real, value))
                 given.add((c.name, name))
         w.check_driven(given)
-        self._outputs = [(index, link, self.table.targets[self._var(link.name).valueReference][0][:2])
+        self._outputs = [(index, link, self.table.targets[self._var(link.name).valueReference][0])
                          for index, link in b.outputs]
-        self._plan = w.flow(sinks=[target for _, _, target in self._outputs])
+        self._plan = w.flow(sinks=[target[:2] for _, _, target in self._outputs])
         self._pose = np.zeros(5)
         self._status = 0
         self._instantiated = False
@@ -240,8 +241,8 @@ class SystemAgent:
                 ref = w.variables[comp][var].valueReference
                 self._input_plan.append((comp, (ctypes.c_uint32 * 1)(ref), index, link, factor, offset))
         self._one = (ctypes.c_double * 1)()
-        self._output_plan = [(index, link, comp, (ctypes.c_uint32 * 1)(w.variables[comp][name].valueReference))
-                             for index, link, (comp, name) in self._outputs]
+        self._output_plan = [(index, link, comp, (ctypes.c_uint32 * 1)(w.variables[comp][name].valueReference),
+                              factor, offset) for index, link, (comp, name, factor, offset) in self._outputs]
 
     # --- stepping -----------------------------------------------------------------------------------
 
@@ -278,7 +279,7 @@ class SystemAgent:
     def _set_inputs(self, x_ref, y_ref, mass):
         contract = (x_ref, y_ref, mass)
         for comp, ref, index, link, factor, offset in self._input_plan:
-            self._one[0] = (link.to_fmu(contract[index]) - offset) / factor
+            self._one[0] = factor * link.to_fmu(contract[index]) + offset
             self._api[comp].set_reals(ref, 1, self._one)
 
     def _guard(self, fn, *args):
@@ -324,7 +325,7 @@ class SystemAgent:
             self._me_advance(t, h)
             self.time = t + h
             return self._read(h)
-        jacobi = self.ordering == "jacobi"
+        jacobi = self.coupling == "jacobi"
         if not jacobi:
             self._exchange()
         n = max(1, math.ceil(h / self.solver_step - 1e-9))
@@ -404,9 +405,9 @@ class SystemAgent:
 
     def _read(self, h):
         previous = self._pose[:2].copy()
-        for index, link, comp, ref in self._output_plan:
+        for index, link, comp, ref, factor, offset in self._output_plan:
             self._api[comp].get_reals(ref, 1, self._one)
-            self._pose[index] = link.scale * self._one[0] + link.offset
+            self._pose[index] = link.scale * (factor * self._one[0] + offset) + link.offset
         if "vx" in self.derived:
             self._pose[3] = 0.0 if h is None else (self._pose[0] - previous[0]) / h
         if "vy" in self.derived:
@@ -439,4 +440,4 @@ def open_system(spec, t0=0.0):
     """The SystemAgent of an AgentSpec with a `system`."""
     system = dict(spec.system)
     return SystemAgent(system, f"agent{spec.id}", spec.parameters, t0, mapping=spec.mapping,
-                       ordering=system.get("coupling") or COUPLINGS[0])
+                       coupling=system.get("coupling") or COUPLINGS[0])

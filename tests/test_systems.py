@@ -93,7 +93,7 @@ def external(tmp_path_factory):
 @pytest.mark.parametrize("kind", KINDS)
 def test_model_exchange_coupling_is_the_combined_fmu(kind):
     p = parameters(kind)
-    a = trajectory(SystemAgent(split(kind), "split", p, ordering="model-exchange"))
+    a = trajectory(SystemAgent(split(kind), "split", p, coupling="model-exchange"))
     b = trajectory(FmuAgent(fmu_path(kind), "combined", p))
     assert np.ptp(a[:, 0]) > 1.0
     assert np.abs(a - b).max() < 1e-12
@@ -107,7 +107,7 @@ def test_co_simulation_couplings_hold_the_command_and_converge_at_first_order(ki
     for coupling in ("gauss-seidel", "jacobi"):
         for step in (0.01, 0.005):
             p = parameters(kind, step)
-            a = trajectory(SystemAgent(split(kind), "split", p, ordering=coupling))
+            a = trajectory(SystemAgent(split(kind), "split", p, coupling=coupling))
             b = trajectory(FmuAgent(fmu_path(kind), "combined", p))
             errors[coupling, step] = np.abs(a[:, :2] - b[:, :2]).max()
     for coupling in ("gauss-seidel", "jacobi"):
@@ -178,7 +178,7 @@ def test_libcosim_runs_the_exported_ssp_as_hetcov_steps_it(packages, kind, tmp_p
     libcosim = np.array(json.loads(proc.stdout))
     ns = 10_000_000                                # libcosim's clock: integer nanoseconds
     agent = SystemAgent({"ssp": str(packages[kind])}, "ssp", {"x0": 1.0, "y0": 2.0, "solver_step": 0.01},
-                        ordering="jacobi")
+                        coupling="jacobi")
     agent.initialize()
     ours = np.array([agent.step(k * ns / 1e9, (k + 1) * ns / 1e9 - k * ns / 1e9, 5.0, 4.0, 1.0)
                      for k in range(steps)])
@@ -364,3 +364,28 @@ def test_scenario_keys_of_a_system(tmp_path):
     assert spec.system["components"][0] == {"name": "controller", "fmu": None, "model": "double_integrator_controller",
                                             "set": {}, "feedthrough": None}
     assert spec.parameters["k1"] == 3.0 and spec.parameters["k2"] == 2.0
+
+
+def test_ssp_system_connectors_with_linear_transformations(packages, tmp_path):
+    """System connectors of an SSP package, reached through connections with linear transformations
+    (controller.x_ref = 2 goal_x + 1, east = 0.5 plant.x), mapped back by the contract's scale and
+    offset: the same agent as the package without them."""
+    connectors = (b'<ssd:Connectors><ssd:Connector name="goal_x" kind="input"><ssc:Real/></ssd:Connector>'
+                  b'<ssd:Connector name="east" kind="output"><ssc:Real/></ssd:Connector></ssd:Connectors>')
+    wires = (b'<ssd:Connection startConnector="goal_x" endElement="controller" endConnector="x_ref">'
+             b'<ssc:LinearTransformation factor="2" offset="1"/></ssd:Connection>'
+             b'<ssd:Connection startElement="plant" startConnector="x" endConnector="east">'
+             b'<ssc:LinearTransformation factor="0.5"/></ssd:Connection></ssd:Connections>')
+    with zipfile.ZipFile(packages["unicycle"]) as z:
+        ssd = z.read("SystemStructure.ssd")
+    head, rest = ssd.split(b"<ssd:Elements>", 1)
+    ssd = head + connectors + b"<ssd:Elements>" + rest.replace(b"</ssd:Connections>", wires, 1)
+    outer = _rewrite(packages["unicycle"], tmp_path / "outer.ssp", change=(
+        zipfile.ZipFile(packages["unicycle"]).read("SystemStructure.ssd"), ssd))
+    mapping = {"inputs": {"x_ref": {"name": "goal_x", "scale": 2.0, "offset": 1.0}},
+               "outputs": {"x": {"name": "east", "scale": 2.0}}}
+    p = parameters("unicycle")
+    a = trajectory(SystemAgent({"ssp": str(outer)}, "outer", p, mapping=mapping))
+    b = trajectory(SystemAgent({"ssp": str(packages["unicycle"])}, "plain", p))
+    assert np.ptp(a[:, 0]) > 1.0
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
