@@ -427,10 +427,9 @@ with no two starts equal; `gains` accepts only the gains of the group's kind unl
 seconds}`; an explicit `null` for an optional key means "not given" (`timing: null` is the default
 timing, `adaptive: null` is off), for a required key it is an error. Numbers may be written `1e-3`.
 
-Paths: every path, in a scenario file (`agents.N.fmu`, `agents.N.ssp`, `agents.N.components.N.fmu`, `transport.config`,
-`output.dir`) and on the
-command line (`hetcov run --out`, `--set`, `hetcov agent --zenoh-config`, `hetcov router --auth`), is
-relative to the current directory where you start hetcov, not to the scenario file; `~` is expanded.
+Paths: every path, in a scenario file (`agents.N.fmu`, `agents.N.ssp`, `agents.N.components.N.fmu`,
+`transport.config`, `output.dir`) and on the command line (`hetcov run --out`, `--set`, `hetcov agent
+--zenoh-config`, `hetcov router --auth`), is relative to the current directory where you start hetcov, not to the scenario file; `~` is expanded.
 The run directory's `scenario.yaml` records them absolute, so it runs again from anywhere.
 
 """
