@@ -46,6 +46,23 @@ GAINS = tuple(GAIN_DEFAULTS)
 PARAMETERS = GAINS + ("controller", "solver_step")
 
 
+# ---- each kind's agent split in two: a controller FMU and a plant FMU (systems of FMUs) -------------
+# The controller takes the setpoint and the measured state and gives the command (velocity, acceleration,
+# or speed and turn rate); the plant integrates the command. Connected as SPLIT_CONNECTIONS says, the
+# pair is the kind's agent (the same law and limits: fmus/common/laws.c).
+CONTROLLER_MODELS = {kind: f"{kind}_controller" for kind in KINDS}
+PLANT_MODELS = {kind: f"{kind}_plant" for kind in KINDS}
+MODELS = KINDS + tuple(CONTROLLER_MODELS.values()) + tuple(PLANT_MODELS.values())   # `hetcov fmus build`
+_MEASURED = {SINGLE_INTEGRATOR: ("x", "y"), DOUBLE_INTEGRATOR: ("x", "y", "vx", "vy"),
+             UNICYCLE: ("x", "y", "phi")}                      # plant output -> controller input, same name
+_COMMANDS = {SINGLE_INTEGRATOR: ("vx_cmd", "vy_cmd"), DOUBLE_INTEGRATOR: ("ax_cmd", "ay_cmd"),
+             UNICYCLE: ("v_cmd", "omega_cmd")}                 # controller output -> plant input, same name
+# how a system of FMUs couples its components (hetcov.agents.system, docs/systems.md)
+COUPLINGS = ("gauss-seidel", "jacobi", "model-exchange")
+SPLIT_CONNECTIONS = {kind: tuple((f"plant.{n}", f"controller.{n}") for n in _MEASURED[kind])
+                     + tuple((f"controller.{n}", f"plant.{n}") for n in _COMMANDS[kind]) for kind in KINDS}
+
+
 def kind_gains(kind):
     """The default gains of an agent kind: {name: value}."""
     return {name: GAIN_DEFAULTS[name] for name in KIND_GAINS[kind]}
@@ -55,24 +72,27 @@ def kind_gains(kind):
 class AgentSpec:
     """One agent: its id (0..n-1 in scenario order), kind, group index in the scenario, FMU (None:
     ours of its kind), FMU parameters by contract name (gains, controller, initial state,
-    solver_step), and the variable mapping of a user's FMU."""
+    solver_step), the variable mapping of a user's FMU or system, and a system of FMUs instead of
+    one FMU: {"ssp": path} or {"components": [...], "connections": [...]} (the scenario's keys,
+    paths absolute; hetcov.agents.system)."""
     id: int
     kind: str
     group: int
     fmu: Path | None
     parameters: dict
     mapping: dict | None = None
+    system: dict | None = None
 
     def to_dict(self):
         return {"id": self.id, "kind": self.kind, "group": self.group,
                 "fmu": None if self.fmu is None else str(self.fmu),
-                "parameters": dict(self.parameters), "mapping": self.mapping}
+                "parameters": dict(self.parameters), "mapping": self.mapping, "system": self.system}
 
     @classmethod
     def from_dict(cls, d):
         return cls(int(d["id"]), str(d["kind"]), int(d.get("group", 0)),
                    None if d.get("fmu") is None else Path(d["fmu"]), dict(d.get("parameters") or {}),
-                   d.get("mapping"))
+                   d.get("mapping"), d.get("system"))
 
     def start_pose(self):
         """[x, y, heading, vx, vy] from the initial-state parameters."""
