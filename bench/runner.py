@@ -4,7 +4,8 @@ import importlib
 import platform
 
 SUITES = ["hetcov.bench.outer_step", "hetcov.bench.fmu_step", "hetcov.bench.cosim", "hetcov.bench.lockstep",
-          "hetcov.bench.coveragecontrol", "hetcov.bench.nonconvex"]
+          "hetcov.bench.coveragecontrol", "hetcov.bench.study", "hetcov.bench.router",
+          "hetcov.bench.nonconvex"]
 
 
 def machine():
@@ -32,6 +33,10 @@ def run_all(quick=False, only=None, progress=print):
     return rows
 
 
+DETAILS = (("p99_ms", "p99 {:.4g} ms"), ("agents_lost", "lost {}"), ("dropped_messages", "dropped {}"),
+           ("resent", "resent {}"))
+
+
 def table(rows):
     lines = [f"{'benchmark':<22} {'n':>5} {'method':<34} {'median_ms':>11} {'error':>10}"]
     for r in rows:
@@ -39,8 +44,9 @@ def table(rows):
             lines.append(f"{r['benchmark']:<22} {r['n']:>5} {r['method']:<34} skipped: {r['skipped']}")
             continue
         err = "" if r.get("error") is None else f"{r['error']:.1e}"
+        detail = ", ".join(text.format(r[key]) for key, text in DETAILS if key in r)
         floor = "" if r.get("floor_ms") is None else \
             f"  floor {r['floor_ms']:g}: {'holds' if r['within_floor'] else 'MISSED'}"
         lines.append(f"{r['benchmark']:<22} {r['n']:>5} {r['method']:<34} {r['median_ms']:>11.4g} "
-                     f"{err:>10}{floor}")
+                     f"{err:>10}{floor}" + (f"  {detail}" if detail else ""))
     return "\n".join(lines)

@@ -1,5 +1,6 @@
 """`hetcov router`: a zenoh router for multi-machine runs (masters and agents connect to it)."""
 
+import os
 import signal
 import sys
 import threading
@@ -36,7 +37,14 @@ def check_credentials(path):
         raise HetcovError(f"--auth {path}: line {empty[0]}: empty password; every user needs one")
 
 
+# zenoh's receiving runtime has 2 threads by default, and closing a link that went dead blocks one
+# for up to 2.5 s: two dead agents' links would stall every other link of the router that long
+# (measured: 2.2 s stalls when 7 agents' links expired together). More threads keep the others going.
+RX_THREADS = "(rx: (worker_threads: 16))"
+
+
 def main(args):
+    os.environ.setdefault("ZENOH_RUNTIME", RX_THREADS)      # read when zenoh starts its runtimes
     # loaded when the command runs: see hetcov.commands
     from hetcov.agents import bus
 
@@ -45,7 +53,8 @@ def main(args):
     config = bus.make_config("router", listen=args.listen, config_file=args.zenoh_config,
                              auth_file=args.auth)
     stop = threading.Event()
-    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    previous = {s: signal.signal(s, lambda *_: stop.set())
+                for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     session = bus.open_session(config, f"router on {', '.join(args.listen)}")
     try:
         auth = f", user/password from {args.auth}" if args.auth else ""

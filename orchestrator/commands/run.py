@@ -3,7 +3,7 @@
 import sys
 from pathlib import Path
 
-from hetcov.contracts import STATUS_EXIT as EXIT
+from hetcov.contracts import exit_code
 from hetcov.errors import HetcovError
 
 
@@ -71,7 +71,7 @@ def main(args):
         print(f"hetcov: run ended by a fault: {summary['reason']}", file=sys.stderr)
     if viewer is not None:
         viewer.finish(scenario.output_dir, linger=summary["status"] != "interrupted")
-    return EXIT.get(summary["status"], 1)
+    return exit_code(summary)
 
 
 def _relative(path):
@@ -101,5 +101,15 @@ def print_summary(summary, out):
         print(f"  {name:<11} {_fmt(summary[f'{name}_initial'])} -> {_fmt(summary[f'{name}_final'])}   "
               f"({summary['partition']} cells)")
     if summary.get("agents_lost"):
-        print(f"  agents lost {', '.join(str(a['id']) for a in summary['agents_lost'])}")
+        lost = ", ".join(f"{a['id']} at t={a['time']:.6g}" for a in summary["agents_lost"])
+        print(f"  agents lost {lost}")
+    if summary.get("agents_joined"):
+        joined = ", ".join(f"{a['id']} at t={a['time']:.6g}" for a in summary["agents_joined"])
+        print(f"  agents joined {joined}")
+    for entry in summary.get("agents_refused", ()):
+        print(f"  agent {entry['id']} refused: {entry['reason']}")
+    if summary.get("dropped_messages"):
+        by_type = summary.get("transport", {}).get("dropped_by_type", {})
+        detail = ", ".join(f"{name} {count}" for name, count in by_type.items())
+        print(f"  dropped messages {summary['dropped_messages']}" + (f" ({detail})" if detail else ""))
     print(f"  run directory {out}")
