@@ -56,9 +56,12 @@ import time
 import numpy as np
 
 from ..geometry.moments import polygon_moments
-from .base import OuterController, OuterDecision, scatter_alive
+from .base import OuterController, OuterDecision
 from .estimator import AdaptiveEstimator, Weighting
-from .outer import outer_step
+from .euclidean import EuclideanController
+from .hearing import Perfect
+from .local import local_cells
+from .outer import costs, outer_step
 
 TINY_MASS = 1e-300
 
@@ -66,11 +69,20 @@ TINY_MASS = 1e-300
 class AdaptiveController(OuterController):
     def __init__(self, region, density, n, *, gamma_a=20.0, Gamma=1e-2, a_min=0.1, a_hat0=None,
                  zeta=0.0, weighting=Weighting(), noise_std=0.0, seed=0, unit=1.0,
-                 estimate_constant=False, memory="integral", forgetting=0.0):
+                 estimate_constant=False, memory="integral", forgetting=0.0, hearing=None,
+                 comm_step=1.0, radius=None):
         """`density`: the true Basis density; `unit` = Z, scenario weight units per density unit
         (a_min, a_hat0 are in scenario units, scalars or one per parameter); noise_std in the
         units of phi. With estimate_constant the parameters are [a_1..a_m, a_0], a_0 the weight
-        of K_0 = 1/|Q|."""
+        of K_0 = 1/|Q|. `hearing`: None (centralised) or a control.hearing.Network: every agent
+        computes its own cell from the poses it heard, and its consensus term from the estimates
+        it heard from its own Voronoi neighbours."""
+        if radius is not None:
+            raise ValueError("adaptive coverage needs unlimited range")
+        self.decentralised = hearing is not None
+        self.hearing = Perfect() if hearing is None else hearing
+        self.h, self.last_sent = float(comm_step), None
+        self.heard_from = np.zeros((int(n), int(n)))
         self.region, self.density, self.n = region, density, int(n)
         self.unit = float(unit)
         self.estimate_constant = bool(estimate_constant)
@@ -103,7 +115,7 @@ class AdaptiveController(OuterController):
         self.step_calls = 0
 
     @classmethod
-    def from_scenario(cls, scenario):
+    def from_scenario(cls, scenario, **hearing):
         """The scenario's `adaptive` section on its basis density (the loader checked both)."""
         cfg, density = scenario.adaptive, scenario.density
         spec = scenario.spec.density
@@ -117,7 +129,7 @@ class AdaptiveController(OuterController):
                    Gamma=np.asarray(cfg.Gamma, float), a_min=np.asarray(cfg.a_min, float),
                    a_hat0=cfg.a_hat0, zeta=cfg.zeta, weighting=weighting, noise_std=cfg.noise.std,
                    seed=cfg.noise.seed, unit=unit, estimate_constant=cfg.estimate_constant,
-                   memory=cfg.memory, forgetting=cfg.forgetting)
+                   memory=cfg.memory, forgetting=cfg.forgetting, **hearing)
 
     def features(self, p):
         """The estimated parameters' basis functions at points p: (k, m)."""
@@ -127,29 +139,61 @@ class AdaptiveController(OuterController):
         return K
 
     # -- the outer step ------------------------------------------------------------------------
-    def step(self, t, poses, alive):
-        alive = np.asarray(alive, bool)
-        points = poses[alive, :2]
-        st = outer_step(points, self.region, self.density)           # true phi: H, H_centroid
-        tick = time.perf_counter()
-        mass_c, first_c = self.density.component_moments(st.cells)   # (k, m), (k, m, 2)
+    def _cell_terms(self, cells, mom):
+        """Per cell of one diagram: the estimated parameters' moments (k, m), (k, m, 2) and those of
+        the known constant (k,), (k, 2), from the cells and their true moments."""
+        mass_c, first_c = self.density.component_moments(cells)     # (k, m), (k, m, 2)
         gauss_mass, gauss_first = mass_c @ self.density.a, np.einsum("imk,m->ik", first_c,
                                                                       self.density.a)
-        const_mass = st.mass - gauss_mass                            # the constant's share
-        const_first = st.mass[:, None] * np.nan_to_num(st.centroid) - gauss_first
+        const_mass = mom.mass - gauss_mass                           # the constant's share
+        centroid = np.where(np.isfinite(mom.centroid), mom.centroid, 0.0)
+        const_first = mom.mass[:, None] * centroid - gauss_first
         if self.estimate_constant:
-            area = polygon_moments(st.cells)
+            area = polygon_moments(cells)
             mass_c = np.hstack([mass_c, area.mass[:, None] / self.region.area])
             first_c = np.concatenate([first_c, area.first[:, None, :] / self.region.area], axis=1)
             const_mass, const_first = 0 * const_mass, 0 * const_first
         elif not self.constant:
             const_mass, const_first = 0 * const_mass, 0 * const_first
-        self.comp_mass = scatter_alive(alive, mass_c, 0.0)
-        self.comp_first = scatter_alive(alive, first_c, 0.0)
-        self.const_mass = scatter_alive(alive, const_mass, 0.0)
-        self.const_first = scatter_alive(alive, const_first, 0.0)
+        return mass_c, first_c, const_mass, const_first
+
+    def send(self, t, poses, alive):
+        k = int(round(t / self.h))
+        if self.last_sent != k or not self.decentralised:
+            self.hearing.send(k, t, poses, alive, self.est.a_hat)
+            self.last_sent = k
+
+    def step(self, t, poses, alive):
+        alive = np.asarray(alive, bool)
+        points = np.ascontiguousarray(poses[alive, :2])
         ids = np.flatnonzero(alive)
-        self.neighbours = ids[np.asarray(st.cells.neighbours, int).reshape(-1, 2)]
+        self.send(t, poses, alive)
+        views = self.hearing.views(t)
+        loc = local_cells(views, alive, self.region, self.density)
+        true = loc.shared(ids, points)
+        if true is not None:
+            true_cells, true_mom = true.cells, true.moments
+            H, Hc = costs(points, true_mom)
+        else:
+            st = outer_step(points, self.region, self.density)             # true phi: H, H_centroid
+            true_cells, true_mom, H, Hc = st.cells, st.moments, st.H, st.H_centroid
+        tick = time.perf_counter()
+        self.comp_mass = np.zeros((self.n, self.m))
+        self.comp_first = np.zeros((self.n, self.m, 2))
+        self.const_mass = np.zeros(self.n)
+        self.const_first = np.zeros((self.n, 2))
+        for d in loc.diagrams:
+            terms = self._cell_terms(d.cells, d.moments)
+            rows = np.searchsorted(d.ids, d.agents)
+            for target, value in zip((self.comp_mass, self.comp_first, self.const_mass,
+                                      self.const_first), terms):
+                target[d.agents] = value[rows]
+        if self.decentralised:
+            self.heard_from = np.zeros((self.n, self.n))
+            for i in ids:
+                self.heard_from[i, loc.of[i].neighbours(i)] = 1.0
+        else:
+            self.neighbours = ids[np.asarray(true_cells.neighbours, int).reshape(-1, 2)]
 
         a_hat = self.est.a_hat
         mass_hat = np.einsum("im,im->i", self.comp_mass, a_hat) + self.const_mass
@@ -158,16 +202,20 @@ class AdaptiveController(OuterController):
         centroids = np.full((self.n, 2), np.nan)
         centroids[ok] = first_hat[ok] / mass_hat[ok, None]
         setpoints = np.where(np.isfinite(centroids), centroids, poses[:, :2])
-        H_est = self._cost_at(st.moments, centroids[alive], points)
+        H_est = self._cost_at(true_mom, centroids[alive], points)
         self.cost_estimated.append(H_est)
         err = self.est.parameter_error(self.a_true, alive) * self.unit
         if self.error_initial is None:
             self.error_initial = err
         extras = {"param_error": err, "H_estimated": H_est, "a_hat": a_hat * self.unit}
+        if self.decentralised:
+            true_centroid = np.where(np.isfinite(true_mom.centroid), true_mom.centroid, points)
+            extras.update(EuclideanController.network_figures(views, alive, loc.centroid,
+                                                              true_centroid))
         self.step_time_s += time.perf_counter() - tick
         self.step_calls += 1
         return OuterDecision(setpoints=setpoints, masses=np.where(alive, mass_hat, 0.0),
-                             centroids=centroids, H=st.H, H_centroid=st.H_centroid, cells=st.cells,
+                             centroids=centroids, H=H, H_centroid=Hc, cells=true_cells,
                              extras=extras)
 
     @staticmethod
@@ -189,10 +237,17 @@ class AdaptiveController(OuterController):
         if self.noise_std > 0:
             phi = phi + self.rng.normal(0.0, self.noise_std, phi.shape)
         Phi = self.comp_first - self.comp_mass[:, :, None] * p[:, None, :]
-        pairs = self.neighbours
-        if len(pairs):
-            pairs = pairs[alive[pairs[:, 0]] & alive[pairs[:, 1]]]
-        self.est.step(t, h, K, phi - self.known_constant, Phi, poses[:, 3:5], pairs, alive)
+        if self.decentralised:
+            self.send(t, poses, alive)          # the estimate of the last step goes with the pose
+            heard = self.hearing.views(t)
+            weights = self.heard_from * heard.known
+            self.est.step(t, h, K, phi - self.known_constant, Phi, poses[:, 3:5], active=alive,
+                          heard=(weights, heard.payload))
+        else:
+            pairs = self.neighbours
+            if len(pairs):
+                pairs = pairs[alive[pairs[:, 0]] & alive[pairs[:, 1]]]
+            self.est.step(t, h, K, phi - self.known_constant, Phi, poses[:, 3:5], pairs, alive)
         self.estimator_time_s += time.perf_counter() - tick
         self.estimator_calls += 1
 

@@ -85,8 +85,11 @@ class AdaptiveEstimator:
         self.Lam = np.zeros((self.n, self.m, self.m))
         self.lam = np.zeros((self.n, self.m))
 
-    def step(self, t, h, K, phi, Phi, vel, neighbours=None, active=None):
-        """Advance every active agent over one step of length h; K, phi measured at time t."""
+    def step(self, t, h, K, phi, Phi, vel, neighbours=None, active=None, heard=None):
+        """Advance every active agent over one step of length h; K, phi measured at time t.
+        Consensus over `neighbours` (pairs) uses the neighbours' current estimates; over
+        `heard` = (W (n, n), A (n, n, m)) agent i uses the estimates A[i, j] it heard from the
+        agents j with W[i, j] = l_ij > 0, held over the step (a decentralised team)."""
         active = np.ones(self.n, bool) if active is None else np.asarray(active, bool)
         w = self.weighting(t)
         K = np.asarray(K, float)
@@ -118,6 +121,13 @@ class AdaptiveEstimator:
         rate = self.gamma_a * (diag @ g).max(initial=0.0)
         if pairs is not None and len(pairs):
             rate += 2.0 * self.zeta * g.max() * np.bincount(pairs.ravel(), minlength=self.n).max()
+        deg = pull = None
+        if self.zeta > 0.0 and heard is not None:
+            W = np.asarray(heard[0], float) * active[:, None]
+            deg = W.sum(axis=1)
+            pull = np.einsum("ij,ijm->im", W, np.nan_to_num(np.asarray(heard[1], float))) \
+                if deg.any() else 0.0
+            rate += 2.0 * self.zeta * g.max() * deg.max(initial=0.0)
         substeps = max(1, int(np.ceil(h * rate)))
         hs = h / substeps
         lap = self.laplacian(pairs) if pairs is not None and len(pairs) else None
@@ -125,6 +135,8 @@ class AdaptiveEstimator:
             a_pre = drive - self.gamma_a * np.einsum("imj,ij->im", self.Lam, self.a_hat)
             if lap is not None:
                 a_pre -= self.zeta * (lap @ self.a_hat)
+            if deg is not None:
+                a_pre -= self.zeta * (deg[:, None] * self.a_hat - pull)
             new = np.maximum(self.a_hat + hs * g * a_pre, self.a_min[None])
             self.a_hat[active] = new[active]
         return substeps

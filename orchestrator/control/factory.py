@@ -4,6 +4,7 @@ from .adaptive import AdaptiveController
 from .euclidean import EuclideanController
 from .geodesic import GeodesicController
 from .grid import GridController
+from .hearing import Network
 from .heuristic import HeuristicController
 from .partition import PartitionController
 
@@ -15,10 +16,19 @@ def make_controller(scenario):
     if scenario.control.partition != "voronoi":
         return PartitionController.from_scenario(scenario)
     if scenario.adaptive is not None:
-        return AdaptiveController.from_scenario(scenario)
+        return AdaptiveController.from_scenario(scenario, **hearing(scenario))
     if nonconvex is not None and nonconvex.partition == "geodesic":
         return GeodesicController.from_scenario(scenario)
     if nonconvex is not None or not scenario.region.is_convex:
         # plain clipping when no heuristic is asked for (d = 0), always with the excursion metrics
         return HeuristicController.from_scenario(scenario)
-    return EuclideanController(scenario.region, scenario.density)
+    return EuclideanController(scenario.region, scenario.density, **hearing(scenario))
+
+
+def hearing(scenario):
+    """What a decentralised team hears of itself (the loader allowed only decentralisable laws)."""
+    if scenario.control.architecture != "decentralised":
+        return {}
+    net = scenario.network
+    return {"hearing": Network(len(scenario.agents), net), "comm_step": scenario.timing.comm_step,
+            "radius": None if net.range is None else 0.5 * net.range}

@@ -125,16 +125,26 @@ class _Membership:
             self.seen[name] = len(entries)
 
 
+def _diverged(t, poses, alive, scenario):
+    bad = diverged_agents(poses, alive, scenario.region)
+    if bad.size:
+        who = ", ".join(f"{scenario.agents[i].id} ({scenario.agents[i].kind}) at "
+                        f"({poses[i, 0]:.3g}, {poses[i, 1]:.3g})" for i in bad[:5])
+        return RunFault(f"agents diverged by t={t:.6g}: {who}; is solver_step small enough "
+                        f"for the gains?")
+    return None
+
+
 def _outer(controller, t, poses, alive, scenario):
+    fault = _diverged(t, poses, alive, scenario)
+    if fault is not None:
+        raise fault
     try:
         return controller.step(t, poses, alive)
     except Exception as exc:
-        bad = diverged_agents(poses, alive, scenario.region)
-        if bad.size:
-            who = ", ".join(f"{scenario.agents[i].id} ({scenario.agents[i].kind}) at "
-                            f"({poses[i, 0]:.3g}, {poses[i, 1]:.3g})" for i in bad[:5])
-            raise RunFault(f"agents diverged by t={t:.6g}: {who}; is solver_step small enough "
-                           f"for the gains?") from exc
+        fault = _diverged(t, poses, alive, scenario)
+        if fault is not None:
+            raise fault from exc
         raise RunFault(f"outer controller failed at t={t:.6g}: {type(exc).__name__}: {exc}") from exc
 
 

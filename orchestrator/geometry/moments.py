@@ -62,7 +62,7 @@ def _scatter(cells, values, ncomp=1):
     """Sum per-segment values (S, ncomp, d) into cells (n, ncomp, d): + left, - right."""
     S = len(cells.segments)
     n = cells.n
-    v = values.reshape(S, ncomp, -1)
+    v = values.reshape(S, ncomp, values.shape[-1] if S == 0 else -1)   # no segments: a disk's cell
     d = v.shape[2]
     inner = cells.right >= 0
     if ncomp == 1:
@@ -264,7 +264,8 @@ def _segment_basis(segments, means, covs):
     ax, ay, bx, by = _whitened(segments, means, covs)
     dx, dy = bx - ax, by - ay
     ell = np.sqrt(dx * dx + dy * dy)
-    ux, uy = dx / ell, dy / ell
+    with np.errstate(invalid="ignore", divide="ignore"):   # a zero-length segment: NaN, inactive below
+        ux, uy = dx / ell, dy / ell
     sa = ax * ux + ay * uy
     sb = sa + ell
     c = ux * ay - uy * ax

@@ -63,6 +63,10 @@ class Scenario:
         return self.spec.transport
 
     @property
+    def network(self) -> schema.Network:
+        return self.spec.network
+
+    @property
     def output_dir(self) -> Path:
         return Path(self.spec.output.dir)
 
@@ -421,6 +425,45 @@ def _check_partition(r):
                          "(> 0) in at least one group")
 
 
+def network_is_perfect(n):
+    """No delay, no loss, unlimited range: every agent hears every other at once."""
+    return n["delay"] == 0 and n["jitter"] == 0 and n["loss"] == 0 and n["range"] is None
+
+
+def _check_network(r, region):
+    """The network model is what decentralised agents hear; only the outer laws that an agent can
+    run from its own cell are decentralised."""
+    n, c = r["network"], r["control"]
+    if n["loss"] >= 1:
+        raise FieldError("network.loss", f"is a probability per message below 1, got {n['loss']}")
+    if n["delay"] + n["jitter"] >= n["max_age"]:
+        raise FieldError("network.max_age", f"{n['max_age']:g} s is not above delay + jitter "
+                         f"({n['delay'] + n['jitter']:g} s): every pose would be forgotten before it arrives")
+    if c["architecture"] == "centralised":
+        if not network_is_perfect(n):
+            raise FieldError("network", "models what agents hear of each other; it needs "
+                             "control.architecture: decentralised")
+        return
+    why = None
+    if c["integration"] != "exact":
+        why = "control.integration: thesis-grid"
+    elif c["partition"] != "voronoi":
+        why = f"control.partition: {c['partition']}"
+    elif r["nonconvex"] is not None:
+        why = "nonconvex"
+    elif not region.is_convex:
+        why = "a non-convex region (the heuristic's clipping)"
+    if why is not None:
+        raise FieldError("control.architecture", f"decentralised runs exact Voronoi coverage and its "
+                         f"adaptive form in a convex region, not {why}")
+    if r["adaptive"] is not None and r["adaptive"]["enabled"] and n["range"] is not None:
+        raise FieldError("network.range", "adaptive decentralised runs need unlimited range (the "
+                         "estimator's basis moments are over polygon cells, not limited-range cells)")
+    if r["transport"]["kind"] != "inprocess":
+        raise FieldError("control.architecture", "decentralised runs are in-process for now "
+                         "(transport.kind: inprocess)")
+
+
 def _check_adaptive(a, density, area):
     """Returns the warnings."""
     if density["kind"] != "basis":
@@ -593,6 +636,7 @@ def _resolve(data, file):
         elif heur is False:
             r["nonconvex"]["heuristic"] = None
     _check_transport(r["transport"])
+    _check_network(r, region)
     r["output"]["dir"] = str(user_path(r["output"]["dir"] or f"runs/{r['name']}"))
     _place(r["agents"], region.polygon)
     _check_inside(r["agents"], region.polygon)

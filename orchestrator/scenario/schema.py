@@ -25,6 +25,7 @@ DENSITY_KIND_KEYS = {     # the density keys each kind uses; the others must be 
 }
 SPAWN_START_TIMEOUT = 60.0     # seconds to wait for spawned agents when start_timeout is not given
 NAME_LENGTH = 100
+ARCHITECTURES = ("centralised", "decentralised")
 _NAME = re.compile(r"\w[\w.+-]*")
 
 
@@ -261,6 +262,25 @@ class Control(Section):
                              "share (docs/partitions.md)")
     share_tolerance: float = setting("number", 1e-9, positive=True, doc="adaptive-weights: largest "
                                      "relative error of a cell's mass against its share")
+    architecture: str = setting("str", "centralised", choices=ARCHITECTURES, doc="who computes the "
+                                "cells: the master for every agent (centralised), or every agent its own "
+                                "from the poses it hears (decentralised; docs/decentralised.md)")
+
+
+@section
+class Network(Section):
+    delay: float = setting("number", 0.0, nonneg=True, doc="delay of every message between two agents (s)")
+    jitter: float = setting("number", 0.0, nonneg=True, doc="plus a uniform random delay in [0, jitter) "
+                            "per message (s)")
+    loss: float = setting("number", 0.0, nonneg=True, doc="probability that a message is lost, per "
+                          "message (below 1)")
+    range: float | None = setting("number", nullable=True, positive=True, doc="communication range (m): "
+                                  "an agent hears only agents this close and covers the limited-range "
+                                  "cell of radius range/2 (null: unlimited)")
+    max_age: float = setting("number", 1.0, positive=True, doc="a pose heard longer ago than this is "
+                             "forgotten (s)")
+    seed: int = setting("int", 0, doc="seed of the delays and losses (the same draws in-process and "
+                        "over zenoh)")
 
 
 @section
@@ -371,6 +391,8 @@ class ScenarioFile(Section):
                                         doc="Chapter 4 adaptive coverage (null: off)")
     nonconvex: Nonconvex | None = setting("dict", None, nullable=True, section=Nonconvex,
                                           doc="Chapter 5 options (null: off)")
+    network: Network = setting("dict", {}, section=Network, doc="what the agents hear of each other "
+                               "(decentralised runs): delay, jitter, loss, range")
     transport: Transport = setting("dict", {}, section=Transport, doc="in-process or distributed over zenoh")
     output: Output = setting("dict", {}, section=Output, doc="where the run is written")
 

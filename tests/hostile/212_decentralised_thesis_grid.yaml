@@ -1,0 +1,6 @@
+# exit: 2
+# error: control.architecture: decentralised runs exact Voronoi coverage and its adaptive form in a convex region, not control.integration: thesis-grid
+agents:
+  - kind: single_integrator
+    positions: [[1, 1], [2, 2]]
+control: {architecture: decentralised, integration: thesis-grid}
