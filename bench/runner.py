@@ -4,7 +4,7 @@ import importlib
 import platform
 
 SUITES = ["hetcov.bench.outer_step", "hetcov.bench.fmu_step", "hetcov.bench.cosim", "hetcov.bench.lockstep",
-          "hetcov.bench.coveragecontrol", "hetcov.bench.study", "hetcov.bench.router"]
+          "hetcov.bench.coveragecontrol", "hetcov.bench.decentralised", "hetcov.bench.study", "hetcov.bench.router"]
 
 
 def machine():

@@ -169,3 +169,55 @@ def test_a_cell_that_is_a_whole_disk_has_its_moments():
     w = sc.density(q) * (g[1] - g[0]) ** 2
     assert mom.mass[0] == pytest.approx(w.sum(), rel=2e-3)
     assert mom.centroid[0] == pytest.approx((w[:, None] * q).sum(0) / w.sum(), abs=1e-3)
+
+
+@pytest.mark.slow
+def test_limited_range_and_a_lossy_late_network_cost_what_was_measured(tmp_path):
+    """ch3_uniform_random: the converged cells are 3.3 to 4.0 m across. Measured: range 3 m
+    (cells of radius 1.5 m) ends 2.0 % above the unlimited cost; loss 0.2 with delay 0.1 s and
+    jitter 0.05 s 0.07 % below it (another local minimum)."""
+    config = THESIS / "ch3_uniform_random.yaml"
+    free = run(load_scenario(config, ["control.architecture=decentralised"]), None)
+    near = run(load_scenario(config, ["control.architecture=decentralised", "network.range=3"]), None)
+    lossy = run(load_scenario(config, ["control.architecture=decentralised", "network.loss=0.2",
+                                       "network.delay=0.1", "network.jitter=0.05"]), None)
+    assert free["status"] == near["status"] == lossy["status"] == "converged"
+    assert 1.01 < near["cost_final"] / free["cost_final"] < 1.03
+    assert abs(lossy["cost_final"] / free["cost_final"] - 1) < 0.005
+    m = lossy["network_messages"]
+    assert m["lost"] / m["sent"] == pytest.approx(0.2, abs=0.01) and m["out_of_range"] == 0
+    assert 0.1 < lossy["pose_age_mean_s"] < 0.2                   # delay + mean jitter + losses
+    assert free["pose_age_mean_s"] == 0.0 and free["cell_error_final"] <= 1e-12
+    assert near["network_messages"]["out_of_range"] > 0
+    assert near["cell_error_final"] > 0.01                        # its disk is not its true cell
+
+
+def test_plot_draws_pose_age_and_cell_error_and_compare_names_the_network(tmp_path):
+    from hetcov.viz.compare import compare_runs
+    from hetcov.viz.plots import plot_run
+
+    config = THESIS / "ch3_uniform_random.yaml"
+    sets = ["timing.stop_time=1", "control.architecture=decentralised", "network.loss=0.2",
+            "network.delay=0.1"]
+    run(load_scenario(config, sets, output_dir=tmp_path / "dec"), tmp_path / "dec")
+    run(load_scenario(config, ["timing.stop_time=1"], output_dir=tmp_path / "cen"), tmp_path / "cen")
+    data = np.load(tmp_path / "dec" / "timeseries.npz")
+    assert data["pose_age"].shape == data["cell_error"].shape == (21, 15)
+    assert np.isnan(data["pose_age"][0]).all()                       # at t = 0 nobody was heard yet
+    assert np.nanmin(data["pose_age"][5:]) >= 0.1 - 1e-9              # nothing arrives sooner than the delay
+    header = (tmp_path / "dec" / "outer.csv").read_text().splitlines()[0]
+    assert header.endswith("pose_age_max,cell_error_max")
+    names = [p.name for p in plot_run(tmp_path / "dec", tmp_path / "plots_dec")]
+    assert "network.png" in names
+    assert "network.png" not in [p.name for p in plot_run(tmp_path / "cen", tmp_path / "plots_cen")]
+    text, _ = compare_runs([tmp_path / "cen", tmp_path / "dec"], tmp_path / "cmp",
+                           "run,architecture,network,pose_age_mean_s")
+    assert "| centralised" in text and "| decentralised | loss 0.2, delay 0.1" in text
+
+
+def test_the_bench_rows_agree_with_the_team_cells():
+    from hetcov.bench import decentralised
+
+    rows = decentralised.run(quick=True)
+    assert [r["n"] for r in rows] == [15, 15, 15, 60, 60, 60]
+    assert all(r["error"] <= 1e-12 and r["median_ms"] > 0 for r in rows)

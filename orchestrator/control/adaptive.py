@@ -58,7 +58,7 @@ import numpy as np
 from ..geometry.moments import polygon_moments
 from .base import OuterController, OuterDecision
 from .estimator import AdaptiveEstimator, Weighting
-from .euclidean import EuclideanController
+from .euclidean import NetworkFigures
 from .hearing import Perfect
 from .local import local_cells
 from .outer import costs, outer_step
@@ -83,6 +83,7 @@ class AdaptiveController(OuterController):
         self.hearing = Perfect() if hearing is None else hearing
         self.h, self.last_sent = float(comm_step), None
         self.heard_from = np.zeros((int(n), int(n)))
+        self.figures = NetworkFigures()
         self.region, self.density, self.n = region, density, int(n)
         self.unit = float(unit)
         self.estimate_constant = bool(estimate_constant)
@@ -210,8 +211,7 @@ class AdaptiveController(OuterController):
         extras = {"param_error": err, "H_estimated": H_est, "a_hat": a_hat * self.unit}
         if self.decentralised:
             true_centroid = np.where(np.isfinite(true_mom.centroid), true_mom.centroid, points)
-            extras.update(EuclideanController.network_figures(views, alive, loc.centroid,
-                                                              true_centroid))
+            extras.update(self.figures.add(views, alive, loc.centroid, true_centroid))
         self.step_time_s += time.perf_counter() - tick
         self.step_calls += 1
         return OuterDecision(setpoints=setpoints, masses=np.where(alive, mass_hat, 0.0),
@@ -262,6 +262,7 @@ class AdaptiveController(OuterController):
             "cost_estimated_final": est[-1] if est else None,
             "estimator_ms_per_comm_step": 1e3 * self.estimator_time_s / max(1, self.estimator_calls),
             "adaptive_ms_per_outer_step": 1e3 * self.step_time_s / max(1, self.step_calls),
+            **(self.figures.summary(self.hearing) if self.decentralised else {}),
         }
 
     def artifacts(self):

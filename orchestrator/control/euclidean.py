@@ -25,6 +25,7 @@ class EuclideanController(OuterController):
         self.hearing = Perfect() if hearing is None else hearing
         self.h, self.radius = float(comm_step), radius
         self.last_sent = None
+        self.figures = NetworkFigures()
 
     def send(self, t, poses, alive, payload=None):
         k = int(round(t / self.h))
@@ -53,16 +54,40 @@ class EuclideanController(OuterController):
         setpoints = np.where(np.isfinite(loc.centroid), loc.centroid, poses[:, :2])
         extras = {}
         if self.decentralised:
-            extras = self.network_figures(views, alive, loc.centroid, true_centroid)
+            extras = self.figures.add(views, alive, loc.centroid, true_centroid)
         return OuterDecision(setpoints=setpoints, masses=loc.mass, centroids=loc.centroid, H=H,
                              H_centroid=Hc, cells=cells, extras=extras)
 
-    @staticmethod
-    def network_figures(views, alive, centroid, true_centroid):
+    def summary(self):
+        return self.figures.summary(self.hearing) if self.decentralised else {}
+
+
+class NetworkFigures:
+    """Per outer step: the mean age of the poses each agent used and the distance of its centroid
+    from the centroid of its true Voronoi cell; over the run, their means and the messages' fates."""
+
+    def __init__(self):
+        self.ages, self.errors = [], []
+
+    def add(self, views, alive, centroid, true_centroid):
         age = view_ages(views, alive)
         error = np.full(len(alive), np.nan)
         error[alive] = np.linalg.norm(centroid[alive] - true_centroid, axis=1)
-        live = alive & np.isfinite(age)
-        return {"pose_age_max": float(age[live].max()) if live.any() else float("nan"),
-                "cell_error_max": float(np.nanmax(error)) if alive.any() else float("nan"),
+        self.ages.append(age)
+        self.errors.append(error)
+        return {"pose_age_max": _nanmax(age), "cell_error_max": _nanmax(error),
                 "pose_age": age, "cell_error": error}
+
+    def summary(self, hearing):
+        ages = np.array(self.ages)
+        out = {"pose_age_mean_s": float(np.nanmean(ages)) if np.isfinite(ages).any() else None,
+               "cell_error_final": _nanmax(self.errors[-1]) if self.errors else None}
+        messages = getattr(hearing, "messages", None)
+        if messages is not None:
+            out["network_messages"] = dict(messages)
+        return out
+
+
+def _nanmax(values):
+    values = np.asarray(values, float)
+    return float(np.nanmax(values)) if np.isfinite(values).any() else float("nan")

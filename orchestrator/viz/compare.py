@@ -20,7 +20,8 @@ SHORT = {"single_integrator": "SI", "double_integrator": "DI", "unicycle": "uni"
 COLUMNS = ("run", "status", "agents", "kinds", "sim_time", "outer_steps", "cost_initial", "cost_final",
            "reduction_%", "cost_centroid_initial", "cost_centroid_final", "H_within_5%_s", "partition",
            "cost_time_final", "cost_time_within_5%_s", "converged", "wall_time_s",
-           "agents_lost", "parameter_error_final", "time_outside")
+           "agents_lost", "parameter_error_final", "time_outside", "architecture", "network",
+           "pose_age_mean_s", "cell_error_final")
 
 
 def _value(summary, key, series, index):
@@ -55,7 +56,21 @@ def summary_row(run):
             **_time_cost(run),
             "converged": s.get("converged", ""), "wall_time_s": s.get("wall_time_s", ""),
             "agents_lost": len(s.get("agents_lost", []) or []),
-            "parameter_error_final": "" if err is None else err, "time_outside": "" if tout is None else tout}
+            "parameter_error_final": "" if err is None else err, "time_outside": "" if tout is None else tout,
+            **_network(run)}
+
+
+def _network(run):
+    """The architecture, the network model in words, and what the agents heard (decentralised runs)."""
+    arch = (run.scenario.get("control") or {}).get("architecture") or "centralised"
+    net = run.scenario.get("network") or {}
+    words = ", ".join(f"{k} {net[k]:g}" for k in ("range", "loss", "delay", "jitter")
+                      if isinstance(net.get(k), (int, float)) and net.get(k))
+    s = run.summary
+    return {"architecture": arch, "network": words if arch == "decentralised" and words else
+            ("perfect" if arch == "decentralised" else ""),
+            "pose_age_mean_s": s.get("pose_age_mean_s", "") if s.get("pose_age_mean_s") is not None else "",
+            "cell_error_final": s.get("cell_error_final", "") if s.get("cell_error_final") is not None else ""}
 
 
 def _speeds(run):

@@ -44,6 +44,8 @@ def _write_figures(run, out, fmt):
         figures += [("parameter_error", fig_parameter_error), ("estimated_densities", fig_estimates)]
     if run.is_nonconvex:
         figures += [("outside", fig_outside)]
+    if "pose_age" in run.extras:
+        figures += [("network", fig_network)]
     written = []
     for name, make in figures:
         fig = make(run)
@@ -226,6 +228,36 @@ def fig_parameter_error(run):
     axes[1].set_title(f"average parameter error {err[0]:.4g} -> {err[-1]:.4g}")
     axes[1].grid(alpha=0.3)
     fig.suptitle(_title(run, "adaptive coverage"))
+    return fig
+
+
+def fig_network(run):
+    """Decentralised runs: the age of the poses every agent used and the distance of its centroid
+    from the centroid of its true Voronoi cell, per agent (thin) and the team's largest (thick)."""
+    age, err = run.extras.get("pose_age"), run.extras.get("cell_error")
+    if age is None or len(age) == 0 or len(age) != len(run.outer_t):
+        return None
+    t = run.outer_t
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), layout="constrained")
+    for ax, values, label in ((axes[0], np.asarray(age, float), "mean age of the poses used [s]"),
+                              (axes[1], np.asarray(err, float), "centroid error [m]")):
+        ax.plot(t, values, color="0.6", lw=0.5, alpha=0.6)
+        with np.errstate(all="ignore"):
+            worst = np.nanmax(np.where(np.isfinite(values), values, -np.inf), axis=1)
+        ax.plot(t, np.where(np.isfinite(worst), worst, np.nan), color="tab:red", lw=1.6,
+                label="largest")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right")
+    if np.nanmax(np.where(np.asarray(err, float) > 0, err, np.nan), initial=0.0) > 0:
+        axes[1].set_yscale("log")
+    net = run.scenario.get("network") or {}
+    what = ", ".join(f"{k} {net[k]:g}" for k in ("delay", "jitter", "loss", "range")
+                     if isinstance(net.get(k), (int, float)) and net.get(k))
+    axes[0].set_title("pose age")
+    axes[1].set_title("own cell against the true cell")
+    fig.suptitle(_title(run, f"decentralised: {what or 'perfect network'}"))
     return fig
 
 
