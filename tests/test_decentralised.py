@@ -221,3 +221,30 @@ def test_the_bench_rows_agree_with_the_team_cells():
     rows = decentralised.run(quick=True)
     assert [r["n"] for r in rows] == [15, 15, 15, 60, 60, 60]
     assert all(r["error"] <= 1e-12 and r["median_ms"] > 0 for r in rows)
+
+
+def test_consensus_over_heard_estimates_is_the_law_over_pairs_when_they_are_current():
+    from hetcov.control.estimator import AdaptiveEstimator
+
+    rng = np.random.default_rng(3)
+    n, m = 6, 4
+    pairs = np.array([[0, 1], [1, 2], [2, 3], [3, 4], [4, 5], [0, 5], [1, 4]])
+    W = np.zeros((n, n))
+    W[pairs[:, 0], pairs[:, 1]] = W[pairs[:, 1], pairs[:, 0]] = 1.0
+    args = (rng.uniform(0, 1, (n, m)), rng.uniform(0, 1, n), rng.normal(size=(n, m, 2)),
+            rng.normal(size=(n, 2)))
+    a0 = rng.uniform(0.2, 2.0, (n, m))
+    one, two, stale = (AdaptiveEstimator(n, m, a0, 0.1, gamma_a=2.0, Gamma=0.05, zeta=3.0,
+                                         memory="instantaneous") for _ in range(3))
+    assert one.step(0.0, 0.05, *args, neighbours=pairs) == 1
+    two.step(0.0, 0.05, *args, heard=(W, np.broadcast_to(a0[None], (n, n, m))))
+    assert np.abs(one.a_hat - two.a_hat).max() <= 1e-14
+    # what i heard is what counts: an estimate heard as a_min pulls i down, one not heard not at all
+    heard = np.broadcast_to(a0[None], (n, n, m)).copy()
+    heard[0, 1] = 0.1
+    W0 = W.copy()
+    W0[0, 5] = 0.0
+    stale.step(0.0, 0.05, *args, heard=(W0, heard))
+    expect = two.a_hat[0] + 0.05 * 0.05 * 3.0 * ((0.1 - a0[1]) - (a0[5] - a0[0]))
+    assert np.abs(stale.a_hat[0] - np.maximum(expect, 0.1)).max() <= 1e-14
+    assert np.array_equal(stale.a_hat[1:], two.a_hat[1:])

@@ -112,4 +112,9 @@ def print_summary(summary, out):
         by_type = summary.get("transport", {}).get("dropped_by_type", {})
         detail = ", ".join(f"{name} {count}" for name, count in by_type.items())
         print(f"  dropped messages {summary['dropped_messages']}" + (f" ({detail})" if detail else ""))
+    net = summary.get("network_messages")
+    if net:
+        age = summary.get("pose_age_mean_s")
+        print(f"  network     {net['sent']} messages, {net['lost']} lost, {net['out_of_range']} out of "
+              f"range; poses used {_fmt(age) if age is not None else '-'} s old on average")
     print(f"  run directory {out}")
