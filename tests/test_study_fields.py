@@ -14,12 +14,15 @@ from hetcov.study.fields import KNOWN, NOT_RESULTS, SUMMARY_FIELDS, derived, is_
 ROOT = Path(__file__).resolve().parents[1]
 KINDS = {"euclidean": "thesis/ch3_uniform_random.yaml", "heuristic": "thesis/ch5_nonconvex_heuristic.yaml",
          "plain non-convex": "thesis/ch5_nonconvex.yaml", "adaptive": "thesis/ch4_adaptive_random.yaml",
-         "geodesic": "examples/geodesic_notch.yaml"}
+         "geodesic": "examples/geodesic_notch.yaml", "decentralised": "thesis/ch3_uniform_random.yaml",
+         "decentralised adaptive": "examples/ch4_adaptive_consensus.yaml"}
+SETS = {"decentralised": ["control.architecture=decentralised", "network.loss=0.1", "network.range=4"],
+        "decentralised adaptive": ["control.architecture=decentralised", "network.delay=0.05"]}
 
 
 @pytest.mark.parametrize("kind", KINDS)
 def test_every_scalar_summary_field_is_known(kind):
-    scenario = load_scenario(ROOT / "configs" / KINDS[kind], ["timing.stop_time=0.1"])
+    scenario = load_scenario(ROOT / "configs" / KINDS[kind], ["timing.stop_time=0.1", *SETS.get(kind, [])])
     summary = run(scenario, out_dir=None)
     scalars = {k for k, v in summary.items() if not isinstance(v, (list, dict))}
     unknown = {k for k in scalars if k not in SUMMARY_FIELDS and k not in NOT_RESULTS and not is_timing(k)}

@@ -13,7 +13,7 @@ SUMMARY_FIELDS = (
     "cost_centroid_final", "sim_time", "steps", "outer_steps", "dropped_messages",
     "time_outside", "max_excursion", "hole_entries", "cost_geodesic_initial", "cost_geodesic_final",
     "parameter_error_initial", "parameter_error_final", "estimate_spread_final", "cost_estimated_initial",
-    "cost_estimated_final",
+    "cost_estimated_final", "pose_age_mean_s", "cell_error_final",
 )
 # Wall-clock figures: they differ from run to run; runs.jsonl keeps each run's wall time.
 TIMING_FIELDS = ("wall_time_s", "estimator_ms_per_comm_step", "adaptive_ms_per_outer_step")
