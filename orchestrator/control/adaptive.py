@@ -191,8 +191,9 @@ class AdaptiveController(OuterController):
                 target[d.agents] = value[rows]
         if self.decentralised:
             self.heard_from = np.zeros((self.n, self.n))
-            for i in ids:
-                self.heard_from[i, loc.of[i].neighbours(i)] = 1.0
+            for d in loc.diagrams:
+                for i in d.agents:
+                    self.heard_from[i, d.neighbours(i)] = 1.0
         else:
             self.neighbours = ids[np.asarray(true_cells.neighbours, int).reshape(-1, 2)]
 

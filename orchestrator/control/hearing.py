@@ -47,6 +47,7 @@ class Views:
     points: np.ndarray      # (n, n, 2)
     age: np.ndarray         # (n, n), inf where unknown
     payload: np.ndarray | None = None   # (n, n, m)
+    shared: bool = False    # every live agent's row is the same (a perfect network)
 
 
 class Perfect:
@@ -63,7 +64,7 @@ class Perfect:
         age = np.where(known, 0.0, np.inf)
         payload = None if self.payload is None else np.broadcast_to(self.payload[None],
                                                                     (n,) + self.payload.shape)
-        return Views(known, points, age, payload)
+        return Views(known, points, age, payload, shared=True)
 
 
 class Network:

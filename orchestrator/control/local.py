@@ -43,9 +43,12 @@ class Diagram:
 @dataclass
 class LocalCells:
     diagrams: list          # [Diagram]
-    of: dict                # agent id -> its Diagram
     mass: np.ndarray        # (n,) each agent's cell mass (0 for lost agents)
     centroid: np.ndarray    # (n, 2) its centroid (its own position for an empty cell; NaN: lost)
+
+    def diagram_of(self, i):
+        """The diagram agent i computed."""
+        return next(d for d in self.diagrams if i in d.agents)
 
     def shared(self, ids, points):
         """The diagram whose points are exactly `points` of `ids` (e.g. the true positions), if any."""
@@ -59,7 +62,11 @@ def local_cells(views, alive, region, density, radius=None) -> LocalCells:
     alive = np.asarray(alive, bool)
     n = len(alive)
     groups = {}
-    for i in np.flatnonzero(alive):
+    live = np.flatnonzero(alive)
+    if views.shared and radius is None and len(live):
+        ids = np.flatnonzero(views.known[live[0]])
+        groups[None] = (ids, np.ascontiguousarray(views.points[live[0], ids]), list(live))
+    for i in live if not groups else ():
         known = views.known[i]
         if radius is not None:          # farther than 2 radius, a bisector misses the disk
             gap = np.linalg.norm(views.points[i] - views.points[i, i], axis=1)
@@ -68,7 +75,7 @@ def local_cells(views, alive, region, density, radius=None) -> LocalCells:
         pts = np.ascontiguousarray(views.points[i, ids])
         key = (ids.tobytes(), pts.tobytes())
         groups.setdefault(key, (ids, pts, []))[2].append(i)
-    diagrams, of = [], {}
+    diagrams = []
     mass, centroid = np.zeros(n), np.full((n, 2), np.nan)
     for ids, pts, agents in groups.values():
         if radius is None:
@@ -80,11 +87,9 @@ def local_cells(views, alive, region, density, radius=None) -> LocalCells:
         diagrams.append(d)
         c = mom.centroid
         c = np.where(np.isfinite(c), c, pts)
-        for i in agents:
-            r = d.row(i)
-            of[i] = d
-            mass[i], centroid[i] = mom.mass[r], c[r]
-    return LocalCells(diagrams, of, mass, centroid)
+        rows = np.searchsorted(ids, d.agents)
+        mass[d.agents], centroid[d.agents] = mom.mass[rows], c[rows]
+    return LocalCells(diagrams, mass, centroid)
 
 
 def view_ages(views, alive):
