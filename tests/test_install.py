@@ -44,6 +44,7 @@ def test_the_wheel_adds_exactly_one_import_name(wheel):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1800)                 # a whole install into a new environment
 def test_a_fresh_environment_elsewhere_builds_and_runs(wheel, tmp_path):
     env_dir = tmp_path / "venv"
     venv.create(env_dir, with_pip=True)

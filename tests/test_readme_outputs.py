@@ -31,6 +31,7 @@ def test_the_readme_has_output_blocks_and_the_masks_work(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1800)                 # every README run again: minutes, not a hang
 def test_every_readme_output_block_is_current():
     found = readme_outputs.blocks(readme_outputs.README.read_text())
     with ThreadPoolExecutor(max_workers=2) as pool:
