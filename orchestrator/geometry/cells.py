@@ -192,20 +192,23 @@ def _ridges_delaunay(local, m):
     Returns (ra, rb, P, r, used): ridge from P to P + r with point ra on its left and rb on its
     right (ra < m or rb < m); `used` marks the points qhull kept."""
     tri = Delaunay(local, qhull_options=QHULL_DELAUNAY)
-    simp, nbr = tri.simplices, tri.neighbors
+    return ridges_of_triangles(local, m, tri.simplices, tri.neighbors, _circumcentres(local, tri.simplices))
+
+
+def ridges_of_triangles(local, m, simp, nbr, dual):
+    """Oriented ridges touching the first m points of a triangulation: triangles `simp`, their
+    neighbours `nbr` (-1: none) and each triangle's dual vertex `dual` (circumcentre, or power
+    vertex for weighted points). Returns (ra, rb, P, r, used) as _ridges_delaunay does."""
     used = np.zeros(len(local), dtype=bool)
     used[simp.ravel()] = True
-    cc = _circumcentres(local, simp)
-    T = len(simp)
-    t_idx = np.tile(np.arange(T), 3)
+    t_idx = np.tile(np.arange(len(simp)), 3)
     nb = nbr.T.ravel()
     a = simp[:, [1, 2, 0]].T.ravel()
     b = simp[:, [2, 0, 1]].T.ravel()
     sel = (nb > t_idx) & ((a < m) | (b < m))
     ra, rb, v0, v1 = a[sel], b[sel], t_idx[sel], nb[sel]
-    P = cc[v0]
-    r = cc[v1] - P
-    return _orient(ra, rb, P, r, local) + (used,)
+    P = dual[v0]
+    return _orient(ra, rb, P, dual[v1] - P, local) + (used,)
 
 
 def _finish(n, pts, region, gen, centre, segments, left, right, vor, used):

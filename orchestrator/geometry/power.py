@@ -19,7 +19,7 @@ import numpy as np
 import shapely
 from scipy.spatial import ConvexHull, cKDTree
 
-from .cells import MERGE, Cells, _empty, _orient, clip_ridges, frame_for
+from .cells import MERGE, Cells, _empty, clip_ridges, frame_for, ridges_of_triangles
 
 __all__ = ["power_cells", "power_vertices"]
 
@@ -48,20 +48,7 @@ def _regular_ridges(local, w, m):
     index = np.full(len(hull.simplices), -1)
     index[lower] = np.arange(lower.sum())
     nbr = index[nbr]                                   # -1: an upper facet (the outer hull)
-    used = np.zeros(len(local), dtype=bool)
-    used[simp.ravel()] = True
-    pv = power_vertices(local, w, simp)
-    T = len(simp)
-    t_idx = np.tile(np.arange(T), 3)
-    nb = nbr.T.ravel()
-    a = simp[:, [1, 2, 0]].T.ravel()
-    b = simp[:, [2, 0, 1]].T.ravel()
-    sel = (nb > t_idx) & ((a < m) | (b < m))
-    ra, rb, v0, v1 = a[sel], b[sel], t_idx[sel], nb[sel]
-    P = pv[v0]
-    r = pv[v1] - P
-    return _orient(ra, rb, P, r, local) + (used,)
-
+    return ridges_of_triangles(local, m, simp, nbr, power_vertices(local, w, simp))
 
 def _distinct_weighted(pts, w):
     """Indices of the points that can own a cell: of coincident points the one of largest weight
