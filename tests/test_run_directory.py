@@ -88,6 +88,22 @@ def test_a_folder_with_other_files_is_refused_even_with_force(here, capsys):
     assert hetcov(capsys, "run", "s.yaml", "--out", "empty", "--quiet")[0] == 0
 
 
+def test_a_run_stopped_before_its_first_files_counts_as_an_earlier_run(here, capsys):
+    """Ctrl-C right after the run directory was claimed: only the manifest and what it lists."""
+    run = here / "r"
+    run.mkdir()
+    (run / MANIFEST_FILE).write_text(f"{SCENARIO_FILE}\n")
+    (run / SCENARIO_FILE).write_text("name: r\n")
+    code, _, err = hetcov(capsys, "run", "s.yaml", "--out", "r")
+    assert code == 2 and "holds an earlier run (no summary: it was interrupted" in err
+    assert hetcov(capsys, "run", "s.yaml", "--out", "r", "--force", "--quiet")[0] == 0
+    (run / "mine.txt").write_text("not hetcov's")
+    (run / "summary.json").unlink()
+    (run / "events.jsonl").unlink()                     # no longer a run, and a file of the user's
+    code, _, err = hetcov(capsys, "run", "s.yaml", "--out", "r", "--force")
+    assert code == 2 and "is not a hetcov run" in err and (run / "mine.txt").exists()
+
+
 def test_rerunning_a_runs_own_scenario_into_it_is_refused(here, capsys):
     assert hetcov(capsys, "run", "s.yaml", "--out", "r", "--quiet")[0] == 0
     code, _, err = hetcov(capsys, "run", "r/scenario.yaml", "--out", "r", "--force")

@@ -64,6 +64,14 @@ def is_run_dir(path):
     return path.is_dir() and all((path / name).is_file() for name in C.RUN_MARKERS)
 
 
+def _started_run(path, entries):
+    """A run stopped before it wrote its markers: a manifest, and nothing beside what it lists."""
+    if C.MANIFEST_FILE not in entries:
+        return False
+    ours = {PurePosixPath(rel).parts[0] for rel in listed(path)} | {C.MANIFEST_FILE}
+    return set(entries) <= ours
+
+
 def _status(path):
     try:
         summary = json.loads((path / C.SUMMARY_FILE).read_text())
@@ -109,7 +117,7 @@ def prepare_run_dir(path, scenario_file=None, force=False, option="--out"):
             entries = sorted(p.name for p in path.iterdir())
         except OSError as exc:
             raise HetcovError(f"{option} {path}: cannot read the directory: {exc.strerror}") from None
-        if entries and not is_run_dir(path):
+        if entries and not (is_run_dir(path) or _started_run(path, entries)):
             shown = ", ".join(entries[:3]) + (", ..." if len(entries) > 3 else "")
             raise HetcovError(f"{option} {path}: directory is not empty and is not a hetcov run "
                               f"({shown}); hetcov never writes over other files: choose a new or "
