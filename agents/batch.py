@@ -53,8 +53,12 @@ class NativeBatch:
         self._inputs = np.zeros((m, 3))
         self._outputs = np.zeros((m, 5))
         self.poses = np.zeros((m, 5))
+        times = {agent.time for agent in self.agents}
+        self._clock = [times.pop()] if len(times) == 1 else None
         for agent, row in zip(self.agents, self.poses):
             agent.share_pose(row)
+            if self._clock is not None:
+                agent.share_clock(self._clock)
         self._failed, self._call = ctypes.c_long(-1), ctypes.c_int(-1)
         self._args = (m, *(int(self._pointers[j].ctypes.data) for j in range(4)),
                       self._vr_in.ctypes.data, self._vr_out.ctypes.data, self._inputs.ctypes.data,
@@ -68,9 +72,15 @@ class NativeBatch:
         status = self._step(*self._args, t, h, *self._refs)
         done = len(self.agents) if self._failed.value < 0 else self._failed.value
         self.poses[:done] = self._outputs[:done]
-        t_end = t + h
-        for agent in self.agents[:done]:
-            agent.time = t_end
+        if done < len(self.agents):
+            for agent in self.agents:               # their times part here: a clock each from now on
+                agent.share_clock(None)
+            self._clock = None
+        if self._clock is not None:
+            self._clock[0] = t + h
+        else:
+            for agent in self.agents[:done]:
+                agent.time = t + h
         if done < len(self.agents):
             raise NativeFault(done, self.agents[done].native_failed(CALLS[self._call.value], status))
         return self.poses

@@ -49,7 +49,7 @@ class FmuAgent:
     def __init__(self, fmu_path, name, parameters, start_time=0.0, mapping=None):
         self.name = name
         self.path = Path(fmu_path)
-        self.time = float(start_time)
+        self._clock = [float(start_time)]
         md = _description(self.path)
         self.binding = b = resolve(mapping, md, parameters)
         self.derived = list(b.derived)
@@ -151,6 +151,15 @@ class FmuAgent:
         self.time = t + h
         return self._read(h)
 
+    @property
+    def time(self):
+        """The FMU's current time (shared with the other agents of a native batch)."""
+        return self._clock[0]
+
+    @time.setter
+    def time(self, value):
+        self._clock[0] = value
+
     def outputs(self):
         return self._pose.copy()
 
@@ -172,6 +181,10 @@ class FmuAgent:
         """Keep the pose in `row` (a (5,) float64 view) from now on, so that native stepping writes it."""
         row[:] = self._pose
         self._pose = row
+
+    def share_clock(self, clock):
+        """Keep the time in `clock` (a one-element list) from now on, or in a list of its own (None)."""
+        self._clock = [self.time] if clock is None else clock
 
     def native_failed(self, function, status):
         """The native loop's `function` returned `status` (> warning) on this instance."""
