@@ -59,9 +59,12 @@ class Perfect:
 
     def views(self, t):
         n = len(self.alive)
-        known = self.alive[:, None] & self.alive[None, :]
         points = np.broadcast_to(self.poses[None, :, :2], (n, n, 2))
-        age = np.where(known, 0.0, np.inf)
+        if self.alive.all():        # read-only views of one row: no n x n arrays for large teams
+            known, age = np.broadcast_to(True, (n, n)), np.broadcast_to(0.0, (n, n))
+        else:
+            known = self.alive[:, None] & self.alive[None, :]
+            age = np.where(known, 0.0, np.inf)
         payload = None if self.payload is None else np.broadcast_to(self.payload[None],
                                                                     (n,) + self.payload.shape)
         return Views(known, points, age, payload, shared=True)
