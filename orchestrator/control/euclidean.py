@@ -73,6 +73,10 @@ class NetworkFigures:
         age = view_ages(views, alive)
         error = np.full(len(alive), np.nan)
         error[alive] = np.linalg.norm(centroid[alive] - true_centroid, axis=1)
+        return self.record(age, error)
+
+    def record(self, age, error):
+        """One outer step's (n,) pose ages and cell errors (NaN: none)."""
         self.ages.append(age)
         self.errors.append(error)
         return {"pose_age_max": _nanmax(age), "cell_error_max": _nanmax(error),

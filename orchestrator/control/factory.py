@@ -6,6 +6,7 @@ from .geodesic import GeodesicController
 from .grid import GridController
 from .hearing import Network
 from .heuristic import HeuristicController
+from .over_network import CentralOverNetwork
 from .partition import PartitionController
 
 
@@ -22,6 +23,9 @@ def make_controller(scenario):
     if nonconvex is not None or not scenario.region.is_convex:
         # plain clipping when no heuristic is asked for (d = 0), always with the excursion metrics
         return HeuristicController.from_scenario(scenario)
+    if scenario.control.architecture == "centralised" and not scenario.network.perfect:
+        return CentralOverNetwork(scenario.region, scenario.density, len(scenario.agents), scenario.network,
+                                  scenario.timing.comm_step)
     return EuclideanController(scenario.region, scenario.density, **hearing(scenario))
 
 

@@ -124,3 +124,53 @@ class Network:
         known = age <= self.max_age + slack
         return Views(known, self.points.copy(), np.where(known, age, np.inf),
                      None if self.payload is None else self.payload.copy())
+
+
+MASTER = -1     # the master's id in the draws of the links to and from it
+
+
+class Links:
+    """Messages on n one-way links, link i from senders[i] to receivers[i], with the network section's
+    delay, jitter, loss and max_age (no range: the master has no position). The receiver of a link
+    keeps the newest message by send time and forgets it after max_age. The draws are those of
+    `Network` keyed by (seed, sender, receiver, step, stream), with MASTER for the master."""
+
+    def __init__(self, senders, receivers, section):
+        self.senders = np.asarray(senders, dtype=np.int64)
+        self.receivers = np.asarray(receivers, dtype=np.int64)
+        self.n = len(self.senders)
+        self.delay, self.jitter = float(section.delay), float(section.jitter)
+        self.loss, self.seed = float(section.loss), int(section.seed)
+        self.max_age = float(section.max_age)
+        self.sent = np.full(self.n, -np.inf)
+        self.values = None
+        self.pending = []                                     # (t, arrival (n,), values (n, m))
+        self.messages = {"sent": 0, "lost": 0, "out_of_range": 0}     # the keys of Network's
+
+    def send(self, k, t, values, active):
+        """The messages of step k (time t) on the `active` links; the draws decide their fate."""
+        values = np.asarray(values, float).reshape(self.n, -1)
+        active = np.asarray(active, bool)
+        if self.values is None:
+            self.values = np.zeros_like(values)
+        lost = draws(self.seed, self.senders, self.receivers, k, 0) < self.loss
+        arrival = t + self.delay + self.jitter * draws(self.seed, self.senders, self.receivers, k, 1)
+        self.messages["sent"] += int(active.sum())
+        self.messages["lost"] += int((active & lost).sum())
+        self.pending.append((float(t), np.where(active & ~lost, arrival, np.inf), values.copy()))
+
+    def receive(self, t):
+        """(known (n,), values (n, m), age (n,)): what the receivers hold at time t."""
+        slack = 1e-9 * max(1.0, abs(t))
+        keep = []
+        for sent_t, arrival, values in self.pending:
+            here = (arrival <= t + slack) & (sent_t > self.sent)
+            self.sent[here] = sent_t
+            self.values[here] = values[here]
+            if np.any(np.isfinite(arrival) & (arrival > t + slack)):
+                keep.append((sent_t, arrival, values))
+        self.pending = keep
+        age = t - self.sent
+        known = age <= self.max_age + slack
+        values = np.zeros((self.n, 0)) if self.values is None else self.values.copy()
+        return known, values, np.where(known, age, np.inf)

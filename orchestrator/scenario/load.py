@@ -458,24 +458,18 @@ def _check_partition(r):
                          "(> 0) in at least one group")
 
 
-def network_is_perfect(n):
-    """No delay, no loss, unlimited range: every agent hears every other at once."""
-    return n["delay"] == 0 and n["jitter"] == 0 and n["loss"] == 0 and n["range"] is None
-
-
 def _check_network(r, region):
-    """The network model is what decentralised agents hear; only the outer laws that an agent can
-    run from its own cell are decentralised."""
+    """The network model is what the agents hear of each other (decentralised) or what the master and
+    the agents hear of each other (centralised); it applies to the outer laws an agent can run from
+    its own cell."""
     n, c = r["network"], r["control"]
     if n["loss"] >= 1:
         raise FieldError("network.loss", f"is a probability per message below 1, got {n['loss']}")
     if n["delay"] + n["jitter"] >= n["max_age"]:
         raise FieldError("network.max_age", f"{n['max_age']:g} s is not above delay + jitter "
                          f"({n['delay'] + n['jitter']:g} s): every pose would be forgotten before it arrives")
-    if c["architecture"] == "centralised":
-        if not network_is_perfect(n):
-            raise FieldError("network", "models what agents hear of each other; it needs "
-                             "control.architecture: decentralised")
+    central = c["architecture"] == "centralised"
+    if central and schema.Network(**n).perfect:
         return
     why = None
     if c["integration"] != "exact":
@@ -486,9 +480,20 @@ def _check_network(r, region):
         why = "nonconvex"
     elif not region.is_convex:
         why = "a non-convex region (the heuristic's clipping)"
+    elif central and r["adaptive"] is not None and r["adaptive"]["enabled"]:
+        why = "adaptive"
     if why is not None:
+        if central:
+            raise FieldError("network", f"on a centralised run applies to exact Voronoi coverage in a "
+                             f"convex region, not {why}")
         raise FieldError("control.architecture", f"decentralised runs exact Voronoi coverage and its "
                          f"adaptive form in a convex region, not {why}")
+    if central:
+        if n["range"] is not None:
+            raise FieldError("network.range", "is how far agents hear each other; a centralised master "
+                             "has no position (use control.architecture: decentralised for limited-range "
+                             "cells)")
+        return
     if r["adaptive"] is not None and r["adaptive"]["enabled"] and n["range"] is not None:
         raise FieldError("network.range", "adaptive decentralised runs need unlimited range (the "
                          "estimator's basis moments are over polygon cells, not limited-range cells)")

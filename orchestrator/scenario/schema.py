@@ -299,7 +299,8 @@ class Control(Section):
 
 @section
 class Network(Section):
-    delay: float = setting("number", 0.0, nonneg=True, doc="delay of every message between two agents (s)")
+    delay: float = setting("number", 0.0, nonneg=True, doc="delay of every message between two agents, "
+                           "or an agent and the master (s)")
     jitter: float = setting("number", 0.0, nonneg=True, doc="plus a uniform random delay in [0, jitter) "
                             "per message (s)")
     loss: float = setting("number", 0.0, nonneg=True, doc="probability that a message is lost, per "
@@ -311,6 +312,11 @@ class Network(Section):
                              "forgotten (s)")
     seed: int = setting("int", 0, doc="seed of the delays and losses (the same draws in-process and "
                         "over zenoh)")
+
+    @property
+    def perfect(self):
+        """No delay, jitter or loss and unlimited range: everyone hears everyone at once."""
+        return self.delay == 0 and self.jitter == 0 and self.loss == 0 and self.range is None
 
 
 @section
@@ -422,7 +428,8 @@ class ScenarioFile(Section):
     nonconvex: Nonconvex | None = setting("dict", None, nullable=True, section=Nonconvex,
                                           doc="Chapter 5 options (null: off)")
     network: Network = setting("dict", {}, section=Network, doc="what the agents hear of each other "
-                               "(decentralised runs): delay, jitter, loss, range")
+                               "(decentralised) or what the master and the agents hear (centralised): "
+                               "delay, jitter, loss, range")
     transport: Transport = setting("dict", {}, section=Transport, doc="in-process or distributed over zenoh")
     output: Output = setting("dict", {}, section=Output, doc="where the run is written")
 

@@ -61,14 +61,13 @@ def summary_row(run):
 
 
 def _network(run):
-    """The architecture, the network model in words, and what the agents heard (decentralised runs)."""
+    """The architecture, the network model in words, and what was heard (runs with a network model)."""
     arch = (run.scenario.get("control") or {}).get("architecture") or "centralised"
     net = run.scenario.get("network") or {}
     words = ", ".join(f"{k} {net[k]:g}" for k in ("range", "loss", "delay", "jitter")
                       if isinstance(net.get(k), (int, float)) and net.get(k))
     s = run.summary
-    return {"architecture": arch, "network": words if arch == "decentralised" and words else
-            ("perfect" if arch == "decentralised" else ""),
+    return {"architecture": arch, "network": words or ("perfect" if arch == "decentralised" else ""),
             "pose_age_mean_s": s.get("pose_age_mean_s", "") if s.get("pose_age_mean_s") is not None else "",
             "cell_error_final": s.get("cell_error_final", "") if s.get("cell_error_final") is not None else ""}
 
