@@ -55,7 +55,8 @@ import time
 
 import numpy as np
 
-from ..geometry.moments import polygon_moments
+from ..density.base import cell_moments
+from ..density.uniform import Uniform
 from .base import OuterController, OuterDecision
 from .estimator import AdaptiveEstimator, Weighting
 from .euclidean import NetworkFigures
@@ -64,6 +65,7 @@ from .local import local_cells
 from .outer import costs, outer_step
 
 TINY_MASS = 1e-300
+_AREA = Uniform()                 # density 1: cell areas and their first moments
 
 
 class AdaptiveController(OuterController):
@@ -76,9 +78,9 @@ class AdaptiveController(OuterController):
         units of phi. With estimate_constant the parameters are [a_1..a_m, a_0], a_0 the weight
         of K_0 = 1/|Q|. `hearing`: None (centralised) or a control.hearing.Network: every agent
         computes its own cell from the poses it heard, and its consensus term from the estimates
-        it heard from its own Voronoi neighbours."""
-        if radius is not None:
-            raise ValueError("adaptive coverage needs unlimited range")
+        it heard from its own Voronoi neighbours. `radius`: the limited-range cells' radius (None:
+        unlimited)."""
+        self.radius = radius
         self.decentralised = hearing is not None
         self.hearing = Perfect() if hearing is None else hearing
         self.h, self.last_sent = float(comm_step), None
@@ -150,7 +152,7 @@ class AdaptiveController(OuterController):
         centroid = np.where(np.isfinite(mom.centroid), mom.centroid, 0.0)
         const_first = mom.mass[:, None] * centroid - gauss_first
         if self.estimate_constant:
-            area = polygon_moments(cells)
+            area = cell_moments(_AREA, cells)
             mass_c = np.hstack([mass_c, area.mass[:, None] / self.region.area])
             first_c = np.concatenate([first_c, area.first[:, None, :] / self.region.area], axis=1)
             const_mass, const_first = 0 * const_mass, 0 * const_first
@@ -170,8 +172,8 @@ class AdaptiveController(OuterController):
         ids = np.flatnonzero(alive)
         self.send(t, poses, alive)
         views = self.hearing.views(t)
-        loc = local_cells(views, alive, self.region, self.density)
-        true = loc.shared(ids, points)
+        loc = local_cells(views, alive, self.region, self.density, self.radius)
+        true = loc.shared(ids, points) if self.radius is None else None
         if true is not None:
             true_cells, true_mom = true.cells, true.moments
             H, Hc = costs(points, true_mom)

@@ -12,7 +12,7 @@ import numpy as np
 from ..geometry.arcs import cap_moments
 from ..geometry.moments import gaussian_component_moments, gaussian_mixture_moments, polygon_moments
 from .base import Density
-from .gaussian import gaussian_cap_moments
+from .gaussian import gaussian_cap_moments, gaussian_component_cap_moments
 
 
 class Basis(Density):
@@ -38,8 +38,17 @@ class Basis(Density):
         return self.features(q) @ self.a + self.constant
 
     def component_moments(self, cells):
-        """(mass (n, m), first (n, m, 2)): int_{V_i} K_j and int_{V_i} K_j q."""
-        M, L, _ = gaussian_component_moments(cells, self.centers, self._covs, second=False)
+        """(mass (n, m), first (n, m, 2)): int_{V_i} K_j and int_{V_i} K_j q, over Cells or over
+        ArcCells (the polygon of chords in closed form plus every arc's cap by Gauss-Legendre)."""
+        arcs = getattr(cells, "arcs", None)
+        polygons = cells if arcs is None else cells.chord_cells()
+        M, L, _ = gaussian_component_moments(polygons, self.centers, self._covs, second=False)
+        if arcs is not None and len(arcs):
+            cap_mass, cap_first = gaussian_component_cap_moments(arcs, self.centers, self._covs)
+            for owners, sign in ((cells.arc_left, 1.0), (cells.arc_right, -1.0)):
+                ok = owners >= 0
+                np.add.at(M, owners[ok], sign * cap_mass[ok])
+                np.add.at(L, owners[ok], sign * cap_first[ok])
         return M, L
 
     def moments(self, cells):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry.arcs import quadrature_cap_moments
+from ..geometry.arcs import cap_quadrature, quadrature_cap_moments
 from ..geometry.moments import Moments, gaussian_component_moments, gaussian_mixture_moments
 from .base import Density
 
@@ -24,6 +24,25 @@ CAP_ORDER = 12          # ... with this many Gauss-Legendre nodes per direction
 CAP_REACH = 13.0        # only within this many largest standard deviations of the mean
 
 
+def _cap_rule(means, covs):
+    """(panel length, reach per component, whitened pdf factors) of the caps' Gauss-Legendre rule."""
+    ev = np.linalg.eigvalsh(covs)
+    h = CAP_PANEL * float(np.sqrt(ev.min()))
+    reach = CAP_REACH * np.sqrt(ev.max(axis=1))
+    l00 = np.sqrt(covs[:, 0, 0])
+    l10 = covs[:, 1, 0] / l00
+    l11 = np.sqrt(covs[:, 1, 1] - l10 * l10)
+    return h, reach, (l00, l10, l11)
+
+
+def _kernels(q, means, chol):
+    """(k, K) every component's pdf at q times 2 pi det L, through its Cholesky factors L."""
+    l00, l10, l11 = chol
+    z0 = (q[:, 0, None] - means[:, 0]) / l00
+    z1 = (q[:, 1, None] - means[:, 1] - l10 * z0) / l11
+    return np.exp(-0.5 * (z0 * z0 + z1 * z1))
+
+
 def gaussian_cap_moments(arcs, weights, means, covs):
     """Signed moments of sum_k w_k N(mu_k, Sigma_k) over the caps of arcs (geometry.arcs): CAP_ORDER x
     CAP_ORDER Gauss-Legendre nodes on panels of CAP_PANEL times the smallest standard deviation (and
@@ -37,19 +56,29 @@ def gaussian_cap_moments(arcs, weights, means, covs):
     if not on.any() or not len(arcs):
         return Moments.zeros(len(arcs))
     weights, means, covs = weights[on], means[on], covs[on]
-    ev = np.linalg.eigvalsh(covs)
-    h = CAP_PANEL * float(np.sqrt(ev.min()))
-    reach = CAP_REACH * np.sqrt(ev.max(axis=1))
-    l00 = np.sqrt(covs[:, 0, 0])
-    l10 = covs[:, 1, 0] / l00
-    l11 = np.sqrt(covs[:, 1, 1] - l10 * l10)
-    scale = weights / (2.0 * np.pi * l00 * l11)
+    h, reach, chol = _cap_rule(means, covs)
+    scale = weights / (2.0 * np.pi * chol[0] * chol[2])
+    return quadrature_cap_moments(arcs, lambda q: _kernels(q, means, chol) @ scale, h, CAP_ORDER,
+                                  near=(means, reach))
 
-    def mixture(q):                       # the pdfs through the Cholesky factors: no einsum
-        z0 = (q[:, 0, None] - means[:, 0]) / l00
-        z1 = (q[:, 1, None] - means[:, 1] - l10 * z0) / l11
-        return np.exp(-0.5 * (z0 * z0 + z1 * z1)) @ scale
-    return quadrature_cap_moments(arcs, mixture, h, CAP_ORDER, near=(means, reach))
+
+def gaussian_component_cap_moments(arcs, means, covs):
+    """(mass (A, K), first (A, K, 2)): every component's signed moments over every arc's cap, by the
+    rule of gaussian_cap_moments."""
+    means = np.asarray(means, float).reshape(-1, 2)
+    covs = np.asarray(covs, float).reshape(-1, 2, 2)
+    A, K = len(arcs), len(means)
+    mass, first = np.zeros((A, K)), np.zeros((A, K, 2))
+    if not A or not K:
+        return mass, first
+    h, reach, chol = _cap_rule(means, covs)
+    x, w, idx = cap_quadrature(arcs, h, CAP_ORDER, near=(means, reach))
+    if not len(w):
+        return mass, first
+    f = _kernels(x, means, chol) * (w[:, None] / (2.0 * np.pi * chol[0] * chol[2]))     # (N, K)
+    np.add.at(mass, idx, f)
+    np.add.at(first, idx, f[:, :, None] * x[:, None, :])
+    return mass, first
 
 
 class GaussianMixture(Density):

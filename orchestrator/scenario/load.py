@@ -494,9 +494,6 @@ def _check_network(r, region):
                              "has no position (use control.architecture: decentralised for limited-range "
                              "cells)")
         return
-    if r["adaptive"] is not None and r["adaptive"]["enabled"] and n["range"] is not None:
-        raise FieldError("network.range", "adaptive decentralised runs need unlimited range (the "
-                         "estimator's basis moments are over polygon cells, not limited-range cells)")
     if r["transport"]["kind"] != "inprocess":
         raise FieldError("control.architecture", "decentralised runs are in-process for now "
                          "(transport.kind: inprocess)")
