@@ -12,25 +12,22 @@ everything that goes into it. `stepper_path()` does the same for the batch stepp
 
 from __future__ import annotations
 
-import hashlib
 import os
-import shlex
-import shutil
-import subprocess
 import tempfile
 import uuid
 import zipfile
 from pathlib import Path
 
+from .. import native
 from ..contracts import KINDS, MODELS
 from ..errors import HetcovError
+from ..native import CFLAGS, find_compiler, run_tool as _run
 from .cache import cache_root
 
 FMUS_DIR = Path(__file__).resolve().parent
 COMMON = ("common/fmi2_wrapper.c", "common/fmi2_wrapper.h", "common/laws.c", "common/laws.h")
 DESCRIBE = "common/describe.c"
 STEPPER = "common/stepper.c"
-CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra"]
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 
 
@@ -41,20 +38,6 @@ def fmi_include_dir() -> Path:
     if not (path / "fmi2Functions.h").is_file():
         raise HetcovError(f"FMI 2.0 headers not found in the installed fmpy ({path})")
     return path
-
-
-def find_compiler() -> list[str]:
-    """The C compiler command: $CC if set, else the first of cc, gcc, clang on PATH."""
-    if os.environ.get("CC"):
-        cmd = shlex.split(os.environ["CC"])
-        if cmd and shutil.which(cmd[0]):
-            return cmd
-        raise HetcovError(f"the C compiler CC={os.environ['CC']!r} was not found")
-    for name in ("cc", "gcc", "clang"):
-        if shutil.which(name):
-            return [name]
-    raise HetcovError("no C compiler found (looked for $CC, cc, gcc, clang); install one, e.g. "
-                      "`apt-get install gcc`, to build the agent FMUs")
 
 
 def _check_kind(kind: str) -> None:
@@ -72,31 +55,12 @@ def _inputs(kind: str) -> list[tuple[str, Path]]:
 
 
 def _digest(files) -> str:
-    h = hashlib.sha256()
-    for name, path in files:
-        try:
-            data = path.read_bytes()
-        except OSError as exc:
-            raise HetcovError(f"FMU source missing: {path} ({exc.strerror})") from None
-        h.update(name.encode() + b"\0" + len(data).to_bytes(8, "little") + data)
-    h.update(" ".join(CFLAGS).encode())
-    return h.hexdigest()
+    return native.digest(files)
 
 
 def source_digest(kind: str) -> str:
     _check_kind(kind)
     return _digest(_inputs(kind))
-
-
-def _run(cmd: list[str], cwd: Path, what: str) -> str:
-    try:
-        proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
-    except OSError as exc:
-        raise HetcovError(f"{what}: cannot run {cmd[0]}: {exc.strerror}") from None
-    if proc.returncode != 0:
-        detail = (proc.stderr or proc.stdout).strip().splitlines()
-        raise HetcovError(f"{what} failed: {' | '.join(detail[:5])}")
-    return proc.stdout
 
 
 def _platform() -> tuple[str, str]:
@@ -181,22 +145,5 @@ def _stepper_inputs() -> list[tuple[str, Path]]:
 
 def stepper_path() -> Path:
     """The cached batch stepper library (common/stepper.c), compiled first if its source changed."""
-    _, ext = _platform()
-    path = cache_dir() / f"stepper-{_digest(_stepper_inputs())[:16]}{ext}"
-    if path.is_file():
-        return path
-    cc = find_compiler()
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, partial = tempfile.mkstemp(prefix=".stepper-", suffix=ext + ".part", dir=path.parent)
-    except OSError as exc:
-        raise HetcovError(f"cannot write to {path.parent}: {exc.strerror}") from None
-    os.close(fd)
-    try:
-        _run(cc + CFLAGS + ["-shared", "-fPIC", "-I", str(fmi_include_dir()), "-o", partial,
-                            str(FMUS_DIR / STEPPER)], path.parent, "compiling the batch stepper")
-        os.replace(partial, path)
-    except BaseException:
-        Path(partial).unlink(missing_ok=True)
-        raise
-    return path
+    return native.shared_library("stepper", FMUS_DIR / STEPPER, _stepper_inputs(), cache_dir(),
+                                 includes=[fmi_include_dir()], what="compiling the batch stepper")

@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 
 from ..errors import HetcovError
+from ..native import cache_root
 
 PARTIAL_PREFIX = ".partial-"
 STALE_PARTIAL_S = 3600.0            # an unfinished extraction older than this was abandoned
@@ -32,11 +33,6 @@ STALE_PARTIAL_S = 3600.0            # an unfinished extraction older than this w
 _digests: dict = {}
 _slots: dict = {}                   # FMU digest -> private copies handed out in this process
 _lock = threading.Lock()
-
-
-def cache_root() -> Path:
-    """The root of hetcov's cache: $HETCOV_CACHE, default ~/.cache/hetcov."""
-    return Path(os.environ.get("HETCOV_CACHE") or "~/.cache/hetcov").expanduser()
 
 
 def file_digest(path: str | os.PathLike) -> str:

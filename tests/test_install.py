@@ -39,7 +39,8 @@ def test_the_wheel_adds_exactly_one_import_name(wheel):
                    "hetcov/fmus/unicycle/model.c", "hetcov/configs/thesis/ch3_uniform_random.yaml",
                    "hetcov/view/static/index.html", "hetcov/view/static/viewer.js",
                    "hetcov/view/static/viewer.css",
-                   "hetcov/configs/studies/polar_vs_projection.yaml", "hetcov/study/worker.py"):
+                   "hetcov/configs/studies/polar_vs_projection.yaml", "hetcov/study/worker.py",
+                   "hetcov/geometry/segment_basis.c"):
         assert source in names, source
 
 
@@ -67,6 +68,11 @@ def test_a_fresh_environment_elsewhere_builds_and_runs(wheel, tmp_path):
                            cwd=work, env=env, capture_output=True, text=True, check=True).stdout
     assert str(env_dir) in where.splitlines()[0] and str(ROOT) not in where
     built = run("fmus", "build", "--out", "fmus")
+    kernel = subprocess.run([str(py), "-c", "from hetcov.geometry import segment_kernel as k; "
+                             "print(k.kernel() is not None, k.unavailable())"],
+                            cwd=work, env=env, capture_output=True, text=True, check=True).stdout
+    assert kernel.startswith("True"), kernel             # the Gaussian kernel compiled from the wheel
+    assert list((tmp_path / "cache" / "native").glob("segment-basis-*.so"))
     assert all((work / "fmus" / f"{kind}.fmu").is_file() for kind in C.KINDS), built
     scenario = work / "s.yaml"
     scenario.write_text((ROOT / "configs" / "thesis" / "ch3_uniform_random.yaml").read_text())

@@ -28,6 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import ndtr, owens_t
 
+from . import segment_kernel
+
 TINY = 1e-15            # centroid is NaN where mass <= TINY * total mass (and where mass <= 0)
 _TWO_PI = 2.0 * np.pi
 
@@ -252,16 +254,25 @@ def _whitened(segments, means, covs):
     return ax, ay, bx, by
 
 
+def _whitened_pairs(segments, means, l00, l10, l11):
+    """Ends A, B of segments[i] in the whitened frame of component i (one component per segment)."""
+    i00, i11 = 1.0 / l00, 1.0 / l11                 # as _whitened: the same numbers to the bit
+    ax = (segments[:, 0] - means[:, 0]) * i00
+    ay = (segments[:, 1] - means[:, 1] - l10 * ax) * i11
+    bx = (segments[:, 2] - means[:, 0]) * i00
+    by = (segments[:, 3] - means[:, 1] - l10 * bx) * i11
+    return ax, ay, bx, by
+
+
 BASIS = ("m", "z1x", "z1y", "p", "q", "r")
 MOMENTS = ("m", "fx", "fy", "sxx", "sxy", "syy")
 
 
-def _segment_basis(segments, means, covs):
-    """(S, K, 6) boundary terms of N(mu_k, Sigma_k) per (segment, component) in the whitened frame:
-    m (the segment's mass without its winding part), z1 = -oint z phi n ds (2), and the three
-    independent parts p, q, r of oint z n^T phi ds; `_to_moments` maps them to original coordinates.
-    Pairs farther than CUTOFF from the mean are zero."""
-    ax, ay, bx, by = _whitened(segments, means, covs)
+def _pair_basis(ax, ay, bx, by):
+    """(6, P) boundary terms (BASIS) of pairs whose segments run from (ax, ay) to (bx, by) in their
+    component's whitened frame (flat arrays): m (the segment's mass without its winding part),
+    z1 = -oint z phi n ds (2), and the three independent parts p, q, r of oint z n^T phi ds;
+    `_to_moments` maps them to original coordinates. Pairs farther than CUTOFF from the mean are zero."""
     dx, dy = bx - ax, by - ay
     ell = np.sqrt(dx * dx + dy * dy)
     with np.errstate(invalid="ignore", divide="ignore"):   # a zero-length segment: NaN, inactive below
@@ -273,18 +284,15 @@ def _segment_basis(segments, means, covs):
     a2 = ax * ax + ay * ay
     b2 = bx * bx + by * by
     rmin2 = np.where(sa > 0, a2, np.where(sb < 0, b2, h * h))
-    act = (rmin2 < CUTOFF * CUTOFF).ravel()
-    out = np.zeros(ax.shape + (6,))
-    flat = out.reshape(-1, 6)
+    act = rmin2 < CUTOFF * CUTOFF
+    out = np.zeros((6, len(ax)))
     parts = (ax, ay, ux, uy, sa, sb, c, h, a2, b2)
     every = act.mean() > 0.5                         # then all pairs, the far ones zeroed after
-    if every:
-        ax, ay, ux, uy, sa, sb, c, h, a2, b2 = (v.ravel() for v in parts)
-    else:
+    if not every:
         idx = np.flatnonzero(act)
         if not len(idx):
             return out
-        ax, ay, ux, uy, sa, sb, c, h, a2, b2 = (v.ravel()[idx] for v in parts)
+        ax, ay, ux, uy, sa, sb, c, h, a2, b2 = (v[idx] for v in parts)
     tdiff, i0 = _line_integrals(h, sa, sb)
     m = np.sign(c) * tdiff
     i1 = (np.exp(-0.5 * a2) - np.exp(-0.5 * b2)) * (1.0 / _TWO_PI)
@@ -293,27 +301,53 @@ def _segment_basis(segments, means, covs):
     cols = (m, -uy * i0, ux * i0, -uy * lx, 0.5 * (ux * lx - uy * ly), ux * ly)
     if every:
         for j, v in enumerate(cols):
-            flat[:, j] = v
-        flat[~act] = 0.0
+            out[j] = v
+        out[:, ~act] = 0.0
     else:
         for j, v in enumerate(cols):
-            flat[idx, j] = v
+            out[j, idx] = v
     return out
 
 
-CHUNK_PAIRS = 8192       # (segment, component) pairs per pass: the temporaries stay in the CPU cache
+CHUNK_PAIRS = 8192       # (segment, component) pairs per numpy pass: the temporaries stay in the CPU cache
+_RULES = segment_kernel.Rules(_LINE_RULES)
+NATIVE = True            # the C kernel where it compiles (tests switch it off to compare)
+
+
+def _segment_rows(segments, means, covs):
+    """(6, S, K) boundary terms (BASIS) of every (segment, component) pair: by the C kernel
+    (segment_basis.c: the same operations as _pair_basis, Owen's T pairs left to _pair_basis), or by
+    _pair_basis in chunks."""
+    S, K = len(segments), len(means)
+    f = segment_kernel.kernel() if NATIVE else None
+    if f is not None:
+        l00, l10, l11 = _chol(covs)
+        rows, todo = segment_kernel.segment_rows(f, segments, means, np.stack([l00, l10, l11], 1), CUTOFF,
+                                                 _RULES)
+        if len(todo):
+            s, k = np.divmod(todo, K)
+            ax, ay, bx, by = _whitened_pairs(segments[s], means[k], l00[k], l10[k], l11[k])
+            rows[:, todo] = _pair_basis(ax, ay, bx, by)
+        return rows.reshape(6, S, K)
+    rows = np.empty((6, S, K))
+    step = max(1, CHUNK_PAIRS // max(K, 1))
+    for a in range(0, S, step):
+        ax, ay, bx, by = (v.ravel() for v in _whitened(segments[a:a + step], means, covs))
+        rows[:, a:a + step] = _pair_basis(ax, ay, bx, by).reshape(6, -1, K)
+    return rows
+
+
+def _segment_basis(segments, means, covs):
+    """(S, K, 6): _segment_rows with the basis terms last."""
+    return np.moveaxis(_segment_rows(segments, means, covs), 0, -1)
 
 
 def _segment_moments(segments, means, covs, coefficients):
-    """(S, q) sum over components and basis terms of basis (S, K, 6) times coefficients (K * 6, q),
-    computed in chunks of segments."""
-    S, K = len(segments), len(means)
-    out = np.empty((S, coefficients.shape[1]))
-    step = max(1, CHUNK_PAIRS // max(K, 1))
-    for a in range(0, S, step):
-        basis = _segment_basis(segments[a:a + step], means, covs)
-        out[a:a + step] = np.dot(basis.reshape(len(basis), K * 6), coefficients)
-    return out
+    """(S, q) sum over components and basis terms of the basis (S, K, 6) times coefficients (K * 6, q)."""
+    K = len(means)
+    rows = _segment_rows(segments, means, covs)                        # (6, S, K)
+    per_term = coefficients.reshape(K, 6, -1).transpose(1, 0, 2)       # (6, K, q)
+    return np.matmul(rows, per_term).sum(0)
 
 
 def _to_moments(means, covs):
