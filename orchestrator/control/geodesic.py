@@ -265,15 +265,24 @@ _TURNS = np.deg2rad([0, 20, -20, 40, -40, 60, -60, 90, -90, 120, -120])
 _STEPS = np.array([1.0, 0.5, 0.25, 0.1])
 
 
-def _candidates(field, p, g, prev, max_step):
+def _step(g, max_step):
+    """The gradient step g, shortened to max_step, and its length (NaN: no step)."""
+    if not np.all(np.isfinite(g)):
+        return g, float("nan")
+    L = float(np.linalg.norm(g))
+    if max_step is not None and L > max_step:
+        g, L = g * (max_step / L), max_step
+    return g, L
+
+
+def _candidates(p, g, L, projected, prev):
+    """The candidate setpoints of an agent at p stepping g (length L; `projected`: p + g projected
+    onto Q), nearest-first order decided later."""
     cands = []
-    if np.all(np.isfinite(g)):
-        L = float(np.linalg.norm(g))
-        if max_step is not None and L > max_step:
-            g, L = g * (max_step / L), max_step
+    if np.isfinite(L):
         target = p + g
         cands.append(target)
-        cands.append(field.project(target)[0])
+        cands.append(projected)
         if L > 1e-12:
             turn = np.arctan2(g[1], g[0]) + _TURNS
             u = np.stack([np.cos(turn), np.sin(turn)], axis=1)                 # (11, 2)
@@ -308,13 +317,17 @@ def safe_setpoints(field, poses, g, masses, model=None, previous=None, max_step=
     out = np.empty((n, 2))
     todo = []
     listed = []
+    starts, offs = field.project_all(poses[:, :2])
+    steps = [_step(g[i], max_step) for i in range(n)]
+    targets = np.array([starts[i] + gi if np.isfinite(L) else starts[i] for i, (gi, L) in enumerate(steps)])
+    projected = field.project_all(targets)[0]
     for i in range(n):
-        p0, off = field.project(poses[i, :2])
-        if off > 0:
+        p0 = starts[i]
+        if offs[i] > 0:
             out[i] = p0                          # outside (another controller's doing): come back
             continue
         prev = None if previous is None else previous[i]
-        listed.append((i, p0) + _candidates(field, p0, g[i], prev, max_step))
+        listed.append((i, p0) + _candidates(p0, *steps[i], projected[i], prev))
     if listed:                                   # every agent's candidates tested in one call
         allc = np.concatenate([c for *_, c in listed])
         starts = np.concatenate([np.broadcast_to(p0, c.shape) for _, p0, _, c in listed])

@@ -120,11 +120,18 @@ class GeodesicField:
 
     def project(self, p):
         """The nearest point of Q to p and the distance to it (p itself and 0 inside Q)."""
-        pt = shapely.Point(p)
-        if self.poly.covers(pt):
-            return np.asarray(p, float), 0.0
-        q = np.asarray(nearest_points(self.poly, pt)[0].coords[0])
-        return q, float(np.linalg.norm(np.asarray(p) - q))
+        q, off = self.project_all(np.asarray(p, float)[None])
+        return q[0], float(off[0])
+
+    def project_all(self, points):
+        """project() of every row of points (k, 2): (k, 2), (k,)."""
+        points = np.asarray(points, float).reshape(-1, 2)
+        q, off = points.copy(), np.zeros(len(points))
+        outside = ~shapely.intersects_xy(self.poly, points[:, 0], points[:, 1])    # a point Q covers
+        for j in np.flatnonzero(outside):
+            q[j] = np.asarray(nearest_points(self.poly, shapely.Point(points[j]))[0].coords[0])
+            off[j] = float(np.linalg.norm(points[j] - q[j]))
+        return q, off
 
     def distances(self, p, targets=None, nodes=None):
         """Geodesic distance from p to every node (or to `targets`, interior points, or to the nodes
