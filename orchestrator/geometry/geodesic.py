@@ -41,6 +41,9 @@ from shapely.ops import nearest_points
 __all__ = ["GeodesicField", "field_for", "star_shaped_cells", "star_shaped_mask", "star_shaped_edges"]
 
 
+CROSSING_TEST_PAIRS = 200_000     # (segment, boundary edge) pairs above which segments_inside asks shapely
+
+
 def _orient2(ax, ay, bx, by, cx, cy):
     return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
 
@@ -326,11 +329,35 @@ class GeodesicField:
 
     def segments_inside(self, a, bs):
         """(m,) bool: every segment a -> bs[k] lies in Q (boundary included); `segment_inside` for
-        many end points in one call."""
-        bs = np.asarray(bs, float)
-        a = np.broadcast_to(np.asarray(a, float), bs.shape)
-        geoms = shapely.linestrings(np.stack([a, bs], axis=1))
+        many end points in one call. The clear cases are decided by orientation tests against the
+        boundary edges (both ends in Q and no edge crossed, or an edge crossed in the interior of both),
+        with a margin far above their rounding error; a segment touching the boundary within that
+        margin (through a vertex, along an edge) is decided by shapely's `covers`, as are all of them
+        for a boundary of many edges."""
+        bs = np.asarray(bs, float).reshape(-1, 2)
+        a = np.ascontiguousarray(np.broadcast_to(np.asarray(a, float), bs.shape))
+        ends = shapely.intersects_xy(self.poly, a[:, 0], a[:, 1]) & \
+            shapely.intersects_xy(self.poly, bs[:, 0], bs[:, 1])
         same = np.all(a == bs, axis=1)
+        e = self.edges
+        if len(e) * len(bs) > CROSSING_TEST_PAIRS:
+            return self._covers(a, bs, same)
+        ax, ay, bx, by = e[:, 0], e[:, 1], e[:, 2], e[:, 3]
+        px, py, qx, qy = a[:, 0, None], a[:, 1, None], bs[:, 0, None], bs[:, 1, None]
+        o = (_orient2(px, py, qx, qy, ax, ay), _orient2(px, py, qx, qy, bx, by),
+             _orient2(ax, ay, bx, by, px, py), _orient2(ax, ay, bx, by, qx, qy))
+        extent = max(float(np.abs(e).max()), float(np.abs(a).max()), float(np.abs(bs).max()), 1e-300)
+        tol = 1e-12 * (2.0 * extent) ** 2                  # rounding of an orientation: ~1e-16 of this
+        near = (np.abs(o[0]) <= tol) | (np.abs(o[1]) <= tol) | (np.abs(o[2]) <= tol) | (np.abs(o[3]) <= tol)
+        crosses = ((o[0] * o[1] < 0) & (o[2] * o[3] < 0) & ~near).any(axis=1)
+        out = ends & ~crosses
+        unsure = np.flatnonzero(out & near.any(axis=1) & ~same)
+        if len(unsure):
+            out[unsure] = self._covers(a[unsure], bs[unsure], same[unsure])
+        return out
+
+    def _covers(self, a, bs, same):
+        geoms = shapely.linestrings(np.stack([a, bs], axis=1))
         if same.any():
             geoms[same] = shapely.points(bs[same])
         return shapely.covers(self.poly, geoms)
