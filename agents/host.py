@@ -56,8 +56,12 @@ class AgentHost:
     50 us of CPU per step); the callback publishes with congestion control `drop` only (see
     bus.callback), so it never waits for the network."""
 
-    def __init__(self, spec, session, prefix, run_id, key=None, linger=0.0):
+    def __init__(self, spec, session, prefix, run_id, key=None, linger=0.0, host=None):
+        """`host`: the process hosting several agents this one belongs to (agents/host_process.py),
+        which shares its lock, hears the master's token and STEP for all its agents and answers a
+        STEP with one POSES; None: this agent is the process's only one."""
         self.spec, self.session, self.run_id = spec, session, run_id
+        self.host = host
         self.id = spec.id
         self.codec = P.Codec(run_id, spec.id, key)
         self.linger = linger
@@ -72,7 +76,7 @@ class AgentHost:
         self.drop_reasons = {}
         self.master_seen = threading.Event()
         self._master_gone_at = None
-        self._lock = threading.Lock()
+        self._lock = threading.Lock() if host is None else host.lock
         self.done = threading.Event()
         self._stepped = False
         self._last_pose = None
@@ -95,12 +99,14 @@ class AgentHost:
         pose_key = key_exprs["pose"].format(id=self.id)
         self._pub = bus.publisher(session, pose_key, P.POSE)
         self._final = bus.publisher(session, pose_key, P.FAULT)
-        self._subs = [
-            session.liveliness().declare_subscriber(key_exprs["master"], bus.callback(self._on_master),
-                                                    history=True),
-            session.declare_subscriber(key_exprs["to"].format(id=self.id), bus.callback(self._on_direct)),
-            session.declare_subscriber(key_exprs["step"], bus.callback(self._on_message)),
-        ]
+        self._subs = [session.declare_subscriber(key_exprs["to"].format(id=self.id),
+                                                 bus.callback(self._on_direct))]
+        if host is None:
+            self._subs += [
+                session.liveliness().declare_subscriber(key_exprs["master"], bus.callback(self._on_master),
+                                                        history=True),
+                session.declare_subscriber(key_exprs["step"], bus.callback(self._on_message)),
+            ]
         self._token = self._declare_token()
 
     def _open(self, t0):
@@ -122,13 +128,17 @@ class AgentHost:
 
     def _on_master(self, sample):
         with self._lock:
-            if sample.kind == zenoh.SampleKind.PUT:
-                self.master_seen.set()
-                self._master_gone_at = None
-            elif self.linger <= 0:
-                self.finish("master gone")
-            else:
-                self._master_gone_at = time.monotonic()
+            self.master_token(sample.kind == zenoh.SampleKind.PUT)
+
+    def master_token(self, present):
+        """The master's liveliness token appeared (`present`) or went. Under the lock."""
+        if present:
+            self.master_seen.set()
+            self._master_gone_at = None
+        elif self.linger <= 0:
+            self.finish("master gone")
+        else:
+            self._master_gone_at = time.monotonic()
 
     def finish(self, reason, code=0):
         if self.exit_code is None:
@@ -140,17 +150,22 @@ class AgentHost:
         deadline = time.monotonic() + wait
         while not self.done.wait(0.05):
             with self._lock:
-                now = time.monotonic()
-                if interrupted():
-                    self.finish("interrupted")
-                elif not self.master_seen.is_set() and now > deadline:
-                    self.finish(f"no master within {wait:g} s", 1)
-                elif self._master_gone_at is not None and now - self._master_gone_at > self.linger:
-                    self.finish(f"master gone for {self.linger:g} s")
-                elif self._hello_at is not None and now >= self._hello_at and self._master_gone_at is None:
-                    self._hello_at = now + 1.0
-                    self._publish(self.codec.hello(self.k_dropped, self.id))
+                self.tick(time.monotonic(), interrupted(), wait, deadline)
         return self.exit_code
+
+    def tick(self, now, interrupted, wait, deadline):
+        """The timed part of the state machine (under the lock): the end, and HELLO while asking to join."""
+        if self.exit_code is not None:
+            return
+        if interrupted:
+            self.finish("interrupted")
+        elif not self.master_seen.is_set() and now > deadline:
+            self.finish(f"no master within {wait:g} s", 1)
+        elif self._master_gone_at is not None and now - self._master_gone_at > self.linger:
+            self.finish(f"master gone for {self.linger:g} s")
+        elif self._hello_at is not None and now >= self._hello_at and self._master_gone_at is None:
+            self._hello_at = now + 1.0
+            self._publish(self.codec.hello(self.k_dropped, self.id))
 
     # ---- messages ------------------------------------------------------------------------------
     def handle(self, payload, direct=False):
@@ -223,29 +238,47 @@ class AgentHost:
             self._fault(msg.k, f"initialisation failed: {exc}")
             return
         self.k, self._stepped, self._last_pose, self._hello_at = msg.k, False, pose, None
+        if self.host is not None:
+            self.host.reinitialised()
         self._publish(self.codec.ready(self.k, self.id, self.agent.time, pose, self.digest, self.drops))
 
     def _on_step(self, msg):
-        if self.k is None:
-            return                               # not in the run (yet): the STEP was for the others
-        inputs = msg.entry(self.id)
-        if msg.k == self.k - 1 and inputs is not None and self._stepped:
-            self._publish(self.codec.pose(self.k, self.id, self.agent.time, self._last_pose, self.drops))
-            return                               # the master repeats a STEP whose answer it lacks
-        if msg.k < self.k:
-            if inputs is not None:
-                self._drop(P.STEP, P.STALE)      # one not listing us was for the others
-            return
-        if inputs is None or msg.k > self.k:
-            self._dropped_out(msg.k)
+        inputs = self.step_inputs(msg)
+        if inputs is None:
             return
         try:
             pose = self.agent.step(msg.t, msg.h, *inputs)
         except Exception as exc:
-            self._fault(msg.k, f"FMU failed at t={msg.t:.6g}: {exc}")
+            self.step_failed(msg, exc)
             return
-        self.k, self._stepped, self._last_pose = msg.k + 1, True, pose
+        self.stepped(msg, pose)
         self._publish(self.codec.pose(self.k, self.id, self.agent.time, pose, self.drops))
+
+    def step_inputs(self, msg):
+        """The inputs (x_ref, y_ref, mass) this agent steps its FMU with for this STEP, or None when
+        it does not step: not in the run, a repeat (answered here with the same pose), stale, or
+        the master dropped it (it asks to join again)."""
+        if self.k is None:
+            return None                          # not in the run (yet): the STEP was for the others
+        inputs = msg.entry(self.id)
+        if msg.k == self.k - 1 and inputs is not None and self._stepped:
+            self._publish(self.codec.pose(self.k, self.id, self.agent.time, self._last_pose, self.drops))
+            return None                          # the master repeats a STEP whose answer it lacks
+        if msg.k < self.k:
+            if inputs is not None:
+                self._drop(P.STEP, P.STALE)      # one not listing us was for the others
+            return None
+        if inputs is None or msg.k > self.k:
+            self._dropped_out(msg.k)
+            return None
+        return inputs
+
+    def stepped(self, msg, pose):
+        """The FMU made STEP msg.k and is at `pose` (which nobody changes afterwards)."""
+        self.k, self._stepped, self._last_pose = msg.k + 1, True, pose
+
+    def step_failed(self, msg, exc):
+        self._fault(msg.k, f"FMU failed at t={msg.t:.6g}: {exc}")
 
     def _dropped_out(self, k):
         """The master no longer counts this agent in (it was silent or cut off): ask to join again."""

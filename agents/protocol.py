@@ -6,10 +6,11 @@ Every message is little-endian binary: a 36-byte header, a body, and (in an auth
     offset size  field
     0      2     magic     b"hc"
     2      1     version   PROTOCOL_VERSION (2)
-    3      1     type      INIT=1 STEP=2 POSE=3 BYE=4 FAULT=5 READY=6 REFUSE=7 HELLO=8
+    3      1     type      INIT=1 STEP=2 POSE=3 BYE=4 FAULT=5 READY=6 REFUSE=7 HELLO=8 POSES=9
     4      1     flags     bit 0: SIGNED (the message ends with a 16-byte tag)
     5      3     reserved  zero
-    8      4     sender    u32: the agent's id, MASTER (0xFFFFFFFF) for the master
+    8      4     sender    u32: the agent's id, MASTER (0xFFFFFFFF) for the master, HOST | the
+                           smallest id hosted for a process hosting several agents (POSES)
     12     8     run_id    u64, random per run
     20     8     k         i64, step or state index (meaning below)
     28     8     seq       u64, the sender's message counter: strictly increasing per sender
@@ -36,6 +37,11 @@ Bodies (doubles are IEEE-754 float64, copied bit for bit; nothing is rounded or 
                                            every second until INIT
     FAULT  agent -> master   <P>/pose/<id> u32 id, UTF-8 text: the FMU failed at step k
     BYE    master -> agents  <P>/step      (empty): the run is over
+    POSES  host -> master    <P>/poses/<sender>  u32 count, then count POSE bodies (u32 id, 4 x u32
+                                           dropped, f64 t, 5 x f64 pose): the answers of the agents of
+                                           one process to one STEP, state k, signed once; each entry
+                                           counts as that agent's POSE (a repeated STEP on an agent's
+                                           own key is answered by that agent's own POSE)
 
 <P> is `<key prefix>/<run id as 16 hex digits>` (default key prefix `hetcov`). Presence is zenoh
 liveliness: the master holds the token <P>/master, each agent <P>/agent/<id>.
@@ -71,6 +77,11 @@ Quality of service, one row per message type (QOS; applied by agents/bus.py):
     FAULT   reliable     block       interactive_high  yes    once, just before the agent exits
     REFUSE
     BYE     reliable     block       interactive_high  yes    once, at the end
+    POSES   reliable     drop        interactive_high  no     as POSE: every host answers at once;
+                                                              one message of up to 68 bytes an agent
+                                                              (zenoh fragments one above its batch
+                                                              size); a lost one is asked for again by
+                                                              the STEP repeated to each of its agents
 
 One priority for every type keeps a sender's messages in order on each link (zenoh orders per
 priority); interactive_high puts the lock-step ahead of default-priority traffic sharing the router.
@@ -86,10 +97,11 @@ import numpy as np
 
 PROTOCOL_VERSION = 2
 MAGIC = b"hc"
-INIT, STEP, POSE, BYE, FAULT, READY, REFUSE, HELLO = 1, 2, 3, 4, 5, 6, 7, 8
+INIT, STEP, POSE, BYE, FAULT, READY, REFUSE, HELLO, POSES = 1, 2, 3, 4, 5, 6, 7, 8, 9
 NAMES = {INIT: "INIT", STEP: "STEP", POSE: "POSE", BYE: "BYE", FAULT: "FAULT", READY: "READY",
-         REFUSE: "REFUSE", HELLO: "HELLO"}
+         REFUSE: "REFUSE", HELLO: "HELLO", POSES: "POSES"}
 MASTER = 0xFFFFFFFF
+HOST = 0x80000000                      # sender bit of a process hosting several agents
 SIGNED = 0x01
 TAG_SIZE = 16
 KEY_SIZE = 32
@@ -109,6 +121,7 @@ QOS = {
     FAULT: ("reliable", "block", "interactive_high", True),
     REFUSE: ("reliable", "block", "interactive_high", True),
     BYE: ("reliable", "block", "interactive_high", True),
+    POSES: ("reliable", "drop", "interactive_high", False),
 }
 
 HEADER = struct.Struct("<2sBBB3xIQqQ")
@@ -119,6 +132,9 @@ _DIGEST = 32
 _ID = struct.Struct("<I")
 _ENTRY = struct.Struct("<Iddd")
 STEP_ENTRY = np.dtype([("id", "<u4"), ("x_ref", "<f8"), ("y_ref", "<f8"), ("mass", "<f8")])
+POSE_ENTRY = np.dtype([("id", "<u4"), ("dropped", "<u4", (4,)), ("t", "<f8"), ("pose", "<f8", (5,))])
+_COUNT = struct.Struct("<I")
+_INDEXED = 16                          # a STEP of more entries is looked up through an index
 MAX_TEXT = 4000
 
 
@@ -145,8 +161,9 @@ class Message:
     digest: bytes = b""                    # READY: sha256 of the identity the agent runs
     identity: bytes = b""                  # INIT: the run's identity of the agent (JSON)
     text: str = ""                         # FAULT, REFUSE
-    raw: bytes = b""                       # STEP: the packed entries
+    raw: bytes = b""                       # STEP, POSES: the packed entries
     count: int = 0
+    _index: dict | None = None
 
     @property
     def name(self):
@@ -154,12 +171,20 @@ class Message:
 
     @property
     def entries(self):
-        """STEP entries as a structured STEP_ENTRY array."""
-        return np.frombuffer(self.raw, dtype=STEP_ENTRY, count=self.count)
+        """STEP entries as a structured STEP_ENTRY array, POSES entries as a POSE_ENTRY array."""
+        return np.frombuffer(self.raw, dtype=POSE_ENTRY if self.type == POSES else STEP_ENTRY,
+                             count=self.count)
 
     def entry(self, agent_id):
         """(x_ref, y_ref, mass) of one agent in a STEP, or None if it is not listed. (A byte search
-        for the id at entry boundaries: the cheapest lookup in an agent's process, once per step.)"""
+        for the id at entry boundaries: the cheapest lookup for one agent, once per step; a process
+        hosting many agents looks them up in an index built once per message.)"""
+        if self.count > _INDEXED:
+            if self._index is None:
+                e = self.entries
+                self._index = dict(zip(e["id"].tolist(),
+                                       zip(e["x_ref"].tolist(), e["y_ref"].tolist(), e["mass"].tolist())))
+            return self._index.get(agent_id)
         raw, needle, size = self.raw, _ID.pack(agent_id), _ENTRY.size
         at = raw.find(needle)
         while at >= 0:
@@ -219,6 +244,10 @@ class Codec:
         if len(digest) != _DIGEST:
             raise ValueError("identity digest must be 32 bytes")
         return self._wrap(READY, k, _POSE.pack(agent_id, *_u32s(dropped), t, *pose) + digest)
+
+    def poses(self, k, entries):
+        """POSES: the answers of several agents (a POSE_ENTRY array) to STEP k - 1, as state k."""
+        return self._wrap(POSES, k, _COUNT.pack(len(entries)) + entries.tobytes())
 
     def hello(self, k, agent_id):
         return self._wrap(HELLO, k, _ID.pack(agent_id))
@@ -308,6 +337,12 @@ def _body(kind, k, body):
         agent_id, d0, d1, d2, d3, t, *pose = _POSE.unpack_from(body)
         return Message(kind, k, id=agent_id, t=t, pose=tuple(pose), dropped=(d0, d1, d2, d3),
                        digest=bytes(body[_POSE.size:]))
+    if kind == POSES:
+        if len(body) < _COUNT.size:
+            raise ProtocolError(MALFORMED, "short POSES", kind)
+        (count,) = _COUNT.unpack_from(body)
+        _exact(body, _COUNT.size + count * POSE_ENTRY.itemsize, kind)
+        return Message(POSES, k, raw=bytes(body[_COUNT.size:]), count=count)
     if kind == BYE:
         _exact(body, 0, kind)
         return Message(BYE, k)
@@ -339,4 +374,10 @@ def keys(prefix):
         "to": f"{prefix}/to/{{id}}",
         "step": f"{prefix}/step",
         "pose": f"{prefix}/pose/{{id}}",
+        "poses": f"{prefix}/poses/{{sender}}",
     }
+
+
+def host_sender(ids):
+    """The sender number of a process hosting the agents `ids` (in POSES)."""
+    return HOST | min(ids)

@@ -53,7 +53,19 @@ def key_prefix_problem(text):
     return None
 
 
-FORMATS = {"name": name_problem, "key_prefix": key_prefix_problem}
+PROCESS_CHOICES = ("per-agent", "per-core")
+
+
+def processes_problem(value):
+    """Why `value` is not a `transport.processes` setting, or None."""
+    if isinstance(value, str):
+        if value not in PROCESS_CHOICES:
+            return f"expected {' or '.join(PROCESS_CHOICES)} or a positive number of processes, got {value!r}"
+        return None
+    return None if value > 0 else f"expected a positive number of processes, got {value}"
+
+
+FORMATS = {"name": name_problem, "key_prefix": key_prefix_problem, "processes": processes_problem}
 
 
 class FieldError(ValueError):
@@ -384,6 +396,10 @@ class Transport(Section):
                              "is lost")
     spawn: bool = setting("bool", True, doc="start one agent process per agent on this machine (false: "
                           "wait for agents started with `hetcov agent`)")
+    processes: object = setting("str", "per-agent", union=("int",), format="processes", doc="spawned "
+                                "agents: per-agent (a process each), per-core (as many processes as "
+                                "cores, the agents shared out in id order) or a number of processes; a "
+                                "process of several agents answers each step with one message")
     start_timeout: float | None = setting("number", nullable=True, positive=True, doc="seconds to wait for "
                                           f"every agent at the start (default {SPAWN_START_TIMEOUT:g} "
                                           "when spawning, no limit otherwise)")
@@ -400,6 +416,13 @@ class Transport(Section):
         if self.start_timeout is not None:
             return float(self.start_timeout)
         return SPAWN_START_TIMEOUT if self.spawn else math.inf
+
+    def process_count(self, n, cores):
+        """How many processes host `n` spawned agents on a machine of `cores` cores (None: one each,
+        the single-agent process)."""
+        if self.processes == "per-agent":
+            return None
+        return max(1, min(n, cores if self.processes == "per-core" else self.processes))
 
 
 @section

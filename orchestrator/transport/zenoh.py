@@ -4,8 +4,11 @@ of service of each message type: agents/protocol.py).
 Scenario `transport` keys (all optional; hetcov.scenario.schema.Transport):
     connect        router endpoint (multi-machine); default: listen on loopback, no router
     listen         endpoint the master listens on without a router; default tcp/127.0.0.1:<free port>
-    spawn          start one agent process per agent (default true); false: wait for agents started
-                   with `hetcov agent` (they may also join later)
+    spawn          start the agent processes (default true); false: wait for agents started with
+                   `hetcov agent` (they may also join later)
+    processes      per-agent (default: one process per agent) | per-core | a number: processes that
+                   host several agents each (agents/host_process.py) and answer a STEP with one
+                   POSES for all of them; every agent is still lost and rejoins by itself
     on_agent_loss  continue (default: the lost agent is marked dead) | stop (RunFault)
     timeout        seconds an agent may take to answer one step (default 0.8)
     start_timeout  seconds to wait for the agents at start (default 60 when spawning, else no limit)
@@ -29,7 +32,9 @@ and does not join. A failed join attempt is retried after 1 s, then after twice 
 
 While the run is up, RUN_DIR/bus.json holds the endpoints, key prefix, run id and (with auth) the
 path of the run's key file, RUN_DIR/run.key (0600) unless `key_file` names one; spawned agents get
-the key on their stdin pipe and write their stderr to RUN_DIR/logs/agent<id>.log.
+the key on their stdin pipe and write their stderr to RUN_DIR/logs/agent<id>.log (a process of
+several agents: RUN_DIR/logs/agents<first>-<last>.log). A lost agent's process is killed when it
+hosts no agent in the run any more.
 """
 
 import json
@@ -106,7 +111,8 @@ class ZenohTransport(Transport):
                       "resent": 0, "duplicates": 0, "stalls": 0, "agents_lost": [], "agents_joined": [],
                       "agents_refused": [], "auth": bool(config.auth)}
         self._session = None
-        self._procs = {}
+        self._procs = {}                  # agent id -> its process (shared by the agents of a host)
+        self._log_of = {}                 # agent id -> its process's log file
         self._logs = []
         self._entities = []
         self._to = {}
@@ -196,6 +202,7 @@ class ZenohTransport(Transport):
             lv.declare_subscriber(self.keys["agent"].format(id="*"), bus.callback(self._on_agent_token),
                                   history=True),
             s.declare_subscriber(self.keys["pose"].format(id="*"), bus.callback(self._on_answer)),
+            s.declare_subscriber(self.keys["poses"].format(sender="*"), bus.callback(self._on_poses)),
         ]
         self._step_pub = bus.publisher(s, self.keys["step"], P.STEP)
         self._bye_pub = bus.publisher(s, self.keys["step"], P.BYE)
@@ -219,28 +226,41 @@ class ZenohTransport(Transport):
             log_dir.mkdir(parents=True, exist_ok=True)
         for kind in sorted({spec.kind for spec in self.specs if spec.fmu is None}):
             fmu_path(kind)                     # build our FMUs once here, not in every agent
-        for spec in self.specs:
-            cmd = [sys.executable, "-m", "hetcov.agents.host", "--spec", spec_to_json(spec),
-                   *[a for e in self.endpoints for a in ("--connect", e)], "--run", f"{self.run_id:016x}",
-                   "--key-prefix", self.key_prefix, "--wait", str(self.start_timeout), "--spawned"]
-            if self.zenoh_config:
-                cmd += ["--zenoh-config", str(self.zenoh_config)]
-            log = None
-            if log_dir is not None:
-                record(self.run_dir, log_dir / f"agent{spec.id}.log")
-                log = open(log_dir / f"agent{spec.id}.log", "wb")
-                self._logs.append(log)
-            # own session: a Ctrl-C in the terminal reaches only the master, which then ends the
-            # agents with BYE instead of seeing them all vanish mid-step. The key goes down the
-            # stdin pipe, which stays open: the agent ends when it closes (the master is gone).
-            proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=log or subprocess.DEVNULL,
-                                    stderr=log, start_new_session=True)
-            self._procs[spec.id] = proc
-            try:
-                proc.stdin.write(((key or b"").hex() + "\n").encode())
-                proc.stdin.flush()
-            except OSError:
-                pass                           # it died at once: reported while waiting for it
+        common = [*[a for e in self.endpoints for a in ("--connect", e)], "--run", f"{self.run_id:016x}",
+                  "--key-prefix", self.key_prefix, "--wait", str(self.start_timeout), "--spawned"]
+        if self.zenoh_config:
+            common += ["--zenoh-config", str(self.zenoh_config)]
+        count = self.config.process_count(len(self.specs), os.cpu_count() or 1)
+        if count is None:
+            for spec in self.specs:
+                self._spawn([spec], [sys.executable, "-m", "hetcov.agents.host", "--spec", spec_to_json(spec),
+                                     *common], f"agent{spec.id}.log", key, log_dir)
+            return
+        for group in np.array_split(np.arange(len(self.specs)), count):
+            specs = [self.specs[i] for i in group]
+            self._spawn(specs, [sys.executable, "-m", "hetcov.agents.host_process", *common],
+                        f"agents{specs[0].id}-{specs[-1].id}.log", key, log_dir,
+                        json.dumps([spec.to_dict() for spec in specs]))
+
+    def _spawn(self, specs, cmd, log_name, key, log_dir, specs_line=None):
+        log = None
+        if log_dir is not None:
+            record(self.run_dir, log_dir / log_name)
+            log = open(log_dir / log_name, "wb")
+            self._logs.append(log)
+            self._log_of.update({spec.id: log_dir / log_name for spec in specs})
+        # own session: a Ctrl-C in the terminal reaches only the master, which then ends the
+        # agents with BYE instead of seeing them all vanish mid-step. The key (and a host's
+        # specs) go down the stdin pipe, which stays open: the process ends when it closes.
+        proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=log or subprocess.DEVNULL,
+                                stderr=log, start_new_session=True)
+        self._procs.update({spec.id: proc for spec in specs})
+        lines = (key or b"").hex() + "\n" + ("" if specs_line is None else specs_line + "\n")
+        try:
+            proc.stdin.write(lines.encode())
+            proc.stdin.flush()
+        except OSError:
+            pass                           # it died at once: reported while waiting for it
 
     def _wait_for_agents(self):
         deadline = time.monotonic() + self.start_timeout
@@ -262,9 +282,9 @@ class ZenohTransport(Transport):
                            f"`hetcov agent --connect {self.endpoint}`)")
 
     def _log_hint(self, agent_id):
-        if self.run_dir is None:
+        path = self._log_of.get(agent_id)
+        if path is None:
             return ""
-        path = self.run_dir / LOGS_DIR / f"agent{agent_id}.log"
         try:
             lines = path.read_text(errors="replace").strip().splitlines()
         except OSError:
@@ -424,7 +444,8 @@ class ZenohTransport(Transport):
         a.lost_gen = a.token_gen
         self.stats["agents_lost"].append({"id": a.id, "time": t, "wall": time.time(), "why": why})
         proc = self._procs.get(a.id)
-        if proc is not None and proc.poll() is None:
+        if proc is not None and proc.poll() is None and \
+                not any(self._by_id[i].alive for i, p in self._procs.items() if p is proc):
             proc.kill()
 
     def _raise_faults(self):
@@ -505,6 +526,52 @@ class ZenohTransport(Transport):
             if self._remaining == 0 or self._faults:
                 self._cond.notify_all()
 
+    def _on_poses(self, sample):
+        """A host's POSES: each entry is handled as that agent's POSE of state msg.k."""
+        payload = sample.payload.to_bytes()
+        try:
+            msg = self.codec.decode(payload)
+            if msg.type != P.POSES or not msg.sender & P.HOST or msg.sender == P.MASTER \
+                    or str(sample.key_expr) != self.keys["poses"].format(sender=msg.sender):
+                raise P.ProtocolError(P.MALFORMED, "not a host's POSES on its key", msg.type)
+        except P.ProtocolError as exc:
+            with self._cond:
+                self._drop(P.type_name(exc.type), exc.reason)
+            return
+        entries = msg.entries
+        ids, dropped, poses = entries["id"].tolist(), entries["dropped"].tolist(), entries["pose"]
+        k, key, now, rows, taken = msg.k, (P.POSE, msg.k), time.monotonic(), [], []
+        with self._cond:
+            try:
+                self.codec.check_replay(msg)
+            except P.ProtocolError as exc:
+                self._drop(msg.name, exc.reason)
+                return
+            by_id = self._by_id
+            for j, agent_id in enumerate(ids):
+                a = by_id.get(agent_id)
+                if a is None:
+                    self._drop(msg.name, P.MALFORMED)
+                    continue
+                a.heard = now
+                if a.awaiting != k or a.answered:
+                    if a.last == key:
+                        self.stats["duplicates"] += 1
+                    else:
+                        self._drop(msg.name, P.STALE)
+                    continue
+                if a.expect != P.POSE:
+                    self._drop(msg.name, P.STALE)
+                    continue
+                a.dropped, a.last, a.answered = tuple(dropped[j]), key, True
+                rows.append(a.index)
+                taken.append(j)
+            if rows:
+                self._poses[rows] = poses[taken]
+                self._remaining -= len(rows)
+                if self._remaining == 0 or self._faults:
+                    self._cond.notify_all()
+
     def _refuse(self, a, text):
         a.refused = text
         a.refused_gen, a.wants_join = a.token_gen, False
@@ -541,18 +608,19 @@ class ZenohTransport(Transport):
                 except Exception:
                     pass
             self._entities = []
-        for proc in self._procs.values():
+        procs = list({id(p): p for p in self._procs.values()}.values())
+        for proc in procs:
             try:
                 proc.stdin.close()
             except OSError:
                 pass
         deadline = time.monotonic() + 2.0
-        for proc in self._procs.values():
+        for proc in procs:
             try:
                 proc.wait(max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
                 proc.terminate()
-        for proc in self._procs.values():
+        for proc in procs:
             try:
                 proc.wait(1.0)
             except subprocess.TimeoutExpired:
