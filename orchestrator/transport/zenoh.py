@@ -64,9 +64,10 @@ _STALL_LIMIT = 10.0         # seconds to wait on while no agent at all is heard 
 _JOIN_BACKOFF = (1.0, 30.0) # after a failed join attempt wait 1 s, then twice as long, up to 30 s
 
 
-@dataclass
+@dataclass(eq=False)
 class _Agent:
-    """What the master knows of one agent. Changed under the transport's condition lock."""
+    """What the master knows of one agent. Changed under the transport's condition lock. (Equal
+    only to itself: the master tests membership in sets of agents.)"""
     spec: AgentSpec
     index: int                        # row in the pose array
     identity: bytes = b""             # the run's identity of the agent (JSON), sent in INIT
@@ -146,7 +147,7 @@ class ZenohTransport(Transport):
                 self._spawn_agents(key)
             self._wait_for_agents()
             present = [a for a in self._agents if a.present]
-            answered = self._init(present, 0, t0, deadline=time.monotonic() + self.start_timeout)
+            answered = set(self._init(present, 0, t0, deadline=time.monotonic() + self.start_timeout))
             self._raise_faults()
             refused = [a for a in present if a.refused]
             missing = [a.id for a in present if a not in answered and not a.refused]
@@ -231,18 +232,27 @@ class ZenohTransport(Transport):
         if self.zenoh_config:
             common += ["--zenoh-config", str(self.zenoh_config)]
         count = self.config.process_count(len(self.specs), os.cpu_count() or 1)
+        started = []
         if count is None:
             for spec in self.specs:
-                self._spawn([spec], [sys.executable, "-m", "hetcov.agents.host", "--spec", spec_to_json(spec),
-                                     *common], f"agent{spec.id}.log", key, log_dir)
-            return
-        for group in np.array_split(np.arange(len(self.specs)), count):
-            specs = [self.specs[i] for i in group]
-            self._spawn(specs, [sys.executable, "-m", "hetcov.agents.host_process", *common],
-                        f"agents{specs[0].id}-{specs[-1].id}.log", key, log_dir,
-                        json.dumps([spec.to_dict() for spec in specs]))
+                started.append(self._spawn([spec], [sys.executable, "-m", "hetcov.agents.host", "--spec",
+                                                    spec_to_json(spec), *common], f"agent{spec.id}.log", log_dir))
+        else:
+            for group in np.array_split(np.arange(len(self.specs)), count):
+                specs = [self.specs[i] for i in group]
+                started.append(self._spawn(specs, [sys.executable, "-m", "hetcov.agents.host_process", *common],
+                                           f"agents{specs[0].id}-{specs[-1].id}.log", log_dir,
+                                           json.dumps([spec.to_dict() for spec in specs])))
+        # written once every process is starting: a host's line of specs may fill the pipe until it reads
+        for proc, specs_line in started:
+            lines = (key or b"").hex() + "\n" + ("" if specs_line is None else specs_line + "\n")
+            try:
+                proc.stdin.write(lines.encode())
+                proc.stdin.flush()
+            except OSError:
+                pass                           # it died at once: reported while waiting for it
 
-    def _spawn(self, specs, cmd, log_name, key, log_dir, specs_line=None):
+    def _spawn(self, specs, cmd, log_name, log_dir, specs_line=None):
         log = None
         if log_dir is not None:
             record(self.run_dir, log_dir / log_name)
@@ -255,19 +265,18 @@ class ZenohTransport(Transport):
         proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=log or subprocess.DEVNULL,
                                 stderr=log, start_new_session=True)
         self._procs.update({spec.id: proc for spec in specs})
-        lines = (key or b"").hex() + "\n" + ("" if specs_line is None else specs_line + "\n")
-        try:
-            proc.stdin.write(lines.encode())
-            proc.stdin.flush()
-        except OSError:
-            pass                           # it died at once: reported while waiting for it
+        return proc, specs_line
 
     def _wait_for_agents(self):
         deadline = time.monotonic() + self.start_timeout
         with self._cond:
             while not all(a.present for a in self._agents):
-                for agent_id, proc in self._procs.items():
-                    if proc.poll() is not None and not self._by_id[agent_id].present:
+                for proc in {id(p): p for p in self._procs.values()}.values():
+                    if proc.poll() is None:
+                        continue
+                    agent_id = next((i for i, p in self._procs.items() if p is proc
+                                     and not self._by_id[i].present), None)
+                    if agent_id is not None:
                         raise RunFault(f"agent {agent_id} process exited with code {proc.returncode} "
                                        f"before joining{self._log_hint(agent_id)}")
                 left = deadline - time.monotonic()
@@ -321,6 +330,7 @@ class ZenohTransport(Transport):
 
         answered, probed_at = self._gather(live + joiners, time.monotonic() + self.timeout, resend,
                                            probe=live)
+        answered = set(answered)
         self._raise_faults()
         for a in live:
             if a not in answered:
