@@ -293,6 +293,11 @@ class AgentHost:
     def _fault(self, k, text):
         self._final.put(self.codec.fault(k, self.id, text))
         self.finish(text, 1)
+        if self.host is not None:                # it leaves the bus, as its own process would by exiting
+            try:
+                self._token.undeclare()
+            except Exception:
+                pass
 
     def drop_summary(self):
         """One line about the messages this agent dropped, or ''."""

@@ -30,6 +30,9 @@ from hetcov.contracts import KEY_PREFIX, AgentSpec
 from hetcov.errors import HetcovError
 
 
+MAX_IDS = 100_000
+
+
 def parse_ids(text):
     """Agent ids from `0-99`, `0,3,5-9`: sorted, each once; ValueError naming what is wrong."""
     ids = set()
@@ -42,6 +45,8 @@ def parse_ids(text):
             raise ValueError(f"expected ids like 0-99 or 0,3,5-9, got {text!r}") from None
         if first < 0 or last < first:
             raise ValueError(f"expected ids like 0-99 or 0,3,5-9 (ranges low-high, ids from 0), got {text!r}")
+        if last - first >= MAX_IDS or len(ids) > MAX_IDS:
+            raise ValueError(f"at most {MAX_IDS} agents in one process, got {text!r}")
         ids.update(range(first, last + 1))
     return sorted(ids)
 

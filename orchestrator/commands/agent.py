@@ -1,4 +1,5 @@
-"""`hetcov agent`: host one agent of a scenario in this process, on the zenoh bus of a running master."""
+"""`hetcov agent`: host one agent of a scenario (--id) or several (--ids 0-99, 0,3,5-9) in this
+process, on the zenoh bus of a running master."""
 
 import json
 from pathlib import Path
@@ -7,9 +8,12 @@ from hetcov.errors import HetcovError
 
 
 def register(sub):
-    p = sub.add_parser("agent", help="run one agent of a scenario against a running master (zenoh)")
+    p = sub.add_parser("agent", help="run agents of a scenario against a running master (zenoh)")
     p.add_argument("--scenario", type=Path, required=True)
-    p.add_argument("--id", type=int, required=True, help="agent id (0-based, scenario order)")
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--id", type=int, help="agent id (0-based, scenario order)")
+    which.add_argument("--ids", metavar="IDS", help="several agents in this process, e.g. 0-99 or 0,3,5-9: "
+                       "each joins, is lost and rejoins by itself; one message answers each step for all")
     p.add_argument("--connect", metavar="ENDPOINT", help="the master's or router's endpoint, e.g. tcp/10.0.0.5:7447")
     p.add_argument("--bus", type=Path, metavar="BUS_JSON",
                    help="take endpoint, key prefix and run id from a running run's bus.json")
@@ -28,6 +32,7 @@ def register(sub):
 def main(args):
     # loaded when the command runs: see hetcov.commands
     from hetcov.agents.host import run_agent
+    from hetcov.agents.host_process import parse_ids, run_host
     from hetcov.agents.keys import read_key_file
     from hetcov.scenario import load_scenario
     from hetcov.scenario.schema import key_prefix_problem
@@ -58,10 +63,21 @@ def main(args):
             raise HetcovError(f"--run: expected a run id of hex digits, got {run!r}") from None
     if args.wait <= 0:
         raise HetcovError("--wait: expected a positive number of seconds")
+    ids = None
+    if args.ids is not None:
+        try:
+            ids = parse_ids(args.ids)
+        except ValueError as exc:
+            raise HetcovError(f"--ids: {exc}") from None
     key = read_key_file(key_file) if key_file is not None else None
     scenario = load_scenario(args.scenario, args.overrides)
     specs = {spec.id: spec for spec in scenario.agents}
-    if args.id not in specs:
-        raise HetcovError(f"{args.scenario}: has no agent {args.id} (ids 0..{len(specs) - 1})")
-    return run_agent(specs[args.id], connect, run, prefix or scenario.transport.key_prefix,
-                     args.zenoh_config, args.wait, key=key)
+    missing = [i for i in (ids or [args.id]) if i not in specs]
+    if missing:
+        name = "agent" if len(missing) == 1 else "agents"
+        raise HetcovError(f"{args.scenario}: has no {name} {', '.join(map(str, missing[:5]))}"
+                          f"{' ...' if len(missing) > 5 else ''} (ids 0..{len(specs) - 1})")
+    prefix = prefix or scenario.transport.key_prefix
+    if ids is not None:
+        return run_host([specs[i] for i in ids], connect, run, prefix, args.zenoh_config, args.wait, key=key)
+    return run_agent(specs[args.id], connect, run, prefix, args.zenoh_config, args.wait, key=key)
