@@ -18,7 +18,7 @@ from hetcov.transport.inprocess import InProcessTransport
 from hetcov.transport.zenoh import ZenohTransport
 
 CONFIG = Path(__file__).resolve().parent.parent / "configs" / "thesis" / "ch3_uniform_random.yaml"
-FLOOR_MS = 3.0
+FLOOR_MS = 1.5
 
 
 def agents(n=15):
@@ -78,7 +78,7 @@ def run(quick=False):
             p90_ms=float(np.percentile(t_z, 90)), wall_incl_start_close_s=total_s),
         row("lockstep", n, "zenoh per comm step, auth off", med_plain, error, steps=steps,
             p90_ms=float(np.percentile(t_plain, 90))),
-        row("lockstep", n, f"zenoh overhead per comm step (floor {FLOOR_MS:g})", med_z - med_in,
+        row("lockstep", n, "zenoh overhead per comm step", med_z - med_in, floor_ms=FLOOR_MS,
             within_floor=bool(med_z - med_in <= FLOOR_MS)),
     ]
 

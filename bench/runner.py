@@ -5,7 +5,7 @@ import platform
 
 SUITES = ["hetcov.bench.outer_step", "hetcov.bench.fmu_step", "hetcov.bench.cosim", "hetcov.bench.lockstep",
           "hetcov.bench.coveragecontrol", "hetcov.bench.study", "hetcov.bench.router",
-          "hetcov.bench.nonconvex", "hetcov.bench.decentralised"]
+          "hetcov.bench.nonconvex", "hetcov.bench.decentralised", "hetcov.bench.hosts"]
 
 
 def machine():
