@@ -61,6 +61,18 @@ class NativeBatch:
                       self._outputs.ctypes.data)
         self._refs = (ctypes.byref(self._failed), ctypes.byref(self._call))
 
+    def step_one(self, t, h, x_ref, y_ref, mass):
+        """`step` of a batch of one agent; returns its pose (a copy)."""
+        inputs = self._inputs[0]
+        inputs[0], inputs[1], inputs[2] = x_ref, y_ref, mass
+        status = self._step(*self._args, t, h, *self._refs)
+        if self._failed.value >= 0:
+            raise NativeFault(0, self.agents[0].native_failed(CALLS[self._call.value], status))
+        pose = self.poses[0]
+        pose[:] = self._outputs[0]
+        self.agents[0].time = t + h
+        return pose.copy()
+
     def step(self, t, h, setpoints, masses):
         """One communication step of every agent; returns `poses` (also each agent's own pose)."""
         self._inputs[:, :2] = setpoints

@@ -23,7 +23,6 @@ from fmpy.fmi1 import FMICallException
 
 from hetcov.agents.fmi_calls import make_calls, vrs as _vrs
 from hetcov.agents.mapping import MappingError, read_description, resolve
-from hetcov.agents.system import open_system
 from hetcov.contracts import INPUTS
 from hetcov.fmus.build import fmu_path
 from hetcov.fmus.cache import unzipped
@@ -288,6 +287,8 @@ def open_agent(spec, t0=0.0):
     """The agent of an AgentSpec: a system of FMUs (hetcov.agents.system), our own FMU of its kind,
     or the user's FMU through its mapping."""
     if spec.system is not None:
+        # loaded for systems only: SSP reading (lxml, fmpy.ssp) costs an agent process 20 ms at start
+        from hetcov.agents.system import open_system
         return open_system(spec, t0)
     if spec.fmu is None:
         return FmuAgent(fmu_path(spec.kind), f"agent{spec.id}", spec.parameters, t0)

@@ -26,6 +26,7 @@ import time
 import zenoh
 
 from hetcov.agents import bus, identity, keys as K, protocol as P
+from hetcov.agents.batch import NativeBatch, NativeFault
 from hetcov.agents.fmu_agent import open_agent
 from hetcov.contracts import KEY_PREFIX, AgentSpec
 from hetcov.errors import HetcovError
@@ -82,6 +83,7 @@ class AgentHost:
         self._last_pose = None
         self._hello_at = None           # when to say HELLO next (None: not asking to join)
         self._used = False              # the FMU was initialised: a new INIT opens it afresh
+        self._native = None             # its FMU stepped from native code (the agent alone in its process)
         try:
             self.identity = identity.identity(spec)
         except OSError as exc:
@@ -240,6 +242,19 @@ class AgentHost:
         self.k, self._stepped, self._last_pose, self._hello_at = msg.k, False, pose, None
         if self.host is not None:
             self.host.reinitialised()
+        else:
+            self._native = self._native_batch()
+
+    def _native_batch(self):
+        """The FMU in a native stepping loop of one (agents/batch.py: the calls `step` makes, without
+        fmpy's three Python calls per step), or None where it cannot be."""
+        handle = getattr(self.agent, "native_handle", lambda: None)()
+        if handle is None:
+            return None
+        try:
+            return NativeBatch([self.agent], [handle])
+        except HetcovError:                      # no C compiler for the stepper: through fmpy
+            return None
         self._publish(self.codec.ready(self.k, self.id, self.agent.time, pose, self.digest, self.drops))
 
     def _on_step(self, msg):
@@ -247,7 +262,13 @@ class AgentHost:
         if inputs is None:
             return
         try:
-            pose = self.agent.step(msg.t, msg.h, *inputs)
+            if self._native is not None:
+                pose = self._native.step_one(msg.t, msg.h, *inputs)
+            else:
+                pose = self.agent.step(msg.t, msg.h, *inputs)
+        except NativeFault as fault:
+            self.step_failed(msg, fault.error)
+            return
         except Exception as exc:
             self.step_failed(msg, exc)
             return
