@@ -102,6 +102,49 @@ def test_hosts_give_the_in_process_trajectories_to_the_bit(make_specs, tmp_path)
     assert all(gone(pid) for pid in seen["procs"].values())
 
 
+def test_forged_and_replayed_poses_change_nothing(make_specs, tmp_path):
+    """A session without the run key sends POSES moving every agent by 9: unsigned, signed with
+    another key, and a genuine POSES of the run recorded and replayed. All are dropped and counted."""
+    from hetcov.agents import bus
+    specs = make_specs(6)
+    ref = reference(specs, 12)
+    tr = ZenohTransport(Transport.parse({"processes": 2}), run_dir=tmp_path)
+    spy = {}
+
+    def forge(k, transport):
+        if k == 2:
+            info = json.loads((tmp_path / "bus.json").read_text())
+            spy["session"] = s = bus.open_session(bus.make_config("client", connect=info["endpoint"]))
+            spy["seen"] = seen = []
+            spy["sub"] = s.declare_subscriber(info["keys"]["poses"].format(sender="*"),
+                                              bus.callback(lambda sample: seen.append(
+                                                  (str(sample.key_expr), sample.payload.to_bytes()))))
+            time.sleep(0.3)
+        if k == 6:
+            info = json.loads((tmp_path / "bus.json").read_text())
+            key, genuine = spy["seen"][0]
+            sender = P.HEADER.unpack_from(genuine)[4]
+            entries = np.zeros(3, dtype=P.POSE_ENTRY)
+            entries["id"] = [0, 1, 2]
+            entries["pose"] = 9.0
+            run_id = int(info["run_id"], 16)
+            s = spy["session"]
+            for codec in (P.Codec(run_id, sender), P.Codec(run_id, sender, bytes(32))):
+                s.put(key, codec.poses(k + 1, entries))
+            s.put(key, genuine)
+            time.sleep(0.3)
+
+    try:
+        got, results = drive(tr, specs, 12, forge)
+    finally:
+        tr.close()
+        spy["sub"].undeclare()
+        spy["session"].close()
+    assert got.tobytes() == ref.tobytes() and all(r.alive.all() for r in results)
+    assert tr.stats["dropped_by_type"] == {"POSES": 3}
+    assert tr.stats["dropped_by_reason"] == {P.UNSIGNED: 1, P.BAD_SIGNATURE: 1, P.REPLAYED: 1}
+
+
 def test_a_faulting_fmu_in_a_host_loses_that_agent_alone(make_specs, tmp_path):
     """A NaN setpoint makes agent 5's fmi2SetReal fail at step 3: the agent leaves the bus as its
     own process does by exiting, the host's other agents step on, with the in-process trajectories."""

@@ -12,7 +12,7 @@ def register(sub):
     p.add_argument("--quick", action="store_true", help="small sizes, few repeats")
     p.add_argument("--json", type=Path, help="write the rows as JSON")
     p.add_argument("--only", action="append", help="run only suites whose name contains this (outer_step, "
-                   "fmu_step, cosim, lockstep, coveragecontrol, study, router, nonconvex, decentralised); "
+                   "fmu_step, cosim, lockstep, coveragecontrol, study, router, nonconvex, decentralised, hosts); "
                    "repeatable")
     p.set_defaults(func=main)
 

@@ -62,6 +62,10 @@ from .base import StepResult, Transport
 _RESENDS_PER_TIMEOUT = 4    # a STEP or INIT is repeated every timeout / 4 until answered
 _STALL_LIMIT = 10.0         # seconds to wait on while no agent at all is heard (zenoh's lease)
 _JOIN_BACKOFF = (1.0, 30.0) # after a failed join attempt wait 1 s, then twice as long, up to 30 s
+# An agent does no linear algebra: one BLAS thread spares each process starting numpy's thread pool
+# (15 agent processes starting at once on 2 cores: 2.7 s of imports instead of 1.9 s). A user's own
+# setting stands.
+_ONE_THREAD = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
 @dataclass(eq=False)
@@ -263,7 +267,8 @@ class ZenohTransport(Transport):
         # agents with BYE instead of seeing them all vanish mid-step. The key (and a host's
         # specs) go down the stdin pipe, which stays open: the process ends when it closes.
         proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=log or subprocess.DEVNULL,
-                                stderr=log, start_new_session=True)
+                                stderr=log, start_new_session=True,
+                                env={**_ONE_THREAD, **os.environ})
         self._procs.update({spec.id: proc for spec in specs})
         return proc, specs_line
 
