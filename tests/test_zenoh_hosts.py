@@ -279,3 +279,40 @@ def test_agent_ids_that_the_scenario_lacks_are_one_line(tmp_path):
                                "--ids", ids, "--connect", "tcp/127.0.0.1:9"], env=ENV, capture_output=True,
                               text=True, timeout=60)
         assert proc.returncode == 2 and text in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
+
+
+def test_the_live_view_reads_the_poses_of_hosts(tmp_path):
+    """The read-only bus follower of `hetcov view` assembles frame k from the entries of POSES."""
+    from hetcov.agents import bus, keys as K
+    from hetcov.view.follow_zenoh import ZenohFeed
+    from hetcov.view.scene import Scene
+    scene = Scene({"region": {"preset": "square"}, "density": {"kind": "uniform"},
+                   "timing": {"comm_step": 0.1, "outer_period": 0.2}}, tmp_path / "s.yaml", [0, 1, 2],
+                  ["unicycle"] * 3)
+    run_id, key, endpoint = 0x77, K.write_key_file(tmp_path / "run.key"), bus.free_endpoint()
+    master = bus.open_session(bus.make_config("peer", listen=[endpoint]))
+    prefix = P.run_prefix("hetcov", run_id)
+    (tmp_path / "bus.json").write_text(json.dumps({"endpoint": endpoint, "key_prefix": prefix,
+                                                   "run_id": f"{run_id:016x}", "auth": True,
+                                                   "key_file": str(tmp_path / "run.key")}))
+    feed = ZenohFeed(tmp_path / "bus.json", scene)
+    keys, boss = P.keys(prefix), P.Codec(run_id, P.MASTER, key)
+    host, lone = P.Codec(run_id, P.host_sender([0, 1]), key), P.Codec(run_id, 2, key)
+    try:
+        time.sleep(0.5)
+        for k in range(2):
+            entries = np.zeros(2, dtype=P.POSE_ENTRY)
+            entries["id"], entries["t"] = [0, 1], 0.1 * k
+            entries["pose"] = [[0.5 + k, 1.0, 0.0, 0.0, 0.0], [1.5 + k, 1.0, 0.0, 0.0, 0.0]]
+            master.put(keys["poses"].format(sender=host.sender), host.poses(k, entries))
+            master.put(keys["pose"].format(id=2), lone.pose(k, 2, 0.1 * k, [2.5 + k, 1.0, 0.0, 0.0, 0.0]))
+            master.put(keys["step"], boss.step(k, 0.1 * k, 0.1, np.arange(3), np.full((3, 2), 5.0), np.ones(3)))
+        deadline = time.monotonic() + 5
+        while (feed.latest is None or feed.latest[0] < 1) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        k, _, poses, _, alive, _, _, _ = feed.latest
+    finally:
+        feed.close()
+        master.close()
+    assert k == 1 and alive.all() and feed.dropped == 0
+    np.testing.assert_array_equal(poses[:, 0], [1.5, 2.5, 3.5])

@@ -93,6 +93,7 @@ class ZenohFeed:
         keys = P.keys(self.prefix)
         self._subs = [
             self.session.declare_subscriber(keys["pose"].format(id="*"), bus.callback(self._on_pose)),
+            self.session.declare_subscriber(keys["poses"].format(sender="*"), bus.callback(self._on_poses)),
             self.session.declare_subscriber(keys["step"], bus.callback(self._on_step)),
             self.session.liveliness().declare_subscriber(keys["master"], bus.callback(self._on_master),
                                                          history=True),
@@ -112,16 +113,37 @@ class ZenohFeed:
         if msg.type != P.POSE:
             return
         with self._lock:
-            recent = self.recent[i]
-            recent[msg.k] = msg.pose
-            if len(recent) > _KEEP_STATES:
-                del recent[min(recent)]
-            waiting = self._waiting
-            if waiting is not None and msg.k == waiting[0] and i in waiting[3]:
-                self.poses[i] = msg.pose
-                waiting[3].discard(i)
-                if not waiting[3]:
-                    self._publish()
+            self._pose(i, msg.k, msg.pose)
+
+    def _on_poses(self, sample):
+        """The POSES of a process hosting several agents: each entry as that agent's POSE."""
+        try:
+            msg = self.decode(sample.payload.to_bytes())
+        except P.ProtocolError:
+            self.dropped += 1
+            return
+        if msg.type != P.POSES:
+            return
+        entries = msg.entries
+        with self._lock:
+            for agent_id, pose in zip(entries["id"].tolist(), entries["pose"].tolist()):
+                i = self.index.get(agent_id)
+                if i is None:
+                    self.dropped += 1
+                else:
+                    self._pose(i, msg.k, tuple(pose))
+
+    def _pose(self, i, k, pose):
+        recent = self.recent[i]
+        recent[k] = pose
+        if len(recent) > _KEEP_STATES:
+            del recent[min(recent)]
+        waiting = self._waiting
+        if waiting is not None and k == waiting[0] and i in waiting[3]:
+            self.poses[i] = pose
+            waiting[3].discard(i)
+            if not waiting[3]:
+                self._publish()
 
     def _on_step(self, sample):
         try:
