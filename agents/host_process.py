@@ -15,6 +15,7 @@ the same to the bit as one agent per process.
 
 import argparse
 import json
+import os
 import signal
 import sys
 import threading
@@ -279,8 +280,6 @@ def run_host(specs, connect, run, key_prefix, config_file=None, wait=30.0, key=N
 
 
 def _read_line(fd=0):
-    import os
-
     chunks = []
     while True:
         chunk = os.read(fd, 1 << 16)

@@ -7,16 +7,17 @@ import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from hetcov.agents import protocol as P
+from hetcov.agents import bus, keys as K, protocol as P
 from hetcov.agents.host_process import parse_ids
 from hetcov.scenario import load_scenario
 from hetcov.scenario.schema import Transport
 from hetcov.transport.zenoh import ZenohTransport
+from hetcov.view.follow_zenoh import ZenohFeed
+from hetcov.view.scene import Scene
 from zenoh_support import drive, gone, make_specs, reference, setpoints_for  # noqa: F401 (fixture)
 
 H = 0.05
@@ -105,7 +106,6 @@ def test_hosts_give_the_in_process_trajectories_to_the_bit(make_specs, tmp_path)
 def test_forged_and_replayed_poses_change_nothing(make_specs, tmp_path):
     """A session without the run key sends POSES moving every agent by 9: unsigned, signed with
     another key, and a genuine POSES of the run recorded and replayed. All are dropped and counted."""
-    from hetcov.agents import bus
     specs = make_specs(6)
     ref = reference(specs, 12)
     tr = ZenohTransport(Transport.parse({"processes": 2}), run_dir=tmp_path)
@@ -283,9 +283,6 @@ def test_agent_ids_that_the_scenario_lacks_are_one_line(tmp_path):
 
 def test_the_live_view_reads_the_poses_of_hosts(tmp_path):
     """The read-only bus follower of `hetcov view` assembles frame k from the entries of POSES."""
-    from hetcov.agents import bus, keys as K
-    from hetcov.view.follow_zenoh import ZenohFeed
-    from hetcov.view.scene import Scene
     scene = Scene({"region": {"preset": "square"}, "density": {"kind": "uniform"},
                    "timing": {"comm_step": 0.1, "outer_period": 0.2}}, tmp_path / "s.yaml", [0, 1, 2],
                   ["unicycle"] * 3)
