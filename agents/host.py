@@ -244,6 +244,7 @@ class AgentHost:
             self.host.reinitialised()
         else:
             self._native = self._native_batch()
+        self._publish(self.codec.ready(self.k, self.id, self.agent.time, pose, self.digest, self.drops))
 
     def _native_batch(self):
         """The FMU in a native stepping loop of one (agents/batch.py: the calls `step` makes, without
@@ -255,7 +256,6 @@ class AgentHost:
             return NativeBatch([self.agent], [handle])
         except HetcovError:                      # no C compiler for the stepper: through fmpy
             return None
-        self._publish(self.codec.ready(self.k, self.id, self.agent.time, pose, self.digest, self.drops))
 
     def _on_step(self, msg):
         inputs = self.step_inputs(msg)
