@@ -431,7 +431,7 @@ def run_agent(spec, connect, run, key_prefix, config_file=None, wait=30.0, key=N
             session = bus.open_session(config, f"agent {spec.id}: cannot reach {where} within {wait:g} s")
             break
         except HetcovError:
-            if time.monotonic() >= deadline or stop_signal.wait(0.5):
+            if time.monotonic() >= deadline or parent_gone.is_set() or stop_signal.wait(0.5):
                 raise
     host = None
     try:
