@@ -275,7 +275,7 @@ class AgentHost:
         self.stepped(msg, pose)
         self._publish(self.codec.pose(self.k, self.id, self.agent.time, pose, self.drops))
 
-    def step_inputs(self, msg):
+    def step_inputs(self, msg, direct=True):
         """The inputs (x_ref, y_ref, mass) this agent steps its FMU with for this STEP, or None when
         it does not step: not in the run, a repeat (answered here with the same pose), stale, or
         the master dropped it (it asks to join again)."""
@@ -283,7 +283,10 @@ class AgentHost:
             return None                          # not in the run (yet): the STEP was for the others
         inputs = msg.entry(self.id)
         if msg.k == self.k - 1 and inputs is not None and self._stepped:
-            self._publish(self.codec.pose(self.k, self.id, self.agent.time, self._last_pose, self.drops))
+            if self.host is not None and not direct:
+                self.host.repeated(self)         # answered in the host's POSES
+            else:
+                self._publish(self.codec.pose(self.k, self.id, self.agent.time, self._last_pose, self.drops))
             return None                          # the master repeats a STEP whose answer it lacks
         if msg.k < self.k:
             if inputs is not None:

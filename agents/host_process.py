@@ -63,6 +63,7 @@ class HostProcess:
         self.done = threading.Event()
         self.agents = []
         self._plan_key, self._plan = None, []
+        self._repeats = []
         try:
             for spec in specs:
                 self.agents.append(AgentHost(spec, session, prefix, run_id, key=key, linger=linger, host=self))
@@ -114,13 +115,16 @@ class HostProcess:
     # ---- stepping ------------------------------------------------------------------------------
     def step(self, msg, live):
         """Step every hosted agent that this STEP moves and answer for them with one POSES."""
-        ready, inputs = [], []
+        ready, inputs, self._repeats = [], [], []
         for agent in live:
-            given = agent.step_inputs(msg)
+            given = agent.step_inputs(msg, direct=False)
             if given is not None:
                 ready.append(agent)
                 inputs.append(given)
+        repeats, self._repeats = self._repeats, []
         if not ready:
+            if repeats:
+                self._answer(msg, repeats, np.array([agent._last_pose for agent in repeats], dtype=float))
             return
         inputs = np.array(inputs, dtype=float).reshape(-1, 3)
         poses = np.empty((len(ready), 5))
@@ -144,16 +148,25 @@ class HostProcess:
                     ok[i] = False
                     ready[i].step_failed(msg, exc)
         stepped = [agent for agent, good in zip(ready, ok) if good]
-        if not stepped:
-            return
         poses = poses[ok]
-        entries = np.empty(len(stepped), dtype=P.POSE_ENTRY)
-        entries["id"] = [agent.id for agent in stepped]
-        entries["dropped"] = [[min(d, 0xFFFFFFFF) for d in agent.drops] for agent in stepped]
-        entries["t"] = [agent.agent.time for agent in stepped]
-        entries["pose"] = poses
         for agent, pose in zip(stepped, poses):
             agent.stepped(msg, pose)
+        if repeats:
+            stepped += repeats
+            poses = np.concatenate([poses, np.array([agent._last_pose for agent in repeats], dtype=float)])
+        if stepped:
+            self._answer(msg, stepped, poses)
+
+    def repeated(self, agent):
+        """`agent` answers a repeat of the STEP it made: its pose goes into this step's POSES."""
+        self._repeats.append(agent)
+
+    def _answer(self, msg, agents, poses):
+        entries = np.empty(len(agents), dtype=P.POSE_ENTRY)
+        entries["id"] = [agent.id for agent in agents]
+        entries["dropped"] = [[min(d, 0xFFFFFFFF) for d in agent.drops] for agent in agents]
+        entries["t"] = [agent.agent.time for agent in agents]
+        entries["pose"] = poses.reshape(-1, 5)
         self._pub.put(self.codec.poses(msg.k + 1, entries))
 
     def _batches(self, ready):

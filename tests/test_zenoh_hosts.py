@@ -3,6 +3,7 @@ trajectories to the bit, and every agent still checked, lost and rejoined by its
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -313,3 +314,24 @@ def test_the_live_view_reads_the_poses_of_hosts(tmp_path):
         master.close()
     assert k == 1 and alive.all() and feed.dropped == 0
     np.testing.assert_array_equal(poses[:, 0], [1.5, 2.5, 3.5])
+
+
+def test_a_stalled_host_is_asked_again_with_one_step_for_all(make_specs, tmp_path):
+    """A host of 40 agents stopped for 0.35 s (less than the timeout): the master repeats the STEP
+    once on the shared key, not once per agent, the host answers with one POSES, nobody is lost."""
+    specs = make_specs(40)
+    ref = reference(specs, 10)
+    tr = ZenohTransport(Transport.parse({"processes": 1}), run_dir=tmp_path)
+
+    def pause(k, transport):
+        if k == 5:
+            pid = transport._procs[0].pid
+            os.kill(pid, signal.SIGSTOP)
+            threading.Timer(0.35, os.kill, (pid, signal.SIGCONT)).start()
+
+    try:
+        got, results = drive(tr, specs, 10, pause)
+    finally:
+        tr.close()
+    assert got.tobytes() == ref.tobytes() and all(r.alive.all() for r in results)
+    assert 1 <= tr.stats["resent"] <= 3 and tr.stats["dropped_messages"] == 0, tr.stats

@@ -60,6 +60,7 @@ from hetcov.results.manifest import record
 from .base import StepResult, Transport
 
 _RESENDS_PER_TIMEOUT = 4    # a STEP or INIT is repeated every timeout / 4 until answered
+_DIRECT_REPEATS = 16        # a repeat to more agents than this is one STEP on the shared key
 _STALL_LIMIT = 10.0         # seconds to wait on while no agent at all is heard (zenoh's lease)
 _JOIN_BACKOFF = (1.0, 30.0) # after a failed join attempt wait 1 s, then twice as long, up to 30 s
 # An agent does no linear algebra: one BLAS thread spares each process starting numpy's thread pool
@@ -334,7 +335,8 @@ class ZenohTransport(Transport):
             return self.codec.step_entries(k, t, h, raw, len(rows))
 
         answered, probed_at = self._gather(live + joiners, time.monotonic() + self.timeout, resend,
-                                           probe=live)
+                                           probe=live, broadcast=lambda: self._step_pub.put(
+                                               self.codec.step_entries(k, t, h, raw, len(rows))))
         answered = set(answered)
         self._raise_faults()
         for a in live:
@@ -381,7 +383,7 @@ class ZenohTransport(Transport):
                                    retry=0.5)
         return answered
 
-    def _gather(self, agents, deadline, resend, retry=None, probe=None):
+    def _gather(self, agents, deadline, resend, retry=None, probe=None, broadcast=None):
         """Wait until every agent answered (or refused, or vanished) or the deadline passed, asking the
         silent ones again every `retry` seconds; returns those that answered and a time `probed`.
 
@@ -390,7 +392,10 @@ class ZenohTransport(Transport):
         (someone stays silent), the wait lasts until every probed agent had `timeout` seconds to
         answer again, and `probed` is the time of the probe: a probed agent not heard since is silent
         too. If nobody at all is heard after the probe, the bus is stalled, not the agents, and the
-        wait goes on (up to _STALL_LIMIT). When the step succeeds, `probed` is None."""
+        wait goes on (up to _STALL_LIMIT). When the step succeeds, `probed` is None. With `broadcast`
+        (repeats the step's STEP on the shared key), a repeat to more than _DIRECT_REPEATS agents
+        awaiting a POSE is that one STEP instead of one STEP each on their own keys (a host of many
+        agents answers it with one POSES)."""
         retry = retry or self.timeout / _RESENDS_PER_TIMEOUT
         answered, probed_at, failed, limit = [], None, False, time.monotonic() + _STALL_LIMIT
         while True:
@@ -412,15 +417,18 @@ class ZenohTransport(Transport):
                 else:
                     failed = True
                     break
-            for a in waiting:
-                self._to[a.id].put(resend(a))
-                self.stats["resent"] += 1
+            targets = list(waiting)
             if probe is not None and probed_at is None:
                 probed_at = now
-                for a in probe:
-                    if a in answered:
-                        self._to[a.id].put(resend(a))
-                        self.stats["resent"] += 1
+                done = set(answered)
+                targets += [a for a in probe if a in done]
+            if broadcast is not None and sum(a.expect == P.POSE for a in targets) > _DIRECT_REPEATS:
+                broadcast()                        # one STEP for all instead of one per agent
+                self.stats["resent"] += 1
+                targets = [a for a in targets if a.expect != P.POSE]
+            for a in targets:
+                self._to[a.id].put(resend(a))
+                self.stats["resent"] += 1
         with self._cond:
             for a in agents:
                 self._forget(a)
