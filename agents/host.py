@@ -16,8 +16,10 @@ seconds (an agent the master spawned: at once, or when its stdin pipe from the m
 """
 
 import argparse
+import base64
 import json
 import os
+import pickle
 import signal
 import sys
 import threading
@@ -56,7 +58,8 @@ class AgentHost:
     50 us of CPU per step); the callback publishes with congestion control `drop` only (see
     bus.callback), so it never waits for the network."""
 
-    def __init__(self, spec, session, prefix, run_id, key=None, linger=0.0):
+    def __init__(self, spec, session, prefix, run_id, key=None, linger=0.0, outer=None):
+        """`outer(host, session, prefix)`: a decentralised agent's own step (agents.outer.BusStep)."""
         self.spec, self.session, self.run_id = spec, session, run_id
         self.id = spec.id
         self.codec = P.Codec(run_id, spec.id, key)
@@ -78,6 +81,7 @@ class AgentHost:
         self._last_pose = None
         self._hello_at = None           # when to say HELLO next (None: not asking to join)
         self._used = False              # the FMU was initialised: a new INIT opens it afresh
+        self.outer = None               # decentralised runs: agents.outer.BusStep, the agent's own step
         try:
             self.identity = identity.identity(spec)
         except OSError as exc:
@@ -101,6 +105,8 @@ class AgentHost:
             session.declare_subscriber(key_exprs["to"].format(id=self.id), bus.callback(self._on_direct)),
             session.declare_subscriber(key_exprs["step"], bus.callback(self._on_message)),
         ]
+        if outer is not None:
+            self.outer = outer(self, session, prefix)
         self._token = self._declare_token()
 
     def _open(self, t0):
@@ -194,8 +200,8 @@ class AgentHost:
             self._drop(P.INIT, P.MALFORMED)
             return
         if self.k is not None and msg.k == self.k and not self._stepped:
-            self._publish(self.codec.ready(self.k, self.id, self.agent.time, self._last_pose, self.digest,
-                                           self.drops))          # a repeated INIT: answer again
+            self._answer(lambda: self.codec.ready(self.k, self.id, self.agent.time, self._last_pose,
+                                                  self.digest, self.drops))   # a repeated INIT: answer again
             return
         if self.k is not None and msg.k <= self.k:
             self._drop(P.INIT, P.STALE)
@@ -223,14 +229,16 @@ class AgentHost:
             self._fault(msg.k, f"initialisation failed: {exc}")
             return
         self.k, self._stepped, self._last_pose, self._hello_at = msg.k, False, pose, None
-        self._publish(self.codec.ready(self.k, self.id, self.agent.time, pose, self.digest, self.drops))
+        self._answer(lambda: self.codec.ready(self.k, self.id, self.agent.time, pose, self.digest, self.drops))
 
     def _on_step(self, msg):
+        if self.outer is not None:
+            self.outer.listed_in(msg)
         if self.k is None:
             return                               # not in the run (yet): the STEP was for the others
         inputs = msg.entry(self.id)
         if msg.k == self.k - 1 and inputs is not None and self._stepped:
-            self._publish(self.codec.pose(self.k, self.id, self.agent.time, self._last_pose, self.drops))
+            self._answer(lambda: self.codec.pose(self.k, self.id, self.agent.time, self._last_pose, self.drops))
             return                               # the master repeats a STEP whose answer it lacks
         if msg.k < self.k:
             if inputs is not None:
@@ -239,13 +247,15 @@ class AgentHost:
         if inputs is None or msg.k > self.k:
             self._dropped_out(msg.k)
             return
+        if self.outer is not None:
+            inputs = self.outer.inputs()         # its own outer step's, not the master's
         try:
             pose = self.agent.step(msg.t, msg.h, *inputs)
         except Exception as exc:
             self._fault(msg.k, f"FMU failed at t={msg.t:.6g}: {exc}")
             return
         self.k, self._stepped, self._last_pose = msg.k + 1, True, pose
-        self._publish(self.codec.pose(self.k, self.id, self.agent.time, pose, self.drops))
+        self._answer(lambda: self.codec.pose(self.k, self.id, self.agent.time, pose, self.drops))
 
     def _dropped_out(self, k):
         """The master no longer counts this agent in (it was silent or cut off): ask to join again."""
@@ -256,6 +266,14 @@ class AgentHost:
 
     def _publish(self, buf):
         self._pub.put(buf)
+
+    def _answer(self, make):
+        """The answer of state k (`make()` encodes it): at once, or (decentralised) once the agent
+        took its own step."""
+        if self.outer is None:
+            self._publish(make())
+        else:
+            self.outer.answer(self.k, self.agent.time, self._last_pose, make)
 
     def _fault(self, k, text):
         self._final.put(self.codec.fault(k, self.id, text))
@@ -274,6 +292,8 @@ class AgentHost:
         with self._lock:
             self.finish("closed")
         time.sleep(self.linger_after)
+        if self.outer is not None:
+            self.outer.close()
         for obj in [self._token, *self._subs, self._pub, self._final]:
             try:
                 obj.undeclare()
@@ -347,6 +367,24 @@ def read_spawned_key(fd=0):
     return K.parse_key(text, "stdin") if text.strip() else None
 
 
+def read_spawned_plan(fd=0):
+    """The second line a master writes to a spawned agent's stdin: a decentralised team's plan
+    (agents.outer.Plan, pickled, base64), or empty. The pipe is the master's own."""
+    line = b""
+    while not line.endswith(b"\n"):
+        chunk = os.read(fd, 1 << 16 if len(line) > 1 else 1)
+        if not chunk:
+            raise HetcovError("spawned agent: no plan line on stdin")
+        line += chunk
+    text = line.strip()
+    return pickle.loads(base64.b64decode(text)) if text else None
+
+
+def _bus_step(plan):
+    from hetcov.agents.outer import BusStep     # the geometry and estimator: decentralised runs only
+    return lambda host, session, prefix: BusStep(plan, host, session, prefix)
+
+
 def run_agent(spec, connect, run, key_prefix, config_file=None, wait=30.0, key=None, spawned=False,
               linger=None):
     """Host one agent until the run ends; returns the process exit code. `linger`: seconds to wait
@@ -361,8 +399,10 @@ def run_agent(spec, connect, run, key_prefix, config_file=None, wait=30.0, key=N
     for signum in STOP_SIGNALS:
         if not (spawned and signum == signal.SIGHUP):
             signal.signal(signum, on_signal)
+    plan = None
     if spawned:
         key = read_spawned_key()
+        plan = read_spawned_plan()
         _watch_parent(parent_gone)
     config = bus.make_config(mode="client", connect=connect, config_file=config_file)
     where = connect if isinstance(connect, str) else ", ".join(connect or ["the bus"])
@@ -379,7 +419,8 @@ def run_agent(spec, connect, run, key_prefix, config_file=None, wait=30.0, key=N
         run_id = int(run, 16) if run else find_run(session, key_prefix, wait)
         refuse_duplicate(session, P.run_prefix(key_prefix, run_id), spec.id)
         host = AgentHost(spec, session, P.run_prefix(key_prefix, run_id), run_id, key=key,
-                         linger=(0.0 if spawned else wait) if linger is None else linger)
+                         linger=(0.0 if spawned else wait) if linger is None else linger,
+                         outer=None if plan is None else _bus_step(plan))
         host.serve(lambda: stop_signal.is_set() or parent_gone.is_set(), wait)
         if parent_gone.is_set() and host.reason == "interrupted":
             host.reason = "master gone"

@@ -7,6 +7,7 @@ Every message is little-endian binary: a 36-byte header, a body, and (in an auth
     0      2     magic     b"hc"
     2      1     version   PROTOCOL_VERSION (2)
     3      1     type      INIT=1 STEP=2 POSE=3 BYE=4 FAULT=5 READY=6 REFUSE=7 HELLO=8
+                           STATE=9 REPORT=10 (decentralised runs)
     4      1     flags     bit 0: SIGNED (the message ends with a 16-byte tag)
     5      3     reserved  zero
     8      4     sender    u32: the agent's id, MASTER (0xFFFFFFFF) for the master
@@ -36,6 +37,15 @@ Bodies (doubles are IEEE-754 float64, copied bit for bit; nothing is rounded or 
                                            every second until INIT
     FAULT  agent -> master   <P>/pose/<id> u32 id, UTF-8 text: the FMU failed at step k
     BYE    master -> agents  <P>/step      (empty): the run is over
+    STATE  agent -> agents   <P>/state/<id> u32 id, f64 t, f64 x, y, heading, vx, vy, u32 m, m x f64:
+                                           what a decentralised agent tells the others at state k
+                                           (its pose and, in adaptive runs, its estimate a_hat_i
+                                           before its estimator's step at t; m = 0 otherwise)
+    REPORT agent -> master   <P>/pose/<id> u32 id, f64 x_ref, y_ref, mass, centroid x, y, view
+                                           centroid x, y, pose age, 3 x u64 messages (sent to it,
+                                           lost, out of range, so far), u32 m, m x f64 a_hat_i: the
+                                           outer step a decentralised agent took at state k, sent
+                                           just before its POSE or READY of state k (for the record)
 
 <P> is `<key prefix>/<run id as 16 hex digits>` (default key prefix `hetcov`). Presence is zenoh
 liveliness: the master holds the token <P>/master, each agent <P>/agent/<id>.
@@ -71,6 +81,8 @@ Quality of service, one row per message type (QOS; applied by agents/bus.py):
     FAULT   reliable     block       interactive_high  yes    once, just before the agent exits
     REFUSE
     BYE     reliable     block       interactive_high  yes    once, at the end
+    STATE   reliable     drop        interactive_high  no     every agent at once, like POSE
+    REPORT  reliable     drop        interactive_high  no     on the POSE publisher: in order before it
 
 One priority for every type keeps a sender's messages in order on each link (zenoh orders per
 priority); interactive_high puts the lock-step ahead of default-priority traffic sharing the router.
@@ -86,9 +98,9 @@ import numpy as np
 
 PROTOCOL_VERSION = 2
 MAGIC = b"hc"
-INIT, STEP, POSE, BYE, FAULT, READY, REFUSE, HELLO = 1, 2, 3, 4, 5, 6, 7, 8
+INIT, STEP, POSE, BYE, FAULT, READY, REFUSE, HELLO, STATE, REPORT = 1, 2, 3, 4, 5, 6, 7, 8, 9, 10
 NAMES = {INIT: "INIT", STEP: "STEP", POSE: "POSE", BYE: "BYE", FAULT: "FAULT", READY: "READY",
-         REFUSE: "REFUSE", HELLO: "HELLO"}
+         REFUSE: "REFUSE", HELLO: "HELLO", STATE: "STATE", REPORT: "REPORT"}
 MASTER = 0xFFFFFFFF
 SIGNED = 0x01
 TAG_SIZE = 16
@@ -109,6 +121,8 @@ QOS = {
     FAULT: ("reliable", "block", "interactive_high", True),
     REFUSE: ("reliable", "block", "interactive_high", True),
     BYE: ("reliable", "block", "interactive_high", True),
+    STATE: ("reliable", "drop", "interactive_high", False),
+    REPORT: ("reliable", "drop", "interactive_high", False),
 }
 
 HEADER = struct.Struct("<2sBBB3xIQqQ")
@@ -118,6 +132,9 @@ _POSE = struct.Struct("<I4Id5d")
 _DIGEST = 32
 _ID = struct.Struct("<I")
 _ENTRY = struct.Struct("<Iddd")
+_STATE = struct.Struct("<Id5dI")
+_REPORT = struct.Struct("<I8d3QI")
+_F64 = np.dtype("<f8")
 STEP_ENTRY = np.dtype([("id", "<u4"), ("x_ref", "<f8"), ("y_ref", "<f8"), ("mass", "<f8")])
 MAX_TEXT = 4000
 
@@ -147,6 +164,9 @@ class Message:
     text: str = ""                         # FAULT, REFUSE
     raw: bytes = b""                       # STEP: the packed entries
     count: int = 0
+    values: tuple = ()                     # REPORT: x_ref, y_ref, mass, centroid, view centroid, pose age
+    counts: tuple = ()                     # REPORT: messages sent to the agent, lost, out of range
+    estimate: np.ndarray | None = None     # STATE: a_hat_j sent; REPORT: a_hat_i after the step
 
     @property
     def name(self):
@@ -222,6 +242,14 @@ class Codec:
 
     def hello(self, k, agent_id):
         return self._wrap(HELLO, k, _ID.pack(agent_id))
+
+    def state(self, k, agent_id, t, pose, estimate=()):
+        est = np.asarray(estimate, dtype=_F64).ravel()
+        return self._wrap(STATE, k, _STATE.pack(agent_id, t, *pose, est.size) + est.tobytes())
+
+    def report(self, k, agent_id, values, counts, estimate=()):
+        est = np.asarray(estimate, dtype=_F64).ravel()
+        return self._wrap(REPORT, k, _REPORT.pack(agent_id, *values, *counts, est.size) + est.tobytes())
 
     def bye(self, k):
         return self._wrap(BYE, k, b"")
@@ -319,6 +347,18 @@ def _body(kind, k, body):
             raise ProtocolError(MALFORMED, f"short {NAMES[kind]}", kind)
         (agent_id,) = _ID.unpack_from(body)
         return Message(kind, k, id=agent_id, text=bytes(body[_ID.size:]).decode("utf-8", "replace"))
+    if kind in (STATE, REPORT):
+        head = _STATE if kind == STATE else _REPORT
+        if len(body) < head.size:
+            raise ProtocolError(MALFORMED, f"short {NAMES[kind]}", kind)
+        fields = head.unpack_from(body)
+        m = fields[-1]
+        _exact(body, head.size + 8 * m, kind)
+        est = np.frombuffer(body, dtype=_F64, count=m, offset=head.size).copy()
+        if kind == STATE:
+            return Message(STATE, k, id=fields[0], t=fields[1], pose=tuple(fields[2:7]), estimate=est)
+        return Message(REPORT, k, id=fields[0], values=tuple(fields[1:9]), counts=tuple(fields[9:12]),
+                       estimate=est)
     raise ProtocolError(MALFORMED, f"unknown message type {kind}", kind)
 
 
@@ -339,4 +379,5 @@ def keys(prefix):
         "to": f"{prefix}/to/{{id}}",
         "step": f"{prefix}/step",
         "pose": f"{prefix}/pose/{{id}}",
+        "state": f"{prefix}/state/{{id}}",
     }

@@ -102,6 +102,13 @@ class AgentSpec:
 # ---- the zenoh bus: a run's keys are <KEY_PREFIX>/<run id>/... (agents/protocol.py) ----------------
 KEY_PREFIX = "hetcov"
 
+
+def step_count(total, step):
+    """How many steps of `step` make `total` (a last partial step does not count)."""
+    count = int(round(total / step))
+    return count if abs(count * step - total) <= 1e-9 * max(1.0, abs(total)) else int(total // step)
+
+
 # ---- the run directory ---------------------------------------------------------------------------
 SCENARIO_FILE = "scenario.yaml"            # the resolved scenario, every default filled in
 SUMMARY_FILE = "summary.json"

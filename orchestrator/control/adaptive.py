@@ -179,30 +179,11 @@ class AdaptiveController(OuterController):
             st = outer_step(points, self.region, self.density)             # true phi: H, H_centroid
             true_cells, true_mom, H, Hc = st.cells, st.moments, st.H, st.H_centroid
         tick = time.perf_counter()
-        self.comp_mass = np.zeros((self.n, self.m))
-        self.comp_first = np.zeros((self.n, self.m, 2))
-        self.const_mass = np.zeros(self.n)
-        self.const_first = np.zeros((self.n, 2))
-        for d in loc.diagrams:
-            terms = self._cell_terms(d.cells, d.moments)
-            rows = np.searchsorted(d.ids, d.agents)
-            for target, value in zip((self.comp_mass, self.comp_first, self.const_mass,
-                                      self.const_first), terms):
-                target[d.agents] = value[rows]
-        if self.decentralised:
-            self.heard_from = np.zeros((self.n, self.n))
-            for d in loc.diagrams:
-                for i in d.agents:
-                    self.heard_from[i, d.neighbours(i)] = 1.0
-        else:
+        self.take_cells(loc)
+        if not self.decentralised:
             self.neighbours = ids[np.asarray(true_cells.neighbours, int).reshape(-1, 2)]
-
         a_hat = self.est.a_hat
-        mass_hat = np.einsum("im,im->i", self.comp_mass, a_hat) + self.const_mass
-        first_hat = np.einsum("imk,im->ik", self.comp_first, a_hat) + self.const_first
-        ok = alive & (mass_hat > TINY_MASS)
-        centroids = np.full((self.n, 2), np.nan)
-        centroids[ok] = first_hat[ok] / mass_hat[ok, None]
+        mass_hat, centroids = self.estimated_centroids(alive)
         setpoints = np.where(np.isfinite(centroids), centroids, poses[:, :2])
         H_est = self._cost_at(true_mom, centroids[alive], points)
         self.cost_estimated.append(H_est)
@@ -219,6 +200,35 @@ class AdaptiveController(OuterController):
                              centroids=centroids, H=H, H_centroid=Hc, cells=true_cells,
                              extras=extras)
 
+    def take_cells(self, loc):
+        """Every agent's cell terms from the diagram it computed (control.local.LocalCells); in a
+        decentralised team also the neighbours it found there (its consensus partners)."""
+        self.comp_mass = np.zeros((self.n, self.m))
+        self.comp_first = np.zeros((self.n, self.m, 2))
+        self.const_mass = np.zeros(self.n)
+        self.const_first = np.zeros((self.n, 2))
+        for d in loc.diagrams:
+            terms = self._cell_terms(d.cells, d.moments)
+            rows = np.searchsorted(d.ids, d.agents)
+            for target, value in zip((self.comp_mass, self.comp_first, self.const_mass,
+                                      self.const_first), terms):
+                target[d.agents] = value[rows]
+        if self.decentralised:
+            self.heard_from = np.zeros((self.n, self.n))
+            for d in loc.diagrams:
+                for i in d.agents:
+                    self.heard_from[i, d.neighbours(i)] = 1.0
+
+    def estimated_centroids(self, alive):
+        """(n,) cell masses and (n, 2) centroids under every agent's own estimate (NaN: none)."""
+        a_hat = self.est.a_hat
+        mass_hat = np.einsum("im,im->i", self.comp_mass, a_hat) + self.const_mass
+        first_hat = np.einsum("imk,im->ik", self.comp_first, a_hat) + self.const_first
+        ok = alive & (mass_hat > TINY_MASS)
+        centroids = np.full((self.n, 2), np.nan)
+        centroids[ok] = first_hat[ok] / mass_hat[ok, None]
+        return mass_hat, centroids
+
     @staticmethod
     def _cost_at(mom, targets, points):
         """1/2 sum_i int_{V_i} |q - x_i|^2 phi with x_i the estimated centroid (the agent's position
@@ -232,25 +242,35 @@ class AdaptiveController(OuterController):
     def observe(self, t, h, poses, alive):
         tick = time.perf_counter()
         alive = np.asarray(alive, bool)
-        p = poses[:, :2]
-        K = self.features(p)
-        phi = np.asarray(self.density(p), float)          # the sensor: the true phi(p_i)
-        if self.noise_std > 0:
-            phi = phi + self.rng.normal(0.0, self.noise_std, phi.shape)
-        Phi = self.comp_first - self.comp_mass[:, :, None] * p[:, None, :]
         if self.decentralised:
             self.send(t, poses, alive)          # the estimate of the last step goes with the pose
-            heard = self.hearing.views(t)
-            weights = self.heard_from * heard.known
-            self.est.step(t, h, K, phi - self.known_constant, Phi, poses[:, 3:5], active=alive,
-                          heard=(weights, heard.payload))
+            self.estimate_heard(t, h, poses, alive, self.hearing.views(t))
         else:
+            K, phi, Phi = self._measure(poses)
             pairs = self.neighbours
             if len(pairs):
                 pairs = pairs[alive[pairs[:, 0]] & alive[pairs[:, 1]]]
             self.est.step(t, h, K, phi - self.known_constant, Phi, poses[:, 3:5], pairs, alive)
         self.estimator_time_s += time.perf_counter() - tick
         self.estimator_calls += 1
+
+    def _measure(self, poses):
+        """The features K(p_i), the sensor readings phi(p_i) (with noise) and Phi_i of every agent."""
+        p = poses[:, :2]
+        K = self.features(p)
+        phi = np.asarray(self.density(p), float)          # the sensor: the true phi(p_i)
+        if self.noise_std > 0:
+            phi = phi + self.rng.normal(0.0, self.noise_std, phi.shape)
+        Phi = self.comp_first - self.comp_mass[:, :, None] * p[:, None, :]
+        return K, phi, Phi
+
+    def estimate_heard(self, t, h, poses, active, views):
+        """The estimator step of the `active` agents of a decentralised team, consensus over the
+        estimates each heard (`views`, control.hearing) from the neighbours of its own cell."""
+        K, phi, Phi = self._measure(poses)
+        weights = self.heard_from * views.known
+        self.est.step(t, h, K, phi - self.known_constant, Phi, poses[:, 3:5], active=active,
+                      heard=(weights, views.payload))
 
     # -- reporting -------------------------------------------------------------------------------
     def summary(self):

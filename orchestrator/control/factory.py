@@ -7,6 +7,7 @@ from .grid import GridController
 from .hearing import Network
 from .heuristic import HeuristicController
 from .partition import PartitionController
+from .reported import ReportedController
 
 
 def make_controller(scenario):
@@ -15,6 +16,9 @@ def make_controller(scenario):
         return GridController.from_scenario(scenario)
     if scenario.control.partition != "voronoi":
         return PartitionController.from_scenario(scenario)
+    if scenario.control.architecture == "decentralised" and scenario.transport.kind == "zenoh":
+        adaptive = None if scenario.adaptive is None else AdaptiveController.from_scenario(scenario)
+        return ReportedController(scenario.region, scenario.density, scenario.timing.comm_step, adaptive)
     if scenario.adaptive is not None:
         return AdaptiveController.from_scenario(scenario, **hearing(scenario))
     if nonconvex is not None and nonconvex.partition == "geodesic":

@@ -81,6 +81,7 @@ class Network:
         self.payload = None
         self.pending = []                                     # (t, arrival (n, n), poses, payload)
         self.messages = {"sent": 0, "lost": 0, "out_of_range": 0}
+        self.received = np.zeros((self.n, 3), dtype=np.int64)  # per receiver: sent to it, lost, out of range
 
     def send(self, k, t, poses, alive, payload=None):
         """Every live agent's message of step k (time t); the receivers' draws decide its fate."""
@@ -97,6 +98,8 @@ class Network:
         self.messages["sent"] += int(links.sum())
         self.messages["lost"] += int((links & lost).sum())
         self.messages["out_of_range"] += int((links & ~lost & far).sum())
+        self.received += np.stack([links.sum(axis=1), (links & lost).sum(axis=1),
+                                   (links & ~lost & far).sum(axis=1)], axis=1)
         arrival = np.where(links & ~lost & ~far, arrival, np.inf)
         arrival[np.diag_indices(n)] = np.where(alive, t, np.inf)   # an agent knows its own pose now
         if payload is not None and self.payload is None:

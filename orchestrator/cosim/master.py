@@ -14,15 +14,11 @@ import time
 
 import numpy as np
 
+from hetcov.contracts import step_count
 from hetcov.control.factory import make_controller
 from hetcov.errors import HetcovError, RunFault
 from hetcov.results.rundir import RunRecorder
 from hetcov.transport.factory import make_transport
-
-
-def _steps(total, step):
-    count = int(round(total / step))
-    return count if abs(count * step - total) <= 1e-9 * max(1.0, abs(total)) else int(total // step)
 
 
 class _Clock:
@@ -155,8 +151,8 @@ def run(scenario, out_dir=None, progress=False, transport=None, on_step=None):
     wall0 = time.perf_counter()
     timing, control = scenario.timing, scenario.control
     h = float(timing.comm_step)
-    n_steps = _steps(float(timing.stop_time), h)
-    outer_every = max(1, _steps(float(timing.outer_period), h))
+    n_steps = step_count(float(timing.stop_time), h)
+    outer_every = max(1, step_count(float(timing.outer_period), h))
     n = len(scenario.agents)
     ids = [a.id for a in scenario.agents]
     kinds = [a.kind for a in scenario.agents]
@@ -164,6 +160,8 @@ def run(scenario, out_dir=None, progress=False, transport=None, on_step=None):
     controller = make_controller(scenario)
     if transport is None:
         transport = make_transport(scenario, out_dir)
+    if hasattr(controller, "listen"):       # a decentralised team on the bus reports its own steps
+        controller.listen(transport.reports)
     clock = _Clock()
     summary = {"name": scenario.name, "status": "running", "reason": "", "agents_lost": []}
     status, reason, stop_signal = "completed", f"reached stop_time {timing.stop_time}", None

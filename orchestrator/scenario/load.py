@@ -492,9 +492,9 @@ def _check_network(r, region):
     if r["adaptive"] is not None and r["adaptive"]["enabled"] and n["range"] is not None:
         raise FieldError("network.range", "adaptive decentralised runs need unlimited range (the "
                          "estimator's basis moments are over polygon cells, not limited-range cells)")
-    if r["transport"]["kind"] != "inprocess":
-        raise FieldError("control.architecture", "decentralised runs are in-process for now "
-                         "(transport.kind: inprocess)")
+    if r["transport"]["kind"] == "zenoh" and not r["transport"]["spawn"]:
+        raise FieldError("transport.spawn", "decentralised zenoh runs spawn their agents (each gets the "
+                         "team's plan from the master): transport.spawn: true")
 
 
 def _check_adaptive(a, density, area):

@@ -9,5 +9,9 @@ def make_transport(scenario, run_dir=None):
         return JumpTransport(scenario.initial_poses)
     if scenario.transport.kind == "zenoh":
         from .zenoh import ZenohTransport      # loads the zenoh library only for distributed runs
-        return ZenohTransport(scenario.transport, run_dir=run_dir)
+        plan = None
+        if scenario.control.architecture == "decentralised":
+            from hetcov.agents.outer import Plan   # (its module loads zenoh too)
+            plan = Plan.from_scenario(scenario, wait=0.5 * float(scenario.transport.timeout))
+        return ZenohTransport(scenario.transport, run_dir=run_dir, plan=plan)
     return InProcessTransport()

@@ -32,8 +32,10 @@ path of the run's key file, RUN_DIR/run.key (0600) unless `key_file` names one; 
 the key on their stdin pipe and write their stderr to RUN_DIR/logs/agent<id>.log.
 """
 
+import base64
 import json
 import os
+import pickle
 import secrets
 import subprocess
 import sys
@@ -47,6 +49,7 @@ import zenoh
 
 from hetcov.agents import bus, identity, keys as K, protocol as P
 from hetcov.agents.host import spec_to_json
+from hetcov.control.reported import Report
 from hetcov.contracts import BUS_FILE, KEY_FILE, LOGS_DIR, AgentSpec
 from hetcov.errors import RunFault
 from hetcov.fmus.build import fmu_path
@@ -90,9 +93,12 @@ class _Agent:
 
 
 class ZenohTransport(Transport):
-    def __init__(self, config, run_dir=None):
-        """`config`: the scenario's checked `transport` section (hetcov.scenario.schema.Transport)."""
+    def __init__(self, config, run_dir=None, plan=None):
+        """`config`: the scenario's checked `transport` section (hetcov.scenario.schema.Transport);
+        `plan`: a decentralised team's agents.outer.Plan (every agent takes its own outer step)."""
         self.config = config
+        self.plan = plan
+        self._reports = {}                # decentralised: row -> the agent's last control.reported.Report
         self.run_dir = None if run_dir is None else Path(run_dir)
         self.connect = list(config.connect)
         self.listen = list(config.listen)
@@ -219,6 +225,7 @@ class ZenohTransport(Transport):
             log_dir.mkdir(parents=True, exist_ok=True)
         for kind in sorted({spec.kind for spec in self.specs if spec.fmu is None}):
             fmu_path(kind)                     # build our FMUs once here, not in every agent
+        self._plan_line = b"\n" if self.plan is None else base64.b64encode(pickle.dumps(self.plan)) + b"\n"
         for spec in self.specs:
             cmd = [sys.executable, "-m", "hetcov.agents.host", "--spec", spec_to_json(spec),
                    *[a for e in self.endpoints for a in ("--connect", e)], "--run", f"{self.run_id:016x}",
@@ -237,7 +244,7 @@ class ZenohTransport(Transport):
                                     stderr=log, start_new_session=True)
             self._procs[spec.id] = proc
             try:
-                proc.stdin.write(((key or b"").hex() + "\n").encode())
+                proc.stdin.write(((key or b"").hex() + "\n").encode() + self._plan_line)
                 proc.stdin.flush()
             except OSError:
                 pass                           # it died at once: reported while waiting for it
@@ -288,6 +295,8 @@ class ZenohTransport(Transport):
             self._expect(joiners, k + 1, P.READY, t + h)
         setpoints = np.asarray(setpoints, dtype=float)
         masses = np.asarray(masses, dtype=float)
+        if self.plan is not None:                 # the agents steer by their own outer steps
+            setpoints, masses = np.full_like(setpoints, np.nan), np.full_like(masses, np.nan)
         rows = [a.index for a in live]
         raw = P.step_entries(self._ids[rows], setpoints[rows], masses[rows])
         self._step_pub.put(self.codec.step_entries(k, t, h, raw, len(rows)))
@@ -325,6 +334,11 @@ class ZenohTransport(Transport):
             raise RunFault(f"agent{'s' if len(lost) > 1 else ''} {', '.join(map(str, lost))} lost at "
                            f"t={t + h:.6g} (transport.on_agent_loss: stop)")
         return StepResult(self._poses.copy(), np.array([a.alive for a in self._agents]), lost)
+
+    def reports(self):
+        """Decentralised runs: {row: Report}, every agent's last outer step as it reported it."""
+        with self._cond:
+            return dict(self._reports)
 
     def alive(self):
         """(n,) bool: the agents in the run now."""
@@ -454,7 +468,7 @@ class ZenohTransport(Transport):
         payload = sample.payload.to_bytes()
         try:
             msg = self.codec.decode(payload)
-            if msg.type not in (P.POSE, P.READY, P.FAULT, P.REFUSE, P.HELLO) or msg.sender != msg.id \
+            if msg.type not in (P.POSE, P.READY, P.FAULT, P.REFUSE, P.HELLO, P.REPORT) or msg.sender != msg.id \
                     or msg.id not in self._by_id or str(sample.key_expr) != self.keys["pose"].format(id=msg.id):
                 raise P.ProtocolError(P.MALFORMED, "not an answer of this agent on its key", msg.type)
         except P.ProtocolError as exc:
@@ -469,6 +483,12 @@ class ZenohTransport(Transport):
                 return
             a = self._by_id[msg.id]
             a.heard = time.monotonic()
+            if msg.type == P.REPORT:
+                if self.plan is None:
+                    self._drop(msg.name, P.STALE)
+                else:
+                    self._reports[a.index] = Report.from_message(msg)
+                return
             if msg.type == P.HELLO:
                 if not a.alive and a.refused_gen != a.token_gen:
                     a.wants_join = True
