@@ -238,7 +238,8 @@ class AgentHost:
             return                               # not in the run (yet): the STEP was for the others
         inputs = msg.entry(self.id)
         if msg.k == self.k - 1 and inputs is not None and self._stepped:
-            self._answer(lambda: self.codec.pose(self.k, self.id, self.agent.time, self._last_pose, self.drops))
+            self._answer(lambda: self.codec.pose(self.k, self.id, self.agent.time, self._last_pose,
+                                                 self.drops))
             return                               # the master repeats a STEP whose answer it lacks
         if msg.k < self.k:
             if inputs is not None:

@@ -84,9 +84,10 @@ class LocalStep:
     def is_outer(self, k):
         return k % self.plan.outer_every == 0 or k == self.plan.n_steps
 
-    def take(self, k, t, pose, heard):
+    def take(self, k, t, pose, heard, missed=0):
         """State k at time t: own `pose` (5,), `heard` {j: (pose (5,), estimate (m,))} the STATE k of
-        the others. Returns the REPORT fields (values, counts, estimate) at outer steps, else None."""
+        the others (`missed`: how many it waited for in vain so far). Returns the REPORT fields (values,
+        counts, estimate) at outer steps, else None."""
         n, i, ad = self.n, self.i, self.adaptive
         poses, alive = np.zeros((n, 5)), self.me.copy()
         poses[i] = pose
@@ -117,8 +118,8 @@ class LocalStep:
         age = view_ages(views, self.me)[i]
         values = (setpoint[0], setpoint[1], mass, centroid[0], centroid[1], view_centroid[0],
                   view_centroid[1], age)
-        return (tuple(float(v) for v in values), tuple(int(c) for c in self.hearing.received[i]),
-                self.estimate())
+        counts = tuple(int(c) for c in self.hearing.received[i]) + (int(missed),)
+        return tuple(float(v) for v in values), counts, self.estimate()
 
 
 class BusStep:
@@ -240,7 +241,7 @@ class BusStep:
         for old in [j for j in self.inbox if j <= k]:
             del self.inbox[old]
         try:
-            fields = self.local.take(k, t, np.asarray(pose, float), heard)
+            fields = self.local.take(k, t, np.asarray(pose, float), heard, self.missing)
         except Exception as exc:
             self.host._fault(k, f"outer step failed at t={t:.6g}: {type(exc).__name__}: {exc}")
             return

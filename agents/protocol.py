@@ -42,8 +42,9 @@ Bodies (doubles are IEEE-754 float64, copied bit for bit; nothing is rounded or 
                                            (its pose and, in adaptive runs, its estimate a_hat_i
                                            before its estimator's step at t; m = 0 otherwise)
     REPORT agent -> master   <P>/pose/<id> u32 id, f64 x_ref, y_ref, mass, centroid x, y, view
-                                           centroid x, y, pose age, 3 x u64 messages (sent to it,
-                                           lost, out of range, so far), u32 m, m x f64 a_hat_i: the
+                                           centroid x, y, pose age, 4 x u64 messages (sent to it,
+                                           lost, out of range, and the STATE messages it waited for
+                                           in vain, so far), u32 m, m x f64 a_hat_i: the
                                            outer step a decentralised agent took at state k, sent
                                            just before its POSE or READY of state k (for the record)
 
@@ -133,7 +134,7 @@ _DIGEST = 32
 _ID = struct.Struct("<I")
 _ENTRY = struct.Struct("<Iddd")
 _STATE = struct.Struct("<Id5dI")
-_REPORT = struct.Struct("<I8d3QI")
+_REPORT = struct.Struct("<I8d4QI")
 _F64 = np.dtype("<f8")
 STEP_ENTRY = np.dtype([("id", "<u4"), ("x_ref", "<f8"), ("y_ref", "<f8"), ("mass", "<f8")])
 MAX_TEXT = 4000
@@ -165,7 +166,7 @@ class Message:
     raw: bytes = b""                       # STEP: the packed entries
     count: int = 0
     values: tuple = ()                     # REPORT: x_ref, y_ref, mass, centroid, view centroid, pose age
-    counts: tuple = ()                     # REPORT: messages sent to the agent, lost, out of range
+    counts: tuple = ()                     # REPORT: messages sent to the agent, lost, out of range, missed
     estimate: np.ndarray | None = None     # STATE: a_hat_j sent; REPORT: a_hat_i after the step
 
     @property
@@ -357,7 +358,7 @@ def _body(kind, k, body):
         est = np.frombuffer(body, dtype=_F64, count=m, offset=head.size).copy()
         if kind == STATE:
             return Message(STATE, k, id=fields[0], t=fields[1], pose=tuple(fields[2:7]), estimate=est)
-        return Message(REPORT, k, id=fields[0], values=tuple(fields[1:9]), counts=tuple(fields[9:12]),
+        return Message(REPORT, k, id=fields[0], values=tuple(fields[1:9]), counts=tuple(fields[9:13]),
                        estimate=est)
     raise ProtocolError(MALFORMED, f"unknown message type {kind}", kind)
 

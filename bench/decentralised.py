@@ -39,6 +39,10 @@ SIZES = (15, 60)
 
 
 def run(quick=False):
+    return step_rows(quick) + agent_rows(scene()[0], 3 if quick else 7) + zenoh_rows(quick)
+
+
+def step_rows(quick=False):
     region, dens = scene()
     d = dens["mixture16"]
     repeat = 3 if quick else 7
@@ -68,7 +72,7 @@ def run(quick=False):
         t = median_ms(lambda: local_cells(views, me, region, d, r), repeat=repeat)
         rows.append(row("decentralised_step", n, f"one agent, range {2 * r:.2g} m ({heard.sum() - 1} heard)",
                         t, err))
-    return rows + agent_rows(region, repeat) + zenoh_rows(quick)
+    return rows
 
 
 def agent_rows(region, repeat):
@@ -175,9 +179,9 @@ def zenoh_run(n, steps, architecture):
     return summary, per_step * 1e3, tap
 
 
-def zenoh_rows(quick=False):
+def zenoh_rows(quick=False, sizes=SIZES):
     rows = []
-    for n in SIZES:
+    for n in sizes:
         steps = (20 if quick else 60) if n == 15 else (10 if quick else 30)
         for architecture in ("centralised", "decentralised"):
             summary, ms, tap = zenoh_run(n, steps, architecture)
@@ -190,7 +194,8 @@ def zenoh_rows(quick=False):
             rows.append(row("decentralised_zenoh", n, f"{architecture}: payload bytes per step",
                             float(sum(published.values())), unit="bytes",
                             **{f"{kind}_bytes": v for kind, v in published.items()},
-                            state_delivered_bytes=published["state"] * (n - 1)))
+                            state_delivered_bytes=published["state"] * (n - 1),
+                            totals={kind: tap.bytes.get(kind, 0) for kind in ("step", "pose", "state")}))
     return rows
 
 

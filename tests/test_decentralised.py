@@ -218,9 +218,15 @@ def test_plot_draws_pose_age_and_cell_error_and_compare_names_the_network(tmp_pa
 def test_the_bench_rows_agree_with_the_team_cells():
     from hetcov.bench import decentralised
 
-    rows = decentralised.run(quick=True)
+    rows = decentralised.step_rows(quick=True)
     assert [r["n"] for r in rows] == [15, 15, 15, 60, 60, 60]
     assert all(r["error"] <= 1e-12 and r["median_ms"] > 0 for r in rows)
+    region = decentralised.scene()[0]
+    rows = decentralised.agent_rows(region, repeat=1)
+    assert [(r["n"], r["method"]) for r in rows] == [
+        (15, "master's central step (uniform)"), (15, "one agent process's step"),
+        (60, "master's central step (uniform)"), (60, "one agent process's step")]
+    assert all(r["median_ms"] > 0 for r in rows) and rows[1]["error"] == rows[3]["error"] == 0.0
 
 
 def test_consensus_over_heard_estimates_is_the_law_over_pairs_when_they_are_current():

@@ -20,7 +20,8 @@ from hetcov.transport.factory import make_transport
 REPO = Path(__file__).resolve().parents[1]
 THESIS = REPO / "configs" / "thesis"
 EXAMPLES = REPO / "configs" / "examples"
-ZENOH = ["control.architecture=decentralised", "transport.kind=zenoh"]
+ZENOH_KIND = ["transport.kind=zenoh", "transport.timeout=3"]     # the agents wait up to timeout / 2
+ZENOH = ["control.architecture=decentralised", *ZENOH_KIND]
 
 
 def _run(tmp_path, name, config, sets, transport=None, on_step=None):
@@ -51,9 +52,9 @@ def test_state_and_report_messages_round_trip_and_are_checked():
     assert (msg.type, msg.k, msg.id, msg.t, msg.pose) == (P.STATE, 4, 3, 0.2, (1.0, 2.0, 0.5, -0.1, 0.2))
     assert np.array_equal(msg.estimate, est)
     values = (1.0, 2.0, 0.3, 1.5, 2.5, 1.25, 2.75, float("nan"))
-    msg = c.decode(c.report(5, 3, values, (10, 2, 1), ()))
+    msg = c.decode(c.report(5, 3, values, (10, 2, 1, 0), ()))
     assert msg.type == P.REPORT and msg.values[:7] == values[:7] and np.isnan(msg.values[7])
-    assert msg.counts == (10, 2, 1) and msg.estimate.size == 0
+    assert msg.counts == (10, 2, 1, 0) and msg.estimate.size == 0
     buf = bytearray(c.state(6, 3, 0.0, (0.0,) * 5, est))
     with pytest.raises(P.ProtocolError, match="bad signature"):
         c.decode(bytes(buf[:-17] + buf[-16:]))               # one estimate byte short
@@ -79,7 +80,7 @@ def test_perfect_network_over_zenoh_is_the_centralised_run(tmp_path, config):
     _same(ta, tb, ("positions", "H", "H_centroid", "centroids", "setpoints", "masses"), 1e-9)
     assert np.nanmax(tb["pose_age"]) == 0.0 and np.nanmax(tb["cell_error"]) <= 1e-12
     assert b["network_messages"] == {"sent": 15 * 14 * (b["steps"] + 1), "lost": 0, "out_of_range": 0}
-    assert b["dropped_messages"] == 0
+    assert b["dropped_messages"] == 0 and b["states_missed"] == 0
 
 
 @pytest.mark.slow
@@ -103,7 +104,7 @@ def test_a_network_model_over_zenoh_is_the_in_process_decentralised_run(tmp_path
             "network.jitter=0.07", "network.loss=0.2", "network.range=4", "network.max_age=0.5",
             "network.seed=3"]
     a, ta, _ = _run(tmp_path, "inprocess", THESIS / "ch3_uniform_random.yaml", sets)
-    b, tb, _ = _run(tmp_path, "zenoh", THESIS / "ch3_uniform_random.yaml", [*sets, "transport.kind=zenoh"])
+    b, tb, _ = _run(tmp_path, "zenoh", THESIS / "ch3_uniform_random.yaml", [*sets, *ZENOH_KIND])
     assert a["steps"] == b["steps"] == 80
     _same(ta, tb, ("positions", "H", "centroids", "setpoints", "masses", "cell_error"), 0.0)
     _same(ta, tb, ("pose_age",), 1e-12)
@@ -118,7 +119,7 @@ def test_adaptive_under_a_network_model_over_zenoh_is_the_in_process_run(tmp_pat
     sets = ["control.architecture=decentralised", "timing.stop_time=6", "timing.outer_period=1",
             "network.delay=0.1", "network.loss=0.3", "network.max_age=0.5", "network.seed=5"]
     a, ta, _ = _run(tmp_path, "inprocess", EXAMPLES / "ch4_adaptive_consensus.yaml", sets)
-    b, tb, _ = _run(tmp_path, "zenoh", EXAMPLES / "ch4_adaptive_consensus.yaml", [*sets, "transport.kind=zenoh"])
+    b, tb, _ = _run(tmp_path, "zenoh", EXAMPLES / "ch4_adaptive_consensus.yaml", [*sets, *ZENOH_KIND])
     _same(ta, tb, ("positions", "H", "a_hat", "centroids", "cell_error"), 0.0)
     assert a["network_messages"] == b["network_messages"]
 
@@ -168,7 +169,7 @@ def test_a_killed_agent_is_forgotten_after_max_age_and_the_others_carry_on(tmp_p
     s, ts, _ = _run(tmp_path, "kill", THESIS / "ch3_uniform_random.yaml", sets, transport, on_step)
     assert s["status"] == "completed" and [e["id"] for e in s["agents_lost"]] == [4]
     lost_t = s["agents_lost"][0]["time"]
-    assert kill_at * h < lost_t <= kill_at * h + 1.0
+    assert kill_at * h <= lost_t <= kill_at * h + 1.0
     alive, t = ts["alive"], ts["outer_t"]
     assert not alive[-1, 4] and alive[-1].sum() == 14
     err = ts["cell_error"]
@@ -178,3 +179,24 @@ def test_a_killed_agent_is_forgotten_after_max_age_and_the_others_carry_on(tmp_p
     fresh = t > lost_t + max_age + 2 * h
     assert fresh.sum() > 20 and np.nanmax(err[fresh]) <= 1e-12      # forgotten: the true cells again
     assert np.nanmax(ts["pose_age"][fresh]) == 0.0
+
+
+@pytest.mark.slow
+def test_the_bench_counts_every_byte_the_layouts_say():
+    from hetcov.bench import decentralised
+
+    n, steps = 15, 20
+    rows = decentralised.zenoh_rows(quick=True, sizes=(n,))
+    assert [r["method"] for r in rows] == [
+        "centralised: ms per comm step", "centralised: payload bytes per step",
+        "decentralised: ms per comm step", "decentralised: payload bytes per step"]
+    assert all(r["steps"] == steps and r["agents_lost"] == 0 for r in rows[::2])
+    head, tag = P.HEADER.size, P.TAG_SIZE
+    step = head + 20 + 28 * n + tag                          # t, h, count, then n entries
+    bye = head + tag
+    pose, ready = head + 68 + tag, head + 68 + 32 + tag
+    report, state = head + 4 + 64 + 32 + 4 + tag, head + 4 + 8 + 40 + 4 + tag
+    assert rows[1]["totals"] == {"step": steps * step + bye, "pose": n * (ready + steps * pose), "state": 0}
+    assert rows[3]["totals"] == {"step": steps * step + bye,
+                                 "pose": n * (ready + steps * pose + (steps + 1) * report),
+                                 "state": n * (steps + 1) * state}

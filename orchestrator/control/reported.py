@@ -24,13 +24,15 @@ class Report:
     view_centroid: np.ndarray   # (2,) its own cell's centroid under the known density
     pose_age: float             # mean age of the others' poses it used (NaN: it heard nobody)
     messages: tuple             # sent to it, lost, out of range (so far)
+    missed: int                 # STATE messages it waited for in vain (so far): 0 in a faithful run
     a_hat: np.ndarray           # its estimate after its step (adaptive; the estimator's units)
 
     @classmethod
     def from_message(cls, msg):
         v = msg.values
         return cls(int(msg.k), np.array(v[0:2]), float(v[2]), np.array(v[3:5]), np.array(v[5:7]),
-                   float(v[7]), tuple(int(c) for c in msg.counts), np.asarray(msg.estimate, float))
+                   float(v[7]), tuple(int(c) for c in msg.counts[:3]), int(msg.counts[3]),
+                   np.asarray(msg.estimate, float))
 
 
 class ReportedController(OuterController):
@@ -41,6 +43,7 @@ class ReportedController(OuterController):
         self.adaptive = adaptive
         self.figures = NetworkFigures()
         self.messages = {}          # row -> its last reported counts
+        self.missed = {}            # row -> its last reported count of STATE messages missed
         self.source = dict
 
     def listen(self, reports):
@@ -62,7 +65,7 @@ class ReportedController(OuterController):
                 continue                    # its report was lost: recorded as unknown
             setpoints[row], masses[row], centroids[row] = r.setpoint, r.mass, r.centroid
             view[row], age[row] = r.view_centroid, r.pose_age
-            self.messages[int(row)] = r.messages
+            self.messages[int(row)], self.missed[int(row)] = r.messages, r.missed
             if ad is not None and r.a_hat.size == ad.m:
                 ad.est.a_hat[row] = r.a_hat
         true_mom = st.moments
@@ -83,6 +86,7 @@ class ReportedController(OuterController):
         counts = np.sum(list(self.messages.values()), axis=0) if self.messages else np.zeros(3, int)
         out = self.figures.figures_summary(dict(zip(("sent", "lost", "out_of_range"),
                                                     (int(c) for c in counts))))
+        out["states_missed"] = int(sum(self.missed.values()))     # each a departure from the model
         if self.adaptive is not None:
             timing = ("estimator_ms_per_comm_step", "adaptive_ms_per_outer_step")   # the agents'
             out = {**{k: v for k, v in self.adaptive.summary().items() if k not in timing}, **out}
