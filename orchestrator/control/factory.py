@@ -16,7 +16,8 @@ def make_controller(scenario):
         return GridController.from_scenario(scenario)
     if scenario.control.partition != "voronoi":
         return PartitionController.from_scenario(scenario)
-    if scenario.control.architecture == "decentralised" and scenario.transport.kind == "zenoh":
+    if scenario.control.architecture == "decentralised" and scenario.transport.kind == "zenoh" \
+            and scenario.control.move != "jump":            # the agent processes take their own steps
         adaptive = None if scenario.adaptive is None else AdaptiveController.from_scenario(scenario)
         return ReportedController(scenario.region, scenario.density, scenario.timing.comm_step, adaptive)
     if scenario.adaptive is not None:
