@@ -200,3 +200,41 @@ def test_the_bench_counts_every_byte_the_layouts_say():
     assert rows[3]["totals"] == {"step": steps * step + bye,
                                  "pose": n * (ready + steps * pose + (steps + 1) * report),
                                  "state": n * (steps + 1) * state}
+
+
+def test_the_live_feed_shows_the_setpoints_the_agents_reported(tmp_path):
+    """A decentralised master's STEP carries no setpoints (NaN); the feed of `hetcov view` takes each
+    agent's own from its REPORT."""
+    import json
+
+    from hetcov.agents import keys as K
+    from hetcov.view.follow_zenoh import ZenohFeed
+    from hetcov.view.scene import Scene
+
+    scene = Scene({"region": {"preset": "square"}, "density": {"kind": "uniform"},
+                   "agents": [{"kind": "unicycle", "positions": [[1, 1], [2, 2]]}]},
+                  tmp_path / "s.yaml", [0, 1], ["unicycle"] * 2)
+    run_id, key, endpoint = 0x77, K.write_key_file(tmp_path / "run.key"), bus.free_endpoint()
+    master = bus.open_session(bus.make_config("peer", listen=[endpoint]))
+    prefix = P.run_prefix("hetcov", run_id)
+    (tmp_path / "bus.json").write_text(json.dumps({"endpoint": endpoint, "key_prefix": prefix,
+                                                   "run_id": f"{run_id:016x}", "auth": True,
+                                                   "key_file": str(tmp_path / "run.key")}))
+    feed = ZenohFeed(tmp_path / "bus.json", scene)
+    keys, boss = P.keys(prefix), P.Codec(run_id, P.MASTER, key)
+    agents = {i: P.Codec(run_id, i, key) for i in range(2)}
+    try:
+        time.sleep(0.5)
+        for i in range(2):
+            master.put(keys["pose"].format(id=i), agents[i].report(0, i, (3.0 + i, 4.0, 1, 3, 4, 3, 4, 0),
+                                                                   (1, 0, 0, 0), ()))
+            master.put(keys["pose"].format(id=i), agents[i].pose(0, i, 0.0, [i + 1.0, 1.0, 0, 0, 0]))
+        master.put(keys["step"], boss.step(0, 0.0, 0.1, np.array([0, 1]), np.full((2, 2), np.nan),
+                                           np.full(2, np.nan)))
+        wait = time.monotonic() + 5
+        while feed.latest is None and time.monotonic() < wait:
+            time.sleep(0.02)
+        np.testing.assert_array_equal(feed.latest[3], [[3.0, 4.0], [4.0, 4.0]])
+    finally:
+        feed.close()
+        master.close()

@@ -71,6 +71,7 @@ class ZenohFeed:
         self.poses = np.full((n, 5), np.nan)
         self.setpoints = np.full((n, 2), np.nan)
         self.recent = [dict() for _ in range(n)]
+        self.reported = {}                 # row -> (x_ref, y_ref) a decentralised agent reported
         self.latest = None
         self.dropped = 0
         self.incomplete = 0               # frames given up because a pose never arrived
@@ -109,6 +110,10 @@ class ZenohFeed:
         except (P.ProtocolError, KeyError):
             self.dropped += 1
             return
+        if msg.type == P.REPORT:                # a decentralised agent's own setpoint of state k
+            with self._lock:
+                self.reported[i] = msg.values[:2]
+            return
         if msg.type != P.POSE:
             return
         with self._lock:
@@ -145,6 +150,8 @@ class ZenohFeed:
                 if i is None:
                     continue
                 alive[i] = True
+                if np.isnan(x_ref) and i in self.reported:     # the master sends none: the agent's
+                    x_ref, y_ref = self.reported[i]
                 self.setpoints[i] = (x_ref, y_ref)
                 pose = self.recent[i].get(msg.k)
                 if pose is None:
