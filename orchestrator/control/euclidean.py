@@ -70,25 +70,23 @@ class NetworkFigures:
         self.ages, self.errors = [], []
 
     def add(self, views, alive, centroid, true_centroid):
-        return self.record(view_ages(views, alive), alive, centroid, true_centroid)
-
-    def record(self, age, alive, centroid, true_centroid):
-        """`age` (n,) per agent, `centroid` (n, 2) of its own view's cell, `true_centroid` of the
-        live agents' true cells."""
+        age = view_ages(views, alive)
         error = np.full(len(alive), np.nan)
         error[alive] = np.linalg.norm(centroid[alive] - true_centroid, axis=1)
+        return self.record(age, error)
+
+    def record(self, age, error):
+        """One outer step's (n,) pose ages and cell errors (NaN: none)."""
         self.ages.append(age)
         self.errors.append(error)
         return {"pose_age_max": _nanmax(age), "cell_error_max": _nanmax(error),
                 "pose_age": age, "cell_error": error}
 
     def summary(self, hearing):
-        return self.figures_summary(getattr(hearing, "messages", None))
-
-    def figures_summary(self, messages):
         ages = np.array(self.ages)
         out = {"pose_age_mean_s": float(np.nanmean(ages)) if np.isfinite(ages).any() else None,
                "cell_error_final": _nanmax(self.errors[-1]) if self.errors else None}
+        messages = getattr(hearing, "messages", None)
         if messages is not None:
             out["network_messages"] = dict(messages)
         return out

@@ -6,6 +6,7 @@ true positions, and records what the agents decided, as in-process decentralised
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -78,14 +79,20 @@ class ReportedController(OuterController):
             if ad.error_initial is None:
                 ad.error_initial = err
             extras = {"param_error": err, "H_estimated": H_est, "a_hat": ad.est.a_hat * ad.unit}
-        extras.update(self.figures.record(age, alive, view, true_centroid))
+        error = np.full(n, np.nan)
+        error[alive] = np.linalg.norm(view[alive] - true_centroid, axis=1)   # NaN: no report
+        extras.update(self.figures.record(age, error))
         return OuterDecision(setpoints=setpoints, masses=masses, centroids=centroids, H=st.H,
                              H_centroid=st.H_centroid, cells=st.cells, extras=extras)
 
-    def summary(self):
+    @property
+    def network_messages(self):
+        """The messages sent to the agents, lost and out of range: the sum of their counts."""
         counts = np.sum(list(self.messages.values()), axis=0) if self.messages else np.zeros(3, int)
-        out = self.figures.figures_summary(dict(zip(("sent", "lost", "out_of_range"),
-                                                    (int(c) for c in counts))))
+        return dict(zip(("sent", "lost", "out_of_range"), (int(c) for c in counts)))
+
+    def summary(self):
+        out = self.figures.summary(SimpleNamespace(messages=self.network_messages))
         out["states_missed"] = int(sum(self.missed.values()))     # each a departure from the model
         if self.adaptive is not None:
             timing = ("estimator_ms_per_comm_step", "adaptive_ms_per_outer_step")   # the agents'
