@@ -15,6 +15,7 @@ may use, exactly as in-process.
 
 from __future__ import annotations
 
+import sys
 import threading
 from dataclasses import dataclass
 from types import SimpleNamespace
@@ -232,7 +233,11 @@ class BusStep:
         expected = self._expected(k)
         if not expected <= got.keys() and not self._expired:
             return
-        self.missing += len(expected - got.keys())
+        missed = sorted(expected - got.keys())
+        if missed:
+            self.missing += len(missed)
+            print(f"hetcov agent {self.host.id}: no STATE of agents {missed} within {self.wait:g} s at "
+                  f"state {k}: took the step without them", file=sys.stderr, flush=True)
         heard = {j: got[j] for j in sorted(expected) if j in got}
         self.pending = None
         if self._timer is not None:
