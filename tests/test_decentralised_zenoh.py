@@ -238,3 +238,25 @@ def test_the_live_feed_shows_the_setpoints_the_agents_reported(tmp_path):
     finally:
         feed.close()
         master.close()
+
+
+@pytest.mark.slow
+def test_a_stopped_agent_is_waited_for_at_most_half_the_timeout_and_the_others_are_not_lost(tmp_path):
+    import signal
+    made = {}
+
+    def transport(sc, d):
+        made["t"] = make_transport(sc, d)
+        return made["t"]
+
+    def on_step(k, t, poses, decision, alive):
+        if k == 10:
+            made["t"]._procs[7].send_signal(signal.SIGSTOP)      # on the bus, silent
+
+    sets = ["control.architecture=decentralised", "transport.kind=zenoh", "timing.stop_time=2",
+            "timing.tolerance=0"]
+    s, ts, d = _run(tmp_path, "stop", THESIS / "ch3_uniform_random.yaml", sets, transport, on_step)
+    assert s["status"] == "completed" and [e["id"] for e in s["agents_lost"]] == [7]
+    assert ts["alive"][-1].sum() == 14 and s["states_missed"] >= 14
+    logs = " ".join((d / "logs" / f"agent{i}.log").read_text() for i in range(15) if i != 7)
+    assert "no STATE of agents [7]" in logs
