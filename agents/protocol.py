@@ -7,7 +7,7 @@ Every message is little-endian binary: a 36-byte header, a body, and (in an auth
     0      2     magic     b"hc"
     2      1     version   PROTOCOL_VERSION (2)
     3      1     type      INIT=1 STEP=2 POSE=3 BYE=4 FAULT=5 READY=6 REFUSE=7 HELLO=8
-                           STATE=9 REPORT=10 (decentralised runs)
+                           STATE=10 REPORT=11 (decentralised runs)
     4      1     flags     bit 0: SIGNED (the message ends with a 16-byte tag)
     5      3     reserved  zero
     8      4     sender    u32: the agent's id, MASTER (0xFFFFFFFF) for the master
@@ -99,7 +99,8 @@ import numpy as np
 
 PROTOCOL_VERSION = 2
 MAGIC = b"hc"
-INIT, STEP, POSE, BYE, FAULT, READY, REFUSE, HELLO, STATE, REPORT = 1, 2, 3, 4, 5, 6, 7, 8, 9, 10
+INIT, STEP, POSE, BYE, FAULT, READY, REFUSE, HELLO = 1, 2, 3, 4, 5, 6, 7, 8
+STATE, REPORT = 10, 11
 NAMES = {INIT: "INIT", STEP: "STEP", POSE: "POSE", BYE: "BYE", FAULT: "FAULT", READY: "READY",
          REFUSE: "REFUSE", HELLO: "HELLO", STATE: "STATE", REPORT: "REPORT"}
 MASTER = 0xFFFFFFFF
