@@ -9,8 +9,9 @@ with control.local.local_cells. `BusStep` is its lock-step on the bus, hooked in
 machine (agents/host.py): at every state k the agent publishes STATE k, waits for the STATE k of the
 agents the master listed in its last STEP (those still on the bus; at most `Plan.wait` seconds), takes
 its step, and answers the master with REPORT (what it decided, for the record) and then its POSE or
-READY. The bus carries every message to everyone; the network model decides which ones the agent
-may use, exactly as in-process.
+READY. It repeats its STATE every wait / 8 until the master's next STEP (every agent took the step):
+a queue on the way may drop a message under load. The bus carries every message to everyone; the
+network model decides which ones the agent may use, exactly as in-process.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from hetcov.control.local import local_cells, view_ages
 from . import bus, protocol as P
 
 NETWORK_KEYS = ("delay", "jitter", "loss", "range", "max_age", "seed")
+_REPEATS = 8            # an agent repeats its STATE every wait / 8 until the master's next STEP
 
 
 @dataclass
@@ -141,6 +143,8 @@ class BusStep:
         self.pending = None             # (k, t, pose, the answer to send when done)
         self.done = (None, None)        # (k, REPORT fields or None) of the last step taken
         self.missing = 0                # STATE messages waited for in vain
+        self.repeated = 0               # own STATE messages sent again
+        self._state = None              # (k, t, pose, estimate) of the STATE being repeated
         self._expired = False
         self._timer = None
         self._subs = [
@@ -153,6 +157,8 @@ class BusStep:
     def listed_in(self, msg):
         """A STEP k of the master: its agents answer with state k + 1."""
         self.listed[msg.k + 1] = set(int(j) for j in msg.entries["id"])
+        if self._state is not None and self._state[0] <= msg.k:
+            self._state = None                       # every agent took that step: no more repeats
         for old in [k for k in self.listed if k < msg.k]:
             del self.listed[old]
 
@@ -166,14 +172,25 @@ class BusStep:
             self._send(k, self.done[1], make)
             return
         if self.pending is None or self.pending[0] != k:
-            self._pub.put(self.host.codec.state(k, self.host.id, t, pose, self.local.estimate()))
+            self._state = (k, t, pose, self.local.estimate())
+            self._put_state()
             if self._timer is not None:
                 self._timer.cancel()
-            self._timer = threading.Timer(self.wait, self._expire, args=(k,))
-            self._timer.daemon = True
-            self._timer.start()
+            self._timer = self._after(self.wait, self._expire, k)
+            self._after(self.wait / _REPEATS, self._repeat, k)
         self.pending = (k, t, pose, make)
         self._try()
+
+    def _put_state(self):
+        k, t, pose, estimate = self._state
+        self._pub.put(self.host.codec.state(k, self.host.id, t, pose, estimate))
+
+    @staticmethod
+    def _after(seconds, function, k):
+        timer = threading.Timer(seconds, function, args=(k,))
+        timer.daemon = True
+        timer.start()
+        return timer
 
     # ---- zenoh callbacks -------------------------------------------------------------------------
     def _on_state(self, sample):
@@ -210,6 +227,16 @@ class BusStep:
             else:
                 self.gone.add(agent_id)
                 self._try()
+
+    def _repeat(self, k):
+        """STATE k again until the master's STEP k shows every agent took step k (a queue on the way
+        may drop a message under load; the receivers keep one copy)."""
+        with self.host._lock:
+            if self._state is None or self._state[0] != k or self.host.exit_code is not None:
+                return
+            self._put_state()
+            self.repeated += 1
+        self._after(self.wait / _REPEATS, self._repeat, k)
 
     def _expire(self, k):
         with self.host._lock:
