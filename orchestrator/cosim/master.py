@@ -269,7 +269,7 @@ def run(scenario, out_dir=None, progress=False, transport=None, on_step=None):
     if members.refused:
         summary["agents_refused"] = members.refused
     stats = getattr(transport, "stats", {})
-    for name in ("dropped_by_type", "dropped_by_reason", "resent", "duplicates", "auth"):
+    for name in ("dropped_by_type", "dropped_by_reason", "resent", "duplicates", "auth", "reports_missing"):
         if name in stats:
             summary.setdefault("transport", {})[name] = stats[name]
     derived = getattr(transport, "stats", {}).get("derived", {})

@@ -516,6 +516,9 @@ class ZenohTransport(Transport):
             elif msg.type != a.expect:
                 self._drop(msg.name, P.STALE)
                 return
+            elif self._report_missing(a, msg.k):
+                self.stats["reports_missing"] = self.stats.get("reports_missing", 0) + 1
+                return                                 # asked again: REPORT and answer come again
             else:
                 self._poses[a.index] = msg.pose
                 a.dropped = msg.dropped
@@ -524,6 +527,13 @@ class ZenohTransport(Transport):
             self._remaining -= 1
             if self._remaining == 0 or self._faults:
                 self._cond.notify_all()
+
+    def _report_missing(self, a, k):
+        """A decentralised agent's answer of an outer state without its REPORT (lost on the way)."""
+        if self.plan is None or not (k % self.plan.outer_every == 0 or k == self.plan.n_steps):
+            return False
+        report = self._reports.get(a.index)
+        return report is None or report.k != k
 
     def _refuse(self, a, text):
         a.refused = text
