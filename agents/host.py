@@ -372,8 +372,8 @@ def read_spawned_plan(fd=0):
     """The second line a master writes to a spawned agent's stdin: a decentralised team's plan
     (agents.outer.Plan, pickled, base64), or empty. The pipe is the master's own."""
     line = b""
-    while not line.endswith(b"\n"):
-        chunk = os.read(fd, 1 << 16 if len(line) > 1 else 1)
+    while not line.endswith(b"\n"):              # the master writes nothing after it
+        chunk = os.read(fd, 1 << 16)
         if not chunk:
             raise HetcovError("spawned agent: no plan line on stdin")
         line += chunk

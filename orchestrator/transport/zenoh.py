@@ -27,6 +27,11 @@ run's identity of the agent, which initialises its FMU there from its scenario s
 with the digest of what it runs; one whose identity differs answers REFUSE (stats["agents_refused"])
 and does not join. A failed join attempt is retried after 1 s, then after twice as long each time.
 
+Decentralised runs (a `plan`, agents.outer.Plan): every spawned agent gets the team's plan on its
+stdin pipe and takes its own outer step (docs/decentralised.md); STEP lists the agents to step with
+NaN inputs, and an agent's answer of an outer state counts only with its REPORT before it (else the
+master asks again); `reports()` hands the reports to the master's controller.
+
 While the run is up, RUN_DIR/bus.json holds the endpoints, key prefix, run id and (with auth) the
 path of the run's key file, RUN_DIR/run.key (0600) unless `key_file` names one; spawned agents get
 the key on their stdin pipe and write their stderr to RUN_DIR/logs/agent<id>.log.
@@ -59,6 +64,7 @@ from .base import StepResult, Transport
 
 _RESENDS_PER_TIMEOUT = 4    # a STEP or INIT is repeated every timeout / 4 until answered
 _STALL_LIMIT = 10.0         # seconds to wait on while no agent at all is heard (zenoh's lease)
+_ANSWERS = (P.POSE, P.READY, P.FAULT, P.REFUSE, P.HELLO, P.REPORT)    # what agents send the master
 _JOIN_BACKOFF = (1.0, 30.0) # after a failed join attempt wait 1 s, then twice as long, up to 30 s
 
 
@@ -468,7 +474,7 @@ class ZenohTransport(Transport):
         payload = sample.payload.to_bytes()
         try:
             msg = self.codec.decode(payload)
-            if msg.type not in (P.POSE, P.READY, P.FAULT, P.REFUSE, P.HELLO, P.REPORT) or msg.sender != msg.id \
+            if msg.type not in _ANSWERS or msg.sender != msg.id \
                     or msg.id not in self._by_id or str(sample.key_expr) != self.keys["pose"].format(id=msg.id):
                 raise P.ProtocolError(P.MALFORMED, "not an answer of this agent on its key", msg.type)
         except P.ProtocolError as exc:
