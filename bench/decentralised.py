@@ -11,8 +11,8 @@ against the master's step of a centralised run (EuclideanController.step: the te
 `decentralised_zenoh` rows run the thesis' uniform scenario with 15 and 60 agent processes on
 loopback, centralised and decentralised: wall time per communication step (master and agents, start
 and closing excluded) and the payload bytes published per step on the run's keys (STEP, POSE, REPORT,
-STATE; a tap session subscribed to them counts every sample once; zenoh's own framing and the INIT
-and READY of the start are not counted). A STATE message is delivered to
+STATE; a tap session subscribed to them counts every sample from the first STEP on, once, repeats
+included; zenoh's own framing and the start before the first STEP are not counted). A STATE message is delivered to
 every other agent: `state_delivered_bytes` is its published bytes times n - 1."""
 
 import tempfile
@@ -122,10 +122,10 @@ def _scenario(directory, n, steps):
 
 class _Tap:
     """A client session on the master's endpoint counting the payload bytes of every sample under
-    the key prefix, by the key's kind (step, to, pose, state)."""
+    the key prefix from the first STEP on, by the key's kind (step, to, pose, state)."""
 
     def __init__(self, endpoint, prefix):
-        self.bytes, self.count = {}, {}
+        self.bytes, self.count, self.stepping = {}, {}, False
         self._lock, self._stop = threading.Lock(), threading.Event()
         self._thread = threading.Thread(target=self._open, args=(endpoint, prefix), daemon=True)
         self.session = self.sub = None
@@ -148,6 +148,10 @@ class _Tap:
         kind = str(sample.key_expr).split("/")[2]
         size = len(sample.payload.to_bytes())
         with self._lock:
+            if kind == "step":
+                self.stepping = True
+            if not self.stepping:
+                return                      # the start (INIT, READY, the first REPORT and STATE)
             self.bytes[kind] = self.bytes.get(kind, 0) + size
             self.count[kind] = self.count.get(kind, 0) + 1
 
