@@ -7,6 +7,7 @@ Every message is little-endian binary: a 36-byte header, a body, and (in an auth
     0      2     magic     b"hc"
     2      1     version   PROTOCOL_VERSION (2)
     3      1     type      INIT=1 STEP=2 POSE=3 BYE=4 FAULT=5 READY=6 REFUSE=7 HELLO=8 POSES=9
+                           STATE=10 REPORT=11 (decentralised runs)
     4      1     flags     bit 0: SIGNED (the message ends with a 16-byte tag)
     5      3     reserved  zero
     8      4     sender    u32: the agent's id, MASTER (0xFFFFFFFF) for the master, HOST | the
@@ -42,6 +43,16 @@ Bodies (doubles are IEEE-754 float64, copied bit for bit; nothing is rounded or 
                                            one process to one STEP, state k, signed once; each entry
                                            counts as that agent's POSE (a repeated STEP on an agent's
                                            own key is answered by that agent's own POSE)
+    STATE  agent -> agents   <P>/state/<id> u32 id, f64 t, f64 x, y, heading, vx, vy, u32 m, m x f64:
+                                           what a decentralised agent tells the others at state k
+                                           (its pose and, in adaptive runs, its estimate a_hat_i
+                                           before its estimator's step at t; m = 0 otherwise)
+    REPORT agent -> master   <P>/pose/<id> u32 id, f64 x_ref, y_ref, mass, centroid x, y, view
+                                           centroid x, y, pose age, 4 x u64 messages (sent to it,
+                                           lost, out of range, and the STATE messages it waited for
+                                           in vain, so far), u32 m, m x f64 a_hat_i: the
+                                           outer step a decentralised agent took at state k, sent
+                                           just before its POSE or READY of state k (for the record)
 
 <P> is `<key prefix>/<run id as 16 hex digits>` (default key prefix `hetcov`). Presence is zenoh
 liveliness: the master holds the token <P>/master, each agent <P>/agent/<id>.
@@ -82,6 +93,8 @@ Quality of service, one row per message type (QOS; applied by agents/bus.py):
                                                               (zenoh fragments one above its batch
                                                               size); a lost one is asked for again by
                                                               the STEP repeated to each of its agents
+    STATE   reliable     drop        interactive_high  no     every agent at once, like POSE
+    REPORT  reliable     drop        interactive_high  no     on the POSE publisher: in order before it
 
 One priority for every type keeps a sender's messages in order on each link (zenoh orders per
 priority); interactive_high puts the lock-step ahead of default-priority traffic sharing the router.
@@ -98,8 +111,9 @@ import numpy as np
 PROTOCOL_VERSION = 2
 MAGIC = b"hc"
 INIT, STEP, POSE, BYE, FAULT, READY, REFUSE, HELLO, POSES = 1, 2, 3, 4, 5, 6, 7, 8, 9
+STATE, REPORT = 10, 11
 NAMES = {INIT: "INIT", STEP: "STEP", POSE: "POSE", BYE: "BYE", FAULT: "FAULT", READY: "READY",
-         REFUSE: "REFUSE", HELLO: "HELLO", POSES: "POSES"}
+         REFUSE: "REFUSE", HELLO: "HELLO", POSES: "POSES", STATE: "STATE", REPORT: "REPORT"}
 MASTER = 0xFFFFFFFF
 HOST = 0x80000000                      # sender bit of a process hosting several agents
 SIGNED = 0x01
@@ -122,6 +136,8 @@ QOS = {
     REFUSE: ("reliable", "block", "interactive_high", True),
     BYE: ("reliable", "block", "interactive_high", True),
     POSES: ("reliable", "drop", "interactive_high", False),
+    STATE: ("reliable", "drop", "interactive_high", False),
+    REPORT: ("reliable", "drop", "interactive_high", False),
 }
 
 HEADER = struct.Struct("<2sBBB3xIQqQ")
@@ -131,6 +147,9 @@ _POSE = struct.Struct("<I4Id5d")
 _DIGEST = 32
 _ID = struct.Struct("<I")
 _ENTRY = struct.Struct("<Iddd")
+_STATE = struct.Struct("<Id5dI")
+_REPORT = struct.Struct("<I8d4QI")
+_F64 = np.dtype("<f8")
 STEP_ENTRY = np.dtype([("id", "<u4"), ("x_ref", "<f8"), ("y_ref", "<f8"), ("mass", "<f8")])
 POSE_ENTRY = np.dtype([("id", "<u4"), ("dropped", "<u4", (4,)), ("t", "<f8"), ("pose", "<f8", (5,))])
 _COUNT = struct.Struct("<I")
@@ -164,6 +183,9 @@ class Message:
     raw: bytes = b""                       # STEP, POSES: the packed entries
     count: int = 0
     _index: dict | None = None
+    values: tuple = ()                     # REPORT: x_ref, y_ref, mass, centroid, view centroid, pose age
+    counts: tuple = ()                     # REPORT: messages sent to the agent, lost, out of range, missed
+    estimate: np.ndarray | None = None     # STATE: a_hat_j sent; REPORT: a_hat_i after the step
 
     @property
     def name(self):
@@ -251,6 +273,14 @@ class Codec:
 
     def hello(self, k, agent_id):
         return self._wrap(HELLO, k, _ID.pack(agent_id))
+
+    def state(self, k, agent_id, t, pose, estimate=()):
+        est = np.asarray(estimate, dtype=_F64).ravel()
+        return self._wrap(STATE, k, _STATE.pack(agent_id, t, *pose, est.size) + est.tobytes())
+
+    def report(self, k, agent_id, values, counts, estimate=()):
+        est = np.asarray(estimate, dtype=_F64).ravel()
+        return self._wrap(REPORT, k, _REPORT.pack(agent_id, *values, *counts, est.size) + est.tobytes())
 
     def bye(self, k):
         return self._wrap(BYE, k, b"")
@@ -354,6 +384,18 @@ def _body(kind, k, body):
             raise ProtocolError(MALFORMED, f"short {NAMES[kind]}", kind)
         (agent_id,) = _ID.unpack_from(body)
         return Message(kind, k, id=agent_id, text=bytes(body[_ID.size:]).decode("utf-8", "replace"))
+    if kind in (STATE, REPORT):
+        head = _STATE if kind == STATE else _REPORT
+        if len(body) < head.size:
+            raise ProtocolError(MALFORMED, f"short {NAMES[kind]}", kind)
+        fields = head.unpack_from(body)
+        m = fields[-1]
+        _exact(body, head.size + 8 * m, kind)
+        est = np.frombuffer(body, dtype=_F64, count=m, offset=head.size).copy()
+        if kind == STATE:
+            return Message(STATE, k, id=fields[0], t=fields[1], pose=tuple(fields[2:7]), estimate=est)
+        return Message(REPORT, k, id=fields[0], values=tuple(fields[1:9]), counts=tuple(fields[9:13]),
+                       estimate=est)
     raise ProtocolError(MALFORMED, f"unknown message type {kind}", kind)
 
 
@@ -375,6 +417,7 @@ def keys(prefix):
         "step": f"{prefix}/step",
         "pose": f"{prefix}/pose/{{id}}",
         "poses": f"{prefix}/poses/{{sender}}",
+        "state": f"{prefix}/state/{{id}}",
     }
 
 

@@ -8,6 +8,7 @@ from .hearing import Network
 from .heuristic import HeuristicController
 from .over_network import CentralOverNetwork
 from .partition import PartitionController
+from .reported import ReportedController
 
 
 def make_controller(scenario):
@@ -16,6 +17,10 @@ def make_controller(scenario):
         return GridController.from_scenario(scenario)
     if scenario.control.partition != "voronoi":
         return PartitionController.from_scenario(scenario)
+    if scenario.control.architecture == "decentralised" and scenario.transport.kind == "zenoh" \
+            and scenario.control.move != "jump":            # the agent processes take their own steps
+        adaptive = None if scenario.adaptive is None else AdaptiveController.from_scenario(scenario)
+        return ReportedController(scenario.region, scenario.density, scenario.timing.comm_step, adaptive)
     if scenario.adaptive is not None:
         return AdaptiveController.from_scenario(scenario, **hearing(scenario))
     if nonconvex is not None and nonconvex.partition == "geodesic":

@@ -494,9 +494,12 @@ def _check_network(r, region):
                              "has no position (use control.architecture: decentralised for limited-range "
                              "cells)")
         return
-    if r["transport"]["kind"] != "inprocess":
-        raise FieldError("control.architecture", "decentralised runs are in-process for now "
-                         "(transport.kind: inprocess)")
+    if r["transport"]["kind"] == "zenoh" and not r["transport"]["spawn"]:
+        raise FieldError("transport.spawn", "decentralised zenoh runs spawn their agents (each gets the "
+                         "team's plan from the master): transport.spawn: true")
+    if r["transport"]["kind"] == "zenoh" and r["transport"]["processes"] != "per-agent":
+        raise FieldError("transport.processes", "decentralised zenoh runs take one agent per process "
+                         "(each answers with its own report of its step): transport.processes: per-agent")
 
 
 def _check_adaptive(a, density, area):

@@ -30,6 +30,11 @@ run's identity of the agent, which initialises its FMU there from its scenario s
 with the digest of what it runs; one whose identity differs answers REFUSE (stats["agents_refused"])
 and does not join. A failed join attempt is retried after 1 s, then after twice as long each time.
 
+Decentralised runs (a `plan`, agents.outer.Plan): every spawned agent gets the team's plan on its
+stdin pipe and takes its own outer step (docs/decentralised.md); STEP lists the agents to step with
+NaN inputs, and an agent's answer of an outer state counts only with its REPORT before it (else the
+master asks again); `reports()` hands the reports to the master's controller.
+
 While the run is up, RUN_DIR/bus.json holds the endpoints, key prefix, run id and (with auth) the
 path of the run's key file, RUN_DIR/run.key (0600) unless `key_file` names one; spawned agents get
 the key on their stdin pipe and write their stderr to RUN_DIR/logs/agent<id>.log (a process of
@@ -37,8 +42,10 @@ several agents: RUN_DIR/logs/agents<first>-<last>.log). A lost agent's process i
 hosts no agent in the run any more.
 """
 
+import base64
 import json
 import os
+import pickle
 import secrets
 import subprocess
 import sys
@@ -52,6 +59,7 @@ import zenoh
 
 from hetcov.agents import bus, identity, keys as K, protocol as P
 from hetcov.agents.host import spec_to_json
+from hetcov.control.reported import Report
 from hetcov.contracts import BUS_FILE, KEY_FILE, LOGS_DIR, AgentSpec
 from hetcov.errors import RunFault
 from hetcov.fmus.build import fmu_path
@@ -62,6 +70,7 @@ from .base import StepResult, Transport
 _RESENDS_PER_TIMEOUT = 4    # a STEP or INIT is repeated every timeout / 4 until answered
 _DIRECT_REPEATS = 16        # a repeat to more agents than this is one STEP on the shared key
 _STALL_LIMIT = 10.0         # seconds to wait on while no agent at all is heard (zenoh's lease)
+_ANSWERS = (P.POSE, P.READY, P.FAULT, P.REFUSE, P.HELLO, P.REPORT)    # what agents send the master
 _JOIN_BACKOFF = (1.0, 30.0) # after a failed join attempt wait 1 s, then twice as long, up to 30 s
 # An agent does no linear algebra: one BLAS thread spares each process starting numpy's thread pool
 # (15 agent processes starting at once on 2 cores: 2.7 s of imports instead of 1.9 s). A user's own
@@ -101,9 +110,12 @@ class _Agent:
 
 
 class ZenohTransport(Transport):
-    def __init__(self, config, run_dir=None):
-        """`config`: the scenario's checked `transport` section (hetcov.scenario.schema.Transport)."""
+    def __init__(self, config, run_dir=None, plan=None):
+        """`config`: the scenario's checked `transport` section (hetcov.scenario.schema.Transport);
+        `plan`: a decentralised team's agents.outer.Plan (every agent takes its own outer step)."""
         self.config = config
+        self.plan = plan
+        self._reports = {}                # decentralised: row -> the agent's last control.reported.Report
         self.run_dir = None if run_dir is None else Path(run_dir)
         self.connect = list(config.connect)
         self.listen = list(config.listen)
@@ -237,6 +249,7 @@ class ZenohTransport(Transport):
         if self.zenoh_config:
             common += ["--zenoh-config", str(self.zenoh_config)]
         count = self.config.process_count(len(self.specs), os.cpu_count() or 1)
+        plan_line = "\n" if self.plan is None else base64.b64encode(pickle.dumps(self.plan)).decode() + "\n"
         started = []
         if count is None:
             for spec in self.specs:
@@ -250,7 +263,8 @@ class ZenohTransport(Transport):
                                            json.dumps([spec.to_dict() for spec in specs])))
         # written once every process is starting: a host's line of specs may fill the pipe until it reads
         for proc, specs_line in started:
-            lines = (key or b"").hex() + "\n" + ("" if specs_line is None else specs_line + "\n")
+            # an agent process reads its run key, then a decentralised team's plan; a host its agents
+            lines = (key or b"").hex() + "\n" + (plan_line if specs_line is None else specs_line + "\n")
             try:
                 proc.stdin.write(lines.encode())
                 proc.stdin.flush()
@@ -323,6 +337,8 @@ class ZenohTransport(Transport):
             self._expect(joiners, k + 1, P.READY, t + h)
         setpoints = np.asarray(setpoints, dtype=float)
         masses = np.asarray(masses, dtype=float)
+        if self.plan is not None:                 # the agents steer by their own outer steps
+            setpoints, masses = np.full_like(setpoints, np.nan), np.full_like(masses, np.nan)
         rows = [a.index for a in live]
         raw = P.step_entries(self._ids[rows], setpoints[rows], masses[rows])
         self._step_pub.put(self.codec.step_entries(k, t, h, raw, len(rows)))
@@ -362,6 +378,11 @@ class ZenohTransport(Transport):
             raise RunFault(f"agent{'s' if len(lost) > 1 else ''} {', '.join(map(str, lost))} lost at "
                            f"t={t + h:.6g} (transport.on_agent_loss: stop)")
         return StepResult(self._poses.copy(), np.array([a.alive for a in self._agents]), lost)
+
+    def reports(self):
+        """Decentralised runs: {row: Report}, every agent's last outer step as it reported it."""
+        with self._cond:
+            return dict(self._reports)
 
     def alive(self):
         """(n,) bool: the agents in the run now."""
@@ -498,7 +519,7 @@ class ZenohTransport(Transport):
         payload = sample.payload.to_bytes()
         try:
             msg = self.codec.decode(payload)
-            if msg.type not in (P.POSE, P.READY, P.FAULT, P.REFUSE, P.HELLO) or msg.sender != msg.id \
+            if msg.type not in _ANSWERS or msg.sender != msg.id \
                     or msg.id not in self._by_id or str(sample.key_expr) != self.keys["pose"].format(id=msg.id):
                 raise P.ProtocolError(P.MALFORMED, "not an answer of this agent on its key", msg.type)
         except P.ProtocolError as exc:
@@ -513,6 +534,12 @@ class ZenohTransport(Transport):
                 return
             a = self._by_id[msg.id]
             a.heard = time.monotonic()
+            if msg.type == P.REPORT:
+                if self.plan is None:
+                    self._drop(msg.name, P.STALE)
+                else:
+                    self._reports[a.index] = Report.from_message(msg)
+                return
             if msg.type == P.HELLO:
                 if not a.alive and a.refused_gen != a.token_gen:
                     a.wants_join = True
@@ -540,6 +567,9 @@ class ZenohTransport(Transport):
             elif msg.type != a.expect:
                 self._drop(msg.name, P.STALE)
                 return
+            elif self._report_missing(a, msg.k):
+                self.stats["reports_missing"] = self.stats.get("reports_missing", 0) + 1
+                return                                 # asked again: REPORT and answer come again
             else:
                 self._poses[a.index] = msg.pose
                 a.dropped = msg.dropped
@@ -594,6 +624,13 @@ class ZenohTransport(Transport):
                 self._remaining -= len(rows)
                 if self._remaining == 0 or self._faults:
                     self._cond.notify_all()
+
+    def _report_missing(self, a, k):
+        """A decentralised agent's answer of an outer state without its REPORT (lost on the way)."""
+        if self.plan is None or not (k % self.plan.outer_every == 0 or k == self.plan.n_steps):
+            return False
+        report = self._reports.get(a.index)
+        return report is None or report.k != k
 
     def _refuse(self, a, text):
         a.refused = text
