@@ -51,7 +51,7 @@ def test_poses_carry_several_agents_signed_once_and_counted_per_host():
     with pytest.raises(P.ProtocolError) as malformed:
         P.Codec(7, P.MASTER).decode(short)
     assert malformed.value.reason == P.MALFORMED
-    assert P.QOS[P.POSES] == P.QOS[P.POSE] and max(P.NAMES) == P.POSES
+    assert P.QOS[P.POSES] == P.QOS[P.POSE] and P.NAMES[P.POSES] == "POSES" and P.POSES == 9
 
 
 def test_a_step_of_many_entries_finds_each_agent_as_one_of_few():
