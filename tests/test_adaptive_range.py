@@ -60,3 +60,19 @@ def test_a_range_wider_than_the_region_learns_as_the_unlimited_run(tmp_path):
     assert np.abs(ta["positions"] - tb["positions"]).max() <= 1e-9
     assert abs(a["cost_final"] - b["cost_final"]) <= 1e-10
     assert np.abs(ea - eb).max() <= 1e-7 * np.abs(ea).max()
+
+
+@pytest.mark.slow
+def test_agent_processes_with_a_range_learn_as_the_in_process_team(tmp_path):
+    """Over zenoh every agent process computes its limited-range cell and its estimate itself."""
+    out = {}
+    for transport in ("inprocess", "zenoh"):
+        d = tmp_path / transport
+        sc = load_scenario(EXAMPLES / "ch4_adaptive_consensus.yaml",
+                           ["control.architecture=decentralised", "network.range=4", "timing.stop_time=60",
+                            f"transport.kind={transport}"], output_dir=d)
+        summary = run(sc, d)
+        assert summary["status"] == "completed" and not summary.get("agents_lost")
+        out[transport] = (np.load(d / "timeseries.npz")["positions"], np.load(d / "final_estimates.npz")["a_hat"])
+    assert np.array_equal(out["inprocess"][0], out["zenoh"][0])
+    assert np.array_equal(out["inprocess"][1], out["zenoh"][1])
