@@ -418,6 +418,20 @@ def _watch_parent(stop, fd=0):
     threading.Thread(target=read, daemon=True, name="parent-pipe").start()
 
 
+def open_client_session(connect, config_file, who, wait, stop_signal, parent_gone):
+    """A client session to `connect`, tried every half second for up to `wait` seconds (the master or
+    router may still be starting) unless a stop signal came or the master is gone."""
+    config = bus.make_config(mode="client", connect=connect, config_file=config_file)
+    where = connect if isinstance(connect, str) else ", ".join(connect or ["the bus"])
+    deadline = time.monotonic() + wait
+    while True:
+        try:
+            return bus.open_session(config, f"{who}: cannot reach {where} within {wait:g} s")
+        except HetcovError:
+            if time.monotonic() >= deadline or parent_gone.is_set() or stop_signal.wait(0.5):
+                raise
+
+
 def read_spawned_key(fd=0):
     """The first line a master writes to a spawned agent's stdin: the run key in hex, or empty."""
     line = b""
@@ -467,16 +481,7 @@ def run_agent(spec, connect, run, key_prefix, config_file=None, wait=30.0, key=N
         key = read_spawned_key()
         plan = read_spawned_plan()
         _watch_parent(parent_gone)
-    config = bus.make_config(mode="client", connect=connect, config_file=config_file)
-    where = connect if isinstance(connect, str) else ", ".join(connect or ["the bus"])
-    deadline = time.monotonic() + wait
-    while True:                          # the master or router may still be starting
-        try:
-            session = bus.open_session(config, f"agent {spec.id}: cannot reach {where} within {wait:g} s")
-            break
-        except HetcovError:
-            if time.monotonic() >= deadline or parent_gone.is_set() or stop_signal.wait(0.5):
-                raise
+    session = open_client_session(connect, config_file, f"agent {spec.id}", wait, stop_signal, parent_gone)
     host = None
     try:
         run_id = int(run, 16) if run else find_run(session, key_prefix, wait)

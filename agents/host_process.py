@@ -26,7 +26,8 @@ import zenoh
 
 from hetcov.agents import bus, protocol as P
 from hetcov.agents.batch import NativeBatch, NativeFault
-from hetcov.agents.host import STOP_SIGNALS, AgentHost, _watch_parent, find_run, read_spawned_key
+from hetcov.agents.host import (STOP_SIGNALS, AgentHost, _watch_parent, find_run, open_client_session,
+                                read_spawned_key)
 from hetcov.contracts import KEY_PREFIX, AgentSpec
 from hetcov.errors import HetcovError
 
@@ -258,17 +259,8 @@ def run_host(specs, connect, run, key_prefix, config_file=None, wait=30.0, key=N
         if specs is None:
             specs = [AgentSpec.from_dict(d) for d in json.loads(_read_line())]
         _watch_parent(parent_gone)
-    config = bus.make_config(mode="client", connect=connect, config_file=config_file)
-    where = connect if isinstance(connect, str) else ", ".join(connect or ["the bus"])
     ids = ", ".join(str(spec.id) for spec in specs) if len(specs) < 6 else f"{specs[0].id}..{specs[-1].id}"
-    deadline = time.monotonic() + wait
-    while True:                          # the master or router may still be starting
-        try:
-            session = bus.open_session(config, f"agents {ids}: cannot reach {where} within {wait:g} s")
-            break
-        except HetcovError:
-            if time.monotonic() >= deadline or parent_gone.is_set() or stop_signal.wait(0.5):
-                raise
+    session = open_client_session(connect, config_file, f"agents {ids}", wait, stop_signal, parent_gone)
     host = None
     try:
         run_id = int(run, 16) if run else find_run(session, key_prefix, wait)
