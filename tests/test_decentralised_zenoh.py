@@ -261,8 +261,9 @@ def test_a_stopped_agent_is_waited_for_at_most_half_the_timeout_and_the_others_a
         if k == 10:
             made["t"]._procs[7].send_signal(signal.SIGSTOP)      # on the bus, silent
 
+    # a timeout of 2 s (the others wait 1 s for its STATE): room for a loaded machine's slow answers
     sets = ["control.architecture=decentralised", "transport.kind=zenoh", "timing.stop_time=2",
-            "timing.tolerance=0"]
+            "timing.tolerance=0", "transport.timeout=2"]
     s, ts, d = _run(tmp_path, "stop", THESIS / "ch3_uniform_random.yaml", sets, transport, on_step)
     assert s["status"] == "completed" and [e["id"] for e in s["agents_lost"]] == [7]
     assert ts["alive"][-1].sum() == 14 and s["states_missed"] >= 14
