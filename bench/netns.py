@@ -8,12 +8,14 @@
 The bridge lives in a namespace of its own, so nothing is added to the root namespace. Every name
 carries this process's pid and a counter: test runs of other people on the same machine do not
 collide, and the addresses exist only inside these namespaces. `close` (also on a failing test,
-and at interpreter exit) kills the processes started here and deletes every namespace.
+and at interpreter exit) kills the processes started here and deletes every namespace; the
+namespaces of a run killed outright (its pid gone, no process inside) are deleted by the next one.
 """
 
 import atexit
 import itertools
 import os
+import re
 import shutil
 import subprocess
 import time
@@ -50,8 +52,20 @@ def unavailable():
     return None
 
 
+def _sweep_stale():
+    """Delete the namespaces of earlier runs that were killed before they could close them."""
+    listed = _ip("netns", "list", check=False).stdout.split("\n")
+    for name in (line.split()[0] for line in listed if line.strip()):
+        owner = re.fullmatch(r"hc(\d+)n\d+\w*", name)
+        if owner is None or int(owner.group(1)) == os.getpid() or os.path.exists(f"/proc/{owner.group(1)}"):
+            continue
+        if not _ip("netns", "pids", name, check=False).stdout.strip():
+            _ip("netns", "del", name, check=False)
+
+
 class Network:
     def __init__(self, hosts):
+        _sweep_stale()
         self.tag = f"hc{os.getpid()}n{next(_counter)}"
         self.hosts = list(hosts)
         self.bridge = f"{self.tag}br"
