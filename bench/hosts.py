@@ -2,7 +2,8 @@
 on loopback with message authentication: the time per communication step of 1000 agents in one
 process per core (one POSES message per process per step, the FMUs of each process stepped in one
 native call), and the time to start 15 agents (spawning the processes until every agent answered
-its INIT) one process each and one process per core. `error` is the largest position difference
+its INIT) one process each (forked from the launcher, the default, and each a new interpreter) and
+one process per core. `error` is the largest position difference
 to the in-process trajectories (0: the same to the bit)."""
 
 import os
@@ -63,12 +64,17 @@ def start_time(settings, specs, repeat):
 
 
 def starts(repeat):
+    """The default (forked from the launcher), then each a new interpreter (`spawn_method: exec`),
+    then one process per core."""
     specs = agents()
     rows = []
-    for settings, what in (({}, "one process per agent"), ({"processes": "per-core"}, "one process per core")):
+    for settings, what, floor in (({}, "one process per agent", FLOOR_START_S),
+                                  ({"spawn_method": "exec"}, "one process per agent, exec", None),
+                                  ({"processes": "per-core"}, "one process per core", FLOOR_START_S)):
         seconds = start_time(settings, specs, repeat)
-        rows.append(row("agent_start", len(specs), f"start, {what}", seconds * 1e3, floor_ms=FLOOR_START_S * 1e3,
-                        within_floor=bool(seconds <= FLOOR_START_S), repeat=repeat))
+        rows.append(row("agent_start", len(specs), f"start, {what}", seconds * 1e3,
+                        floor_ms=None if floor is None else floor * 1e3,
+                        within_floor=None if floor is None else bool(seconds <= floor), repeat=repeat))
     return rows
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from zenoh_support import gone
+from zenoh_support import command_line, gone
 
 ROOT = Path(__file__).resolve().parents[1]
 CH3 = ROOT / "configs" / "thesis" / "ch3_uniform_random.yaml"
@@ -62,11 +62,8 @@ def test_a_stop_signal_ends_the_run_like_ctrl_c(tmp_path, transport, signame, co
 
 
 def _is_agent(entry, run_id):
-    try:
-        argv = (entry / "cmdline").read_bytes().split(b"\0")
-    except OSError:
-        return False
-    return b"hetcov.agents.host" in argv and run_id.encode() in argv and not gone(int(entry.name))
+    argv = command_line(entry.name)
+    return bool(argv) and "hetcov.agents.host" in argv and run_id in argv and not gone(int(entry.name))
 
 
 @pytest.mark.slow

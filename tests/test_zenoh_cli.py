@@ -15,7 +15,7 @@ from hetcov.scenario import load_scenario
 from hetcov.transport.inprocess import InProcessTransport
 from hetcov.scenario.schema import Transport
 from hetcov.transport.zenoh import ZenohTransport
-from zenoh_support import drive, gone
+from zenoh_support import command_line, drive, gone
 
 ROOT = Path(__file__).resolve().parents[1]
 CH3 = ROOT / "configs" / "thesis" / "ch3_uniform_random.yaml"
@@ -94,12 +94,9 @@ def agent_pids(run_id):
     """{agent id: pid} of the agent processes of one run, from /proc."""
     pids = {}
     for entry in Path("/proc").iterdir():
-        try:
-            argv = (entry / "cmdline").read_bytes().split(b"\0")
-        except OSError:
-            continue
-        if b"hetcov.agents.host" in argv and run_id.encode() in argv and not gone(int(entry.name)):
-            pids[json.loads(argv[argv.index(b"--spec") + 1])["id"]] = int(entry.name)
+        argv = command_line(entry.name) if entry.name.isdigit() else None
+        if argv and "hetcov.agents.host" in argv and run_id in argv and not gone(int(entry.name)):
+            pids[json.loads(argv[argv.index("--spec") + 1])["id"]] = int(entry.name)
     return pids
 
 

@@ -99,7 +99,7 @@ def test_hosts_give_the_in_process_trajectories_to_the_bit(make_specs, tmp_path)
     assert got.tobytes() == ref.tobytes()
     assert all(r.alive.all() for r in results)
     assert tr.stats["dropped_messages"] == 0
-    assert seen["logs"] == ["agents0-3.log", "agents4-6.log"]
+    assert seen["logs"] == ["agents0-3.log", "agents4-6.log", "launcher.log"]
     assert len(set(seen["procs"].values())) == 2 and seen["procs"][0] == seen["procs"][3] != seen["procs"][4]
     assert all(gone(pid) for pid in seen["procs"].values())
 

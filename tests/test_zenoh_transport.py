@@ -133,9 +133,10 @@ def test_garbage_on_the_run_keys_is_counted_and_changes_nothing(make_specs, tmp_
     assert tr.stats["dropped_by_type"] == {"STEP": 3, "INIT": 1, "POSE": 3, "other": 3 + 1}
 
 
-def test_spawned_agents_get_the_run_key_privately(make_specs, tmp_path):
+@pytest.mark.parametrize("method", ["fork", "exec"])
+def test_spawned_agents_get_the_run_key_privately(make_specs, tmp_path, method):
     specs = make_specs(2)
-    tr = ZenohTransport(Transport(), run_dir=tmp_path)
+    tr = ZenohTransport(Transport.parse({"spawn_method": method}), run_dir=tmp_path)
     try:
         tr.start(specs, 0.0)
         info = json.loads((tmp_path / "bus.json").read_text())
@@ -148,7 +149,10 @@ def test_spawned_agents_get_the_run_key_privately(make_specs, tmp_path):
             argv = Path(f"/proc/{proc.pid}/cmdline").read_bytes()
             environ = Path(f"/proc/{proc.pid}/environ").read_bytes()
             assert key_hex.encode() not in argv and key_hex.encode() not in environ
-            assert b"--spawned" in argv
+            assert b"--spawned" in argv and b"hetcov.agents.host" in argv
+            if method == "fork":                 # the launcher's child, its command line as its title
+                parent = int(Path(f"/proc/{proc.pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
+                assert parent == tr._launcher.proc.pid
         sp, m = setpoints_for(0, 2)
         assert tr.step(0, 0.0, H, sp, m).alive.all()
     finally:

@@ -2,6 +2,7 @@
 
 import datetime
 import ipaddress
+import shlex
 from pathlib import Path
 
 import numpy as np
@@ -90,3 +91,18 @@ def make_certificates(directory, addresses=("127.0.0.1",)):
     paths["key"].write_bytes(key.private_bytes(pem, serialization.PrivateFormat.PKCS8,
                                                serialization.NoEncryption()))
     return paths
+
+
+def command_line(pid):
+    """A process's arguments as strings: its argv, or (an agent process forked by the launcher, whose
+    title is its command line as one string) that string split as a shell would. None: no process."""
+    try:
+        raw = Path(f"/proc/{pid}/cmdline").read_bytes().rstrip(b"\0")
+    except OSError:
+        return None
+    if b"\0" in raw:
+        return [a.decode(errors="replace") for a in raw.split(b"\0")]
+    try:
+        return shlex.split(raw.decode(errors="replace"))
+    except ValueError:
+        return [raw.decode(errors="replace")]

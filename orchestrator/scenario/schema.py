@@ -406,6 +406,10 @@ class Transport(Section):
                                 "agents: per-agent (a process each), per-core (as many processes as "
                                 "cores, the agents shared out in id order) or a number of processes; a "
                                 "process of several agents answers each step with one message")
+    spawn_method: str = setting("str", "fork", choices=("fork", "exec"), doc="spawned agent processes: "
+                                "fork (forked from one launcher that imported the agent's modules once; "
+                                "exec where the platform cannot fork with pidfds, Linux 5.3+) or exec (a "
+                                "new interpreter each)")
     start_timeout: float | None = setting("number", nullable=True, positive=True, doc="seconds to wait for "
                                           f"every agent at the start (default {SPAWN_START_TIMEOUT:g} "
                                           "when spawning, no limit otherwise)")

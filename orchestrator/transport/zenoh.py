@@ -9,6 +9,8 @@ Scenario `transport` keys (all optional; hetcov.scenario.schema.Transport):
     processes      per-agent (default: one process per agent) | per-core | a number: processes that
                    host several agents each (agents/host_process.py) and answer a STEP with one
                    POSES for all of them; every agent is still lost and rejoins by itself
+    spawn_method   fork (default: one launcher process imports the agent's modules once and forks
+                   every agent process, agents/launcher.py) | exec (a new interpreter each)
     on_agent_loss  continue (default: the lost agent is marked dead) | stop (RunFault)
     timeout        seconds an agent may take to answer one step (default 0.8)
     start_timeout  seconds to wait for the agents at start (default 60 when spawning, else no limit)
@@ -57,7 +59,7 @@ from pathlib import Path
 import numpy as np
 import zenoh
 
-from hetcov.agents import bus, identity, keys as K, protocol as P
+from hetcov.agents import bus, identity, keys as K, launcher as L, protocol as P
 from hetcov.agents.host import spec_to_json
 from hetcov.control.reported import Report
 from hetcov.contracts import BUS_FILE, KEY_FILE, LOGS_DIR, AgentSpec
@@ -73,9 +75,13 @@ _STALL_LIMIT = 10.0         # seconds to wait on while no agent at all is heard 
 _ANSWERS = (P.POSE, P.READY, P.FAULT, P.REFUSE, P.HELLO, P.REPORT)    # what agents send the master
 _JOIN_BACKOFF = (1.0, 30.0) # after a failed join attempt wait 1 s, then twice as long, up to 30 s
 # An agent does no linear algebra: one BLAS thread spares each process starting numpy's thread pool
-# (15 agent processes starting at once on 2 cores: 2.7 s of imports instead of 1.9 s). A user's own
-# setting stands.
-_ONE_THREAD = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+# (15 agent processes starting at once on 2 cores: 2.7 s of imports instead of 1.9 s). An agent
+# process has one link (to the master or a router): one zenoh runtime thread for all of zenoh's
+# runtimes instead of six threads (measured on a bare echo of 15 clients on 2 cores: a third less
+# CPU per round in each client). A user's own settings stand.
+_AGENT_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+              "ZENOH_RUNTIME": "(app: (worker_threads: 1), rx: (handover: app), tx: (handover: app), "
+                               "acc: (handover: app), net: (handover: app))"}
 
 
 @dataclass(eq=False)
@@ -130,6 +136,7 @@ class ZenohTransport(Transport):
                       "agents_refused": [], "auth": bool(config.auth)}
         self._session = None
         self._procs = {}                  # agent id -> its process (shared by the agents of a host)
+        self._launcher = None             # spawn_method fork: agents/launcher.py's Launcher
         self._log_of = {}                 # agent id -> its process's log file
         self._logs = []
         self._entities = []
@@ -242,8 +249,13 @@ class ZenohTransport(Transport):
         if self.run_dir is not None:
             log_dir = self.run_dir / LOGS_DIR
             log_dir.mkdir(parents=True, exist_ok=True)
-        for kind in sorted({spec.kind for spec in self.specs if spec.fmu is None}):
-            fmu_path(kind)                     # build our FMUs once here, not in every agent
+        fmus = [fmu_path(kind) for kind in sorted({spec.kind for spec in self.specs if spec.fmu is None})]
+        # (our FMUs are built once here, not in every agent)
+        if self.config.spawn_method == "fork" and L.available():
+            fmus += sorted({str(spec.fmu) for spec in self.specs if spec.fmu is not None})
+            log = self._open_log(log_dir, "launcher.log")
+            self._launcher = L.Launcher(sys.executable, {**_AGENT_ENV, **os.environ}, log, fmus,
+                                        decentralised=self.plan is not None)
         common = [*[a for e in self.endpoints for a in ("--connect", e)], "--run", f"{self.run_id:016x}",
                   "--key-prefix", self.key_prefix, "--wait", str(self.start_timeout), "--spawned"]
         if self.zenoh_config:
@@ -253,12 +265,12 @@ class ZenohTransport(Transport):
         started = []
         if count is None:
             for spec in self.specs:
-                started.append(self._spawn([spec], [sys.executable, "-m", "hetcov.agents.host", "--spec",
-                                                    spec_to_json(spec), *common], f"agent{spec.id}.log", log_dir))
+                started.append(self._spawn([spec], "hetcov.agents.host", ["--spec", spec_to_json(spec), *common],
+                                           f"agent{spec.id}.log", log_dir))
         else:
             for group in np.array_split(np.arange(len(self.specs)), count):
                 specs = [self.specs[i] for i in group]
-                started.append(self._spawn(specs, [sys.executable, "-m", "hetcov.agents.host_process", *common],
+                started.append(self._spawn(specs, "hetcov.agents.host_process", common,
                                            f"agents{specs[0].id}-{specs[-1].id}.log", log_dir,
                                            json.dumps([spec.to_dict() for spec in specs])))
         # written once every process is starting: a host's line of specs may fill the pipe until it reads
@@ -271,19 +283,30 @@ class ZenohTransport(Transport):
             except OSError:
                 pass                           # it died at once: reported while waiting for it
 
-    def _spawn(self, specs, cmd, log_name, log_dir, specs_line=None):
-        log = None
-        if log_dir is not None:
-            record(self.run_dir, log_dir / log_name)
-            log = open(log_dir / log_name, "wb")
-            self._logs.append(log)
+    def _open_log(self, log_dir, log_name):
+        if log_dir is None:
+            return None
+        record(self.run_dir, log_dir / log_name)
+        log = open(log_dir / log_name, "wb")
+        self._logs.append(log)
+        return log
+
+    def _spawn(self, specs, module, args, log_name, log_dir, specs_line=None):
+        log = self._open_log(log_dir, log_name)
+        if log is not None:
             self._log_of.update({spec.id: log_dir / log_name for spec in specs})
         # own session: a Ctrl-C in the terminal reaches only the master, which then ends the
         # agents with BYE instead of seeing them all vanish mid-step. The key (and a host's
         # specs) go down the stdin pipe, which stays open: the process ends when it closes.
-        proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=log or subprocess.DEVNULL,
-                                stderr=log, start_new_session=True,
-                                env={**_ONE_THREAD, **os.environ})
+        if self._launcher is not None:
+            try:
+                proc = self._launcher.spawn(module, args, log, timeout=self.start_timeout)
+            except L.LauncherGone as exc:
+                raise RunFault(f"agent {specs[0].id}: {exc}{self._log_hint(None, 'launcher.log')}") from None
+        else:
+            proc = subprocess.Popen([sys.executable, "-m", module, *args], stdin=subprocess.PIPE,
+                                    stdout=log or subprocess.DEVNULL, stderr=log, start_new_session=True,
+                                    env={**_AGENT_ENV, **os.environ})
         self._procs.update({spec.id: proc for spec in specs})
         return proc, specs_line
 
@@ -310,8 +333,8 @@ class ZenohTransport(Transport):
             raise RunFault(f"no agent joined within {self.start_timeout:g} s (start them with "
                            f"`hetcov agent --connect {self.endpoint}`)")
 
-    def _log_hint(self, agent_id):
-        path = self._log_of.get(agent_id)
+    def _log_hint(self, agent_id, name=None):
+        path = self._log_of.get(agent_id) if name is None else self.run_dir and self.run_dir / LOGS_DIR / name
         if path is None:
             return ""
         try:
@@ -687,6 +710,9 @@ class ZenohTransport(Transport):
                 proc.kill()
                 proc.wait()
         self._procs = {}
+        if self._launcher is not None:
+            self._launcher.close()
+            self._launcher = None
         if self._session is not None:
             try:
                 self._session.close()

@@ -1,0 +1,117 @@
+"""Agent processes forked by the launcher (agents/launcher.py): each its own process and session,
+the same trajectories as agents started as new interpreters, and nothing left behind when the
+launcher or the master dies."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from hetcov.scenario.schema import Transport
+from hetcov.transport.zenoh import ZenohTransport
+from zenoh_support import drive, gone, make_specs, reference, setpoints_for  # noqa: F401 (fixture)
+
+
+def _stat(pid):
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return int(fields[1]), int(fields[3])          # parent, session
+
+
+def test_forked_agents_are_processes_of_their_own_and_step_as_exec_ones(make_specs, tmp_path):
+    specs = make_specs(3)
+    ref = reference(specs, 15)
+    runs, seen = {}, {}
+    for method in ("fork", "exec"):
+        tr = ZenohTransport(Transport.parse({"spawn_method": method}), run_dir=tmp_path / method)
+
+        def look(k, transport, method=method):
+            if k == 2:
+                seen[method] = {i: p.pid for i, p in transport._procs.items()}
+                if method == "fork":
+                    seen["launcher"] = transport._launcher.proc.pid
+                    seen["stat"] = {pid: _stat(pid) for pid in seen[method].values()}
+
+        try:
+            runs[method], results = drive(tr, specs, 15, look)
+        finally:
+            tr.close()
+        assert all(r.alive.all() for r in results)
+    assert runs["fork"].tobytes() == runs["exec"].tobytes() == ref.tobytes()
+    pids = list(seen["fork"].values())
+    assert len(set(pids)) == 3
+    assert all(seen["stat"][pid] == (seen["launcher"], pid) for pid in pids)   # the launcher's, own session
+    assert all(gone(pid) for pid in pids + [seen["launcher"]])
+
+
+@pytest.mark.slow
+def test_a_killed_launcher_leaves_its_agents_running_and_lost_ones_still_seen(make_specs, tmp_path):
+    specs = make_specs(3)
+    tr = ZenohTransport(Transport.parse({"timeout": 0.5}), run_dir=tmp_path)
+    try:
+        drive(tr, specs, 3)
+        launcher = tr._launcher.proc
+        launcher.kill()
+        launcher.wait(5)
+        results = drive_on(tr, 3, 6)
+        assert all(r.alive.all() for r in results)
+        victim = tr._procs[1]
+        victim.kill()                            # through its pidfd: the launcher is gone
+        victim.wait(5)
+        assert victim.returncode == -1           # its code went with the launcher
+        results = drive_on(tr, 6, 9)
+        assert results[-1].alive.tolist() == [True, False, True]
+        pids = [p.pid for p in tr._procs.values()]
+    finally:
+        tr.close()
+    assert all(gone(pid) for pid in pids)
+
+
+def drive_on(tr, k0, k1):
+    results = []
+    for k in range(k0, k1):
+        sp, m = setpoints_for(k, len(tr.specs))
+        results.append(tr.step(k, k * 0.05, 0.05, sp, m))
+    return results
+
+
+MASTER = textwrap.dedent('''
+    import sys, json
+    from hetcov.contracts import AgentSpec
+    from hetcov.scenario.schema import Transport
+    from hetcov.transport.zenoh import ZenohTransport
+    specs = [AgentSpec(**s) for s in json.loads(sys.argv[1])]
+    tr = ZenohTransport(Transport(), run_dir=sys.argv[2])
+    tr.start(specs, 0.0)
+    print(json.dumps([tr._launcher.proc.pid] + [p.pid for p in tr._procs.values()]), flush=True)
+    sys.stdin.read()
+''')
+
+
+@pytest.mark.slow
+def test_a_killed_master_takes_its_launcher_and_agents_with_it(make_specs, tmp_path):
+    specs = [{"id": s.id, "kind": s.kind, "group": s.group, "fmu": None, "parameters": s.parameters}
+             for s in make_specs(3)]
+    master = subprocess.Popen([sys.executable, "-c", MASTER, json.dumps(specs), str(tmp_path)],
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    pids = []
+    try:
+        pids = json.loads(master.stdout.readline())
+        assert len(set(pids)) == 4
+        master.send_signal(signal.SIGKILL)
+        master.wait(5)
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline and not all(gone(pid) for pid in pids):
+            time.sleep(0.05)
+        assert all(gone(pid) for pid in pids)
+    finally:
+        if master.poll() is None:
+            master.kill()
+        for pid in pids:
+            if not gone(pid):
+                os.kill(pid, signal.SIGKILL)
