@@ -1,8 +1,11 @@
 """Lock-step overhead of the zenoh transport: 15 agent processes on loopback against in-process,
 time per communication step (median over the steps), with message authentication (the default) and
-without, same inputs, and the largest position difference to the in-process trajectories as `error`
-(the protocol passes float64 untouched: 0)."""
+without, and with zenoh's default runtime threads in the agents instead of one; same inputs, and the
+largest position difference to the in-process trajectories as `error` (the protocol passes float64
+untouched: 0)."""
 
+import contextlib
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -58,6 +61,22 @@ def drive(transport, specs, steps, h=0.05):
     return np.array(times), np.array(positions)
 
 
+@contextlib.contextmanager
+def default_runtime():
+    """Agents spawned meanwhile run zenoh's default runtimes (six threads) instead of the one thread
+    the master gives them (a user's ZENOH_RUNTIME stands; `()` is zenoh's defaults). This process's own
+    runtime started with its first session and is not changed."""
+    before = os.environ.get("ZENOH_RUNTIME")
+    os.environ["ZENOH_RUNTIME"] = "()"
+    try:
+        yield
+    finally:
+        if before is None:
+            del os.environ["ZENOH_RUNTIME"]
+        else:
+            os.environ["ZENOH_RUNTIME"] = before
+
+
 def run(quick=False):
 
     specs = agents()
@@ -70,7 +89,9 @@ def run(quick=False):
         total_s = time.perf_counter() - tick
     with tempfile.TemporaryDirectory() as run_dir:
         t_plain, p_plain = drive(ZenohTransport(Transport.parse({"auth": False}), run_dir=run_dir), specs, steps)
-    error = float(max(np.abs(p_z - p_in).max(), np.abs(p_plain - p_in).max()))
+    with tempfile.TemporaryDirectory() as run_dir, default_runtime():
+        t_threads, p_threads = drive(ZenohTransport(Transport(), run_dir=run_dir), specs, steps)
+    error = float(max(np.abs(p - p_in).max() for p in (p_z, p_plain, p_threads)))
     med_in, med_z, med_plain = float(np.median(t_in)), float(np.median(t_z)), float(np.median(t_plain))
     return [
         row("lockstep", n, "in-process per comm step", med_in, steps=steps),
@@ -78,6 +99,8 @@ def run(quick=False):
             p90_ms=float(np.percentile(t_z, 90)), wall_incl_start_close_s=total_s),
         row("lockstep", n, "zenoh per comm step, auth off", med_plain, error, steps=steps,
             p90_ms=float(np.percentile(t_plain, 90))),
+        row("lockstep", n, "zenoh per comm step, zenoh's default threads", float(np.median(t_threads)), error,
+            steps=steps, p90_ms=float(np.percentile(t_threads, 90))),
         row("lockstep", n, "zenoh overhead per comm step", med_z - med_in, floor_ms=FLOOR_MS,
             within_floor=bool(med_z - med_in <= FLOOR_MS)),
     ]
