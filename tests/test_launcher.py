@@ -11,8 +11,6 @@ import textwrap
 import time
 from pathlib import Path
 
-import pytest
-
 from hetcov.scenario.schema import Transport
 from hetcov.transport.zenoh import ZenohTransport
 from zenoh_support import drive, gone, make_specs, reference, setpoints_for  # noqa: F401 (fixture)
@@ -49,7 +47,6 @@ def test_forked_agents_are_processes_of_their_own_and_step_as_exec_ones(make_spe
     assert all(gone(pid) for pid in pids + [seen["launcher"]])
 
 
-@pytest.mark.slow
 def test_a_killed_launcher_leaves_its_agents_running_and_lost_ones_still_seen(make_specs, tmp_path):
     specs = make_specs(3)
     tr = ZenohTransport(Transport.parse({"timeout": 0.5}), run_dir=tmp_path)
@@ -93,7 +90,6 @@ MASTER = textwrap.dedent('''
 ''')
 
 
-@pytest.mark.slow
 def test_a_killed_master_takes_its_launcher_and_agents_with_it(make_specs, tmp_path):
     specs = [{"id": s.id, "kind": s.kind, "group": s.group, "fmu": None, "parameters": s.parameters}
              for s in make_specs(3)]
