@@ -80,6 +80,7 @@ def _child(request, stdin_fd, log_fd, sock):
     sys.argv = [request["module"], *request["argv"]]
     # what `ps` and /proc/<pid>/cmdline show: the command this child stands for (one string)
     setproctitle.setproctitle(shlex.join([sys.executable, "-m", request["module"], *request["argv"]]))
+    setproctitle.setthreadtitle(os.path.basename(sys.executable)[:15])   # its name, as exec gives it
     return MODULES[request["module"]](request["argv"])
 
 

@@ -111,3 +111,40 @@ def test_a_killed_master_takes_its_launcher_and_agents_with_it(make_specs, tmp_p
         for pid in pids:
             if not gone(pid):
                 os.kill(pid, signal.SIGKILL)
+
+
+def _threads(pid):
+    return sorted((Path(f"/proc/{pid}/task") / t / "comm").read_text().strip()
+                  for t in os.listdir(f"/proc/{pid}/task"))
+
+
+def test_spawned_agents_run_one_zenoh_runtime_thread_unless_the_user_set_zenoh_runtime(
+        make_specs, tmp_path, monkeypatch):
+    specs = make_specs(2)
+    for method in ("fork", "exec"):
+        tr = ZenohTransport(Transport.parse({"spawn_method": method}), run_dir=tmp_path / method)
+        try:
+            drive(tr, specs, 2)
+            for proc in tr._procs.values():
+                # (a forked child's title took the memory /proc shows as its environment: its
+                # launcher's environment is the child's)
+                pid = tr._launcher.proc.pid if method == "fork" else proc.pid
+                environ = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+                assert any(e.startswith(b"ZENOH_RUNTIME=(app: (worker_threads: 1)") for e in environ)
+                zenoh_threads = [t for t in _threads(proc.pid) if t.split("-")[0] in
+                                 ("app", "acc", "tx", "rx", "net")]
+                assert zenoh_threads and all(t.startswith("app-") for t in zenoh_threads), \
+                    (method, _threads(proc.pid))          # (an app-1 may stand in while app-0 blocks)
+                assert os.path.basename(sys.executable)[:15] in _threads(proc.pid)    # its name, as exec's
+        finally:
+            tr.close()
+    monkeypatch.setenv("ZENOH_RUNTIME", "(rx: (worker_threads: 3))")     # the user's own stands
+    tr = ZenohTransport(Transport(), run_dir=tmp_path / "own")
+    try:
+        drive(tr, specs, 2)
+        pid = tr._procs[0].pid
+        environ = Path(f"/proc/{tr._launcher.proc.pid}/environ").read_bytes().split(b"\0")
+        assert b"ZENOH_RUNTIME=(rx: (worker_threads: 3))" in environ
+        assert sum(t.startswith("rx-") for t in _threads(pid)) == 3, _threads(pid)
+    finally:
+        tr.close()
