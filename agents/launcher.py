@@ -88,16 +88,17 @@ def serve(sock):
     """Fork a child for every request until the master's end closes; returns None in the launcher,
     the child's exit code in a child."""
     children = {}                                # pidfd -> pid
+    poller = select.poll()                       # (poll, not select: more than 1024 descriptors)
+    poller.register(sock, select.POLLIN)
     while True:
-        ready, _, _ = select.select([sock, *children], [], [])
-        for fd in ready:
-            if fd is sock:
-                continue
+        ready = {fd for fd, _ in poller.poll()}
+        for fd in ready & children.keys():
             pid = children.pop(fd)
+            poller.unregister(fd)
             _, status = os.waitpid(pid, 0)
             os.close(fd)
             _send(sock, {"exit": pid, "code": os.waitstatus_to_exitcode(status)})
-        if sock not in ready:
+        if sock.fileno() not in ready:
             continue
         try:
             data, fds, _, _ = socket.recv_fds(sock, _MAX_MESSAGE, 2)
@@ -115,7 +116,11 @@ def serve(sock):
             os.close(fd)
         pidfd = os.pidfd_open(pid)
         children[pidfd] = pid
-        socket.send_fds(sock, [json.dumps({"pid": pid}).encode()], [pidfd])
+        poller.register(pidfd, select.POLLIN)
+        try:
+            socket.send_fds(sock, [json.dumps({"pid": pid}).encode()], [pidfd])
+        except OSError:
+            return None                          # the master is gone
 
 
 def _send(sock, message):
@@ -274,7 +279,9 @@ class ForkedProcess:
         fd = self._pidfd
         if fd is not None:
             try:
-                select.select([fd], [], [])
+                poller = select.poll()
+                poller.register(fd, select.POLLIN)
+                poller.poll()
             except (OSError, ValueError):
                 pass
         if not self._done.is_set():
