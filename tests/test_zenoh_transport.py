@@ -18,7 +18,7 @@ from hetcov.agents.host import spec_to_json
 from hetcov.errors import RunFault
 from hetcov.scenario.schema import Transport
 from hetcov.transport.zenoh import ZenohTransport
-from zenoh_support import drive, gone, make_specs, reference, setpoints_for  # noqa: F401 (fixture)
+from zenoh_support import drive, gone, make_specs, reference, setpoints_for, stop  # noqa: F401 (fixture)
 
 ROOT = Path(__file__).resolve().parents[1]
 H = 0.05
@@ -82,7 +82,7 @@ def test_silent_agent_times_out_and_stop_policy_raises(make_specs, tmp_path):
         tr.start(specs, 0.0)
         sp, m = setpoints_for(0, 3)
         tr.step(0, 0.0, H, sp, m)
-        os.kill(tr._procs[2].pid, signal.SIGSTOP)         # alive for the OS, silent on the bus
+        stop(tr._procs[2].pid)                          # alive for the OS, silent on the bus
         start = time.monotonic()
         with pytest.raises(RunFault, match="agent 2 lost"):
             result = tr.step(1, H, H, sp, m)

@@ -2,7 +2,10 @@
 
 import datetime
 import ipaddress
+import os
 import shlex
+import signal
+import time
 from pathlib import Path
 
 import numpy as np
@@ -61,6 +64,25 @@ def gone(pid):
             return any(line.startswith("State:") and "Z" in line.split()[1] for line in f)
     except FileNotFoundError:
         return True
+
+
+def stop(pid, timeout=5.0):
+    """SIGSTOP pid and wait until every thread of it has stopped (a loaded machine can let a thread
+    that was running finish what it was doing first)."""
+    os.kill(pid, signal.SIGSTOP)
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        states = []
+        for task in os.listdir(f"/proc/{pid}/task"):
+            try:
+                with open(f"/proc/{pid}/task/{task}/stat") as f:
+                    states.append(f.read().rsplit(")", 1)[1].split()[0])
+            except FileNotFoundError:
+                pass
+        if states and all(s in "tT" for s in states):
+            return
+        time.sleep(0.001)
+    raise AssertionError(f"process {pid} did not stop within {timeout} s")
 
 
 def make_certificates(directory, addresses=("127.0.0.1",)):
