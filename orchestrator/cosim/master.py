@@ -185,7 +185,11 @@ def run(scenario, out_dir=None, progress=False, transport=None, on_step=None):
             alive = transport.alive()
         members.update(0.0, alive)
         tick = clock.add("start_s", tick)
+        pace = timing.pace
+        paced_from = time.monotonic()
         for k in range(n_steps + 1):
+            if pace is not None:            # real time: the lock-step as before, on the wall clock
+                time.sleep(max(0.0, paced_from + k * h / pace - time.monotonic()))
             if k % outer_every == 0 or k == n_steps:
                 decision = _outer(controller, t, poses, alive, scenario)
                 tick = clock.add("geometry_s", tick)

@@ -502,6 +502,23 @@ def _check_network(r, region):
                          "(each answers with its own report of its step): transport.processes: per-agent")
 
 
+def _check_pace(r):
+    """Paced in-process runs keep the lock-step (the master sleeps); over zenoh only a decentralised
+    team runs without a barrier, through a router that outlives the master."""
+    t, tr, c = r["timing"], r["transport"], r["control"]
+    if t["pace"] is None or tr["kind"] != "zenoh":
+        return
+    if c["architecture"] != "decentralised":
+        raise FieldError("timing.pace", "a paced zenoh run is decentralised (control.architecture: "
+                         "decentralised); a centralised master over zenoh runs in lock-step")
+    if r["adaptive"] is not None and r["adaptive"]["enabled"]:
+        raise FieldError("timing.pace", "a paced zenoh team runs exact Voronoi coverage, not adaptive "
+                         "(run it unpaced, or in-process)")
+    if not tr["connect"]:
+        raise FieldError("transport.connect", "a paced decentralised zenoh team talks through a router "
+                         "that outlives its master: give the endpoint of `hetcov router`")
+
+
 def _check_adaptive(a, density, area):
     """Returns the warnings."""
     if density["kind"] != "basis":
@@ -686,6 +703,7 @@ def _resolve(data, file):
             r["nonconvex"]["heuristic"] = None
     _check_transport(r["transport"])
     _check_network(r, region)
+    _check_pace(r)
     r["output"]["dir"] = str(user_path(r["output"]["dir"] or f"runs/{r['name']}"))
     _place(r["agents"], region.polygon)
     _check_inside(r["agents"], region.polygon)

@@ -285,6 +285,10 @@ class Timing(Section):
     tolerance: float = setting("number", 1e-3, nonneg=True, doc="converged: every agent this close to its "
                                "centroid (0: run to stop_time)")
     rest_tolerance: float = setting("number", 1e-3, positive=True, doc="... and slower than this")
+    pace: float | None = setting("number", nullable=True, positive=True, doc="real time: simulated seconds "
+                                 "per wall-clock second (1 = wall clock, 2 = twice as fast; null: as fast "
+                                 "as possible). A paced decentralised zenoh team has no global barrier: "
+                                 "every agent steps on its own clock (docs/decentralised.md)")
 
 
 @section
