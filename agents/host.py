@@ -480,12 +480,17 @@ def run_agent(spec, connect, run, key_prefix, config_file=None, wait=30.0, key=N
     if spawned:
         key = read_spawned_key()
         plan = read_spawned_plan()
-        _watch_parent(parent_gone)
+        if getattr(plan, "pace", None) is None:      # a paced team outlives its master
+            _watch_parent(parent_gone)
     session = open_client_session(connect, config_file, f"agent {spec.id}", wait, stop_signal, parent_gone)
     host = None
     try:
         run_id = int(run, 16) if run else find_run(session, key_prefix, wait)
         refuse_duplicate(session, P.run_prefix(key_prefix, run_id), spec.id)
+        if getattr(plan, "pace", None) is not None:
+            from hetcov.agents.paced import run_paced    # paced decentralised teams only
+            return run_paced(plan, spec, session, P.run_prefix(key_prefix, run_id), run_id, key, wait,
+                             stop_signal)
         host = AgentHost(spec, session, P.run_prefix(key_prefix, run_id), run_id, key=key,
                          linger=(0.0 if spawned else wait) if linger is None else linger,
                          outer=None if plan is None else _bus_step(plan))

@@ -49,6 +49,8 @@ class Plan:
     radius: float | None            # limited-range cells' radius (None: unlimited)
     adaptive: object = None         # an AdaptiveController of the team (each agent uses its own row)
     wait: float = 0.4               # seconds an agent waits for the others' STATE of a step
+    pace: float | None = None       # paced team (agents/paced.py): simulated seconds per wall second
+    master_loss: float | None = None    # paced: stop after this many seconds without the master
 
     @classmethod
     def from_scenario(cls, scenario, wait):
@@ -63,7 +65,7 @@ class Plan:
                    outer_every=max(1, step_count(float(timing.outer_period), h)),
                    n_steps=step_count(float(timing.stop_time), h), mass_input=scenario.control.mass_input,
                    radius=None if net.range is None else 0.5 * float(net.range), adaptive=adaptive,
-                   wait=float(wait))
+                   wait=float(wait), pace=None if timing.pace is None else float(timing.pace))
 
 
 class LocalStep:
@@ -107,6 +109,12 @@ class LocalStep:
             ad.estimate_heard(t, self.plan.comm_step, poses, self.me, views)
         if not self.is_outer(k):
             return None
+        return self.decide(poses, views, self.hearing.received[i], missed)
+
+    def decide(self, poses, views, received, missed=0):
+        """The outer step on row i of `views`: the REPORT fields (values, counts, estimate); sets
+        `inputs`. `received`: the messages sent to agent i, lost and out of range so far."""
+        i, ad = self.i, self.adaptive
         loc = local_cells(views, self.me, self.plan.region, self.plan.density, self.plan.radius)
         view_centroid = loc.centroid[i]
         if ad is None:
@@ -121,7 +129,7 @@ class LocalStep:
         age = view_ages(views, self.me)[i]
         values = (setpoint[0], setpoint[1], mass, centroid[0], centroid[1], view_centroid[0],
                   view_centroid[1], age)
-        counts = tuple(int(c) for c in self.hearing.received[i]) + (int(missed),)
+        counts = tuple(int(c) for c in received) + (int(missed),)
         return tuple(float(v) for v in values), counts, self.estimate()
 
 

@@ -7,7 +7,7 @@ Every message is little-endian binary: a 36-byte header, a body, and (in an auth
     0      2     magic     b"hc"
     2      1     version   PROTOCOL_VERSION (2)
     3      1     type      INIT=1 STEP=2 POSE=3 BYE=4 FAULT=5 READY=6 REFUSE=7 HELLO=8 POSES=9
-                           STATE=10 REPORT=11 (decentralised runs)
+                           STATE=10 REPORT=11 (decentralised runs) TIMED=12 START=13 (paced teams)
     4      1     flags     bit 0: SIGNED (the message ends with a 16-byte tag)
     5      3     reserved  zero
     8      4     sender    u32: the agent's id, MASTER (0xFFFFFFFF) for the master, HOST | the
@@ -53,6 +53,13 @@ Bodies (doubles are IEEE-754 float64, copied bit for bit; nothing is rounded or 
                                            in vain, so far), u32 m, m x f64 a_hat_i: the
                                            outer step a decentralised agent took at state k, sent
                                            just before its POSE or READY of state k (for the record)
+    TIMED  agent -> all      <P>/state/<id> u32 id, f64 t, f64 sent, f64 x, y, heading, vx, vy: the
+                                           STATE of a paced team (timing.pace): its pose at state k
+                                           (time t) and the wall-clock time it was sent (Unix s);
+                                           the master records the latest it heard of every agent
+    START  master -> agents  <P>/step      f64 t0: a paced team's wall-clock start (Unix s); state
+                                           k is due at t0 + k h / pace. Repeated until every agent
+                                           is heard
 
 <P> is `<key prefix>/<run id as 16 hex digits>` (default key prefix `hetcov`). Presence is zenoh
 liveliness: the master holds the token <P>/master, each agent <P>/agent/<id>.
@@ -95,6 +102,8 @@ Quality of service, one row per message type (QOS; applied by agents/bus.py):
                                                               the STEP repeated to each of its agents
     STATE   reliable     drop        interactive_high  no     every agent at once, like POSE
     REPORT  reliable     drop        interactive_high  no     on the POSE publisher: in order before it
+    TIMED   reliable     drop        interactive_high  no     the latest counts; a dropped one is replaced
+    START   reliable     drop        interactive_high  yes    repeated until every agent is heard
 
 One priority for every type keeps a sender's messages in order on each link (zenoh orders per
 priority); interactive_high puts the lock-step ahead of default-priority traffic sharing the router.
@@ -112,8 +121,10 @@ PROTOCOL_VERSION = 2
 MAGIC = b"hc"
 INIT, STEP, POSE, BYE, FAULT, READY, REFUSE, HELLO, POSES = 1, 2, 3, 4, 5, 6, 7, 8, 9
 STATE, REPORT = 10, 11
+TIMED, START = 12, 13
 NAMES = {INIT: "INIT", STEP: "STEP", POSE: "POSE", BYE: "BYE", FAULT: "FAULT", READY: "READY",
-         REFUSE: "REFUSE", HELLO: "HELLO", POSES: "POSES", STATE: "STATE", REPORT: "REPORT"}
+         REFUSE: "REFUSE", HELLO: "HELLO", POSES: "POSES", STATE: "STATE", REPORT: "REPORT",
+         TIMED: "TIMED", START: "START"}
 MASTER = 0xFFFFFFFF
 HOST = 0x80000000                      # sender bit of a process hosting several agents
 SIGNED = 0x01
@@ -138,6 +149,8 @@ QOS = {
     POSES: ("reliable", "drop", "interactive_high", False),
     STATE: ("reliable", "drop", "interactive_high", False),
     REPORT: ("reliable", "drop", "interactive_high", False),
+    TIMED: ("reliable", "drop", "interactive_high", False),
+    START: ("reliable", "drop", "interactive_high", True),
 }
 
 HEADER = struct.Struct("<2sBBB3xIQqQ")
@@ -149,6 +162,8 @@ _ID = struct.Struct("<I")
 _ENTRY = struct.Struct("<Iddd")
 _STATE = struct.Struct("<Id5dI")
 _REPORT = struct.Struct("<I8d4QI")
+_TIMED = struct.Struct("<Idd5d")
+_START = struct.Struct("<d")
 _F64 = np.dtype("<f8")
 STEP_ENTRY = np.dtype([("id", "<u4"), ("x_ref", "<f8"), ("y_ref", "<f8"), ("mass", "<f8")])
 POSE_ENTRY = np.dtype([("id", "<u4"), ("dropped", "<u4", (4,)), ("t", "<f8"), ("pose", "<f8", (5,))])
@@ -175,6 +190,7 @@ class Message:
     id: int = -1
     t: float = 0.0
     h: float = 0.0
+    sent: float = 0.0                      # TIMED: the wall-clock time it was sent (Unix s)
     pose: tuple = ()                       # POSE, READY: (x, y, heading, vx, vy)
     dropped: tuple = (0, 0, 0, 0)          # POSE, READY: the agent's drops by AGENT_DROP_TYPES
     digest: bytes = b""                    # READY: sha256 of the identity the agent runs
@@ -281,6 +297,12 @@ class Codec:
     def report(self, k, agent_id, values, counts, estimate=()):
         est = np.asarray(estimate, dtype=_F64).ravel()
         return self._wrap(REPORT, k, _REPORT.pack(agent_id, *values, *counts, est.size) + est.tobytes())
+
+    def timed(self, k, agent_id, t, sent, pose):
+        return self._wrap(TIMED, k, _TIMED.pack(agent_id, t, sent, *pose))
+
+    def start(self, t0):
+        return self._wrap(START, 0, _START.pack(t0))
 
     def bye(self, k):
         return self._wrap(BYE, k, b"")
@@ -396,6 +418,13 @@ def _body(kind, k, body):
             return Message(STATE, k, id=fields[0], t=fields[1], pose=tuple(fields[2:7]), estimate=est)
         return Message(REPORT, k, id=fields[0], values=tuple(fields[1:9]), counts=tuple(fields[9:13]),
                        estimate=est)
+    if kind == TIMED:
+        _exact(body, _TIMED.size, kind)
+        agent_id, t, sent, *pose = _TIMED.unpack_from(body)
+        return Message(TIMED, k, id=agent_id, t=t, sent=sent, pose=tuple(pose))
+    if kind == START:
+        _exact(body, _START.size, kind)
+        return Message(START, k, t=_START.unpack_from(body)[0])
     raise ProtocolError(MALFORMED, f"unknown message type {kind}", kind)
 
 

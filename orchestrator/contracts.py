@@ -132,12 +132,19 @@ AGENT_COLUMNS = ("t", "id", "kind", "x", "y", "heading", "vx", "vy", "x_ref", "y
                                            # before it joined); such rows keep the last position and
                                            # heading seen, with vx, vy NaN (unknown)
 OUTER_COLUMNS = ("t", "H", "H_centroid")   # followed by the outer controller's scalar extras
+STAMPS_CSV = "stamps.csv"                  # paced zenoh teams: every step, one row per agent
+STAMP_COLUMNS = ("t", "id", "state", "sent", "received", "lag")   # the pose the master recorded at t:
+                                           # its state index, wall-clock send and receive time (s
+                                           # after t0), lag = t minus the pose's own time (sim s)
+STAMP_SERIES = ("pose_state", "pose_sent", "pose_received", "pose_lag")   # the same, (K, n) arrays
 
 SERIES = ("t", "positions", "headings", "velocities", "setpoints", "masses")     # (K, ...) per step
 OUTER_SERIES = ("outer_t", "H", "H_centroid", "centroids")                      # (Ko, ...) per outer step
 RUN_ARRAYS = SERIES + OUTER_SERIES + ("ids", "kinds")
 
-EVENTS = ("start", "agent_joined", "agent_lost", "agent_refused", "fault", "stop")
+EVENTS = ("start", "agent_joined", "agent_lost", "agent_refused", "fault", "stop", "attached")
+# attached: a master started again on a running paced team (`hetcov attach`) records from here on;
+# its fields `gap_from`, `gap_to` (simulated s) bound the steps nobody recorded
 STATUS_EXIT = {"completed": 0, "converged": 0, "interrupted": 130, "fault": 1}
 SIGNAL_EXIT = {"SIGINT": 130, "SIGTERM": 143, "SIGHUP": 129}     # 128 + the signal number
 

@@ -46,6 +46,7 @@ class ReportedController(OuterController):
         self.messages = {}          # row -> its last reported counts
         self.missed = {}            # row -> its last reported count of STATE messages missed
         self.source = dict
+        self.latest = False         # paced teams: each agent's newest report, whatever its state
 
     def listen(self, reports):
         """`reports()` -> {row: Report}: the agents' last reports (the transport's)."""
@@ -62,7 +63,7 @@ class ReportedController(OuterController):
         ad = self.adaptive
         for row in np.flatnonzero(alive):
             r = reports.get(int(row))
-            if r is None or r.k != k:
+            if r is None or (r.k != k and not self.latest):
                 continue                    # its report was lost: recorded as unknown
             setpoints[row], masses[row], centroids[row] = r.setpoint, r.mass, r.centroid
             view[row], age[row] = r.view_centroid, r.pose_age

@@ -8,8 +8,6 @@ every case. Every agent the transport lost, joined or refused is in events.jsonl
 also when the run ended in the step that found the loss.
 """
 
-import signal
-import threading
 import time
 
 import numpy as np
@@ -19,6 +17,9 @@ from hetcov.control.factory import make_controller
 from hetcov.errors import HetcovError, RunFault
 from hetcov.results.rundir import RunRecorder
 from hetcov.transport.factory import make_transport
+
+from .paced import is_paced_team, run_paced
+from .signals import Interrupted, StopSignals as _StopSignals
 
 
 class _Clock:
@@ -53,36 +54,6 @@ def diverged_agents(poses, alive, region):
     with np.errstate(invalid="ignore", over="ignore"):
         bad = ~np.isfinite(poses).all(axis=1) | (np.abs(poses[:, :2] - centre).max(axis=1) > reach)
     return np.flatnonzero(bad & alive)
-
-
-class Interrupted(BaseException):
-    """A stop signal (SIGTERM, SIGHUP) that ends the run the way Ctrl-C does."""
-
-    def __init__(self, signum):
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
-
-
-class _StopSignals:
-    """While a run is on (main thread only): SIGTERM and SIGHUP raise Interrupted once; later ones
-    are ignored, so that closing the transport (telling the agents to stop) is not cut short."""
-
-    SIGNALS = (signal.SIGTERM, signal.SIGHUP)
-
-    def __enter__(self):
-        self.previous = {}
-        if threading.current_thread() is threading.main_thread():
-            self.previous = {s: signal.signal(s, self._raise) for s in self.SIGNALS}
-        return self
-
-    def _raise(self, signum, _frame):
-        for s in self.SIGNALS:
-            signal.signal(s, signal.SIG_IGN)
-        raise Interrupted(signum)
-
-    def __exit__(self, *exc):
-        for s, handler in self.previous.items():
-            signal.signal(s, handler)
 
 
 class _Membership:
@@ -144,10 +115,14 @@ def _outer(controller, t, poses, alive, scenario):
         raise RunFault(f"outer controller failed at t={t:.6g}: {type(exc).__name__}: {exc}") from exc
 
 
-def run(scenario, out_dir=None, progress=False, transport=None, on_step=None):
+def run(scenario, out_dir=None, progress=False, transport=None, on_step=None, master_loss=None):
     """Run a scenario; returns the summary dict (also written to out_dir/summary.json).
+    A paced decentralised zenoh team runs without a barrier (cosim.paced; `master_loss`: seconds
+    after which its agents stop without the master, None: they run on).
     `on_step(k, t, poses, decision, alive)`, if given, is called after every communication step is
     recorded (e.g. by a live viewer); it must return at once and must not change its arguments."""
+    if is_paced_team(scenario) and transport is None:
+        return run_paced(scenario, out_dir, on_step=on_step, master_loss=master_loss)
     wall0 = time.perf_counter()
     timing, control = scenario.timing, scenario.control
     h = float(timing.comm_step)

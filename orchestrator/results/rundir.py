@@ -69,7 +69,9 @@ class _Series:
 class RunRecorder:
     """Collects the samples of one run; writes them to `run_dir` if given (None: memory only)."""
 
-    def __init__(self, run_dir, resolved_scenario, ids, kinds):
+    def __init__(self, run_dir, resolved_scenario, ids, kinds, append=False):
+        """`append`: go on with the CSV files and events of a run already there (`hetcov attach`);
+        its scenario.yaml stays."""
         self.dir = Path(run_dir) if run_dir is not None else None
         self.ids = np.asarray(ids, dtype=int)
         self.kinds = np.asarray(kinds, dtype=str)
@@ -79,7 +81,18 @@ class RunRecorder:
         self._agent_buffer = []
         self._outer_buffer = []
         self._last_flush = time.monotonic()
-        if self.dir is not None:
+        self._stamps_csv, self._stamp_buffer, self.stamps = None, [], None
+        self.append = bool(append)
+        if self.dir is not None and append:
+            self._events = open(self.dir / C.EVENTS_FILE, "a")
+            self._agents_csv = open(self.dir / C.AGENTS_CSV, "a")
+            self._outer_csv = None
+            header = (self.dir / C.OUTER_CSV).read_text().split("\n", 1)[0].strip().split(",") \
+                if (self.dir / C.OUTER_CSV).is_file() else []
+            if header[:len(C.OUTER_COLUMNS)] == list(C.OUTER_COLUMNS):
+                self.outer_scalar_names = header[len(C.OUTER_COLUMNS):]
+                self._outer_csv = open(self.dir / C.OUTER_CSV, "a")
+        elif self.dir is not None:
             self.dir.mkdir(parents=True, exist_ok=True)
             (self.dir / C.MANIFEST_FILE).touch()
             record(self.dir, *(self.dir / name for name in (C.SCENARIO_FILE, C.EVENTS_FILE, C.AGENTS_CSV)))
@@ -148,6 +161,26 @@ class RunRecorder:
             self._outer_buffer.append(",".join(repr(float(v)) for v in row))
             self._maybe_flush()
 
+    def stamps_sample(self, t, stamps, t0):
+        """Paced teams: the pose of each agent recorded at t, `stamps` (n, 4) of its state index, own
+        time, wall-clock send and receive time (NaN: none heard); t0 the team's wall-clock start."""
+        stamps = np.asarray(stamps, float)
+        row = np.column_stack([stamps[:, 0], stamps[:, 2] - t0, stamps[:, 3] - t0, t - stamps[:, 1]])
+        if self.stamps is None:
+            self.stamps = {name: _Series() for name in C.STAMP_SERIES}
+        for name, column in zip(C.STAMP_SERIES, row.T):
+            self.stamps[name].append(column)
+        if self.dir is not None:
+            if self._stamps_csv is None:
+                path = self.dir / C.STAMPS_CSV
+                fresh = not (self.append and path.is_file())
+                record(self.dir, path)
+                self._stamps_csv = open(path, "w" if fresh else "a")
+                if fresh:
+                    self._stamps_csv.write(",".join(C.STAMP_COLUMNS) + "\n")
+            self._stamp_buffer.append((t, row))
+            self._maybe_flush()
+
     def flush(self):
         """Write what is buffered to the CSV files now."""
         if self.dir is not None:
@@ -162,6 +195,14 @@ class RunRecorder:
             self._agents_csv.write(_csv_rows(self._agent_buffer, self.ids.tolist(), self.kinds.tolist()))
             self._agents_csv.flush()
             self._agent_buffer.clear()
+        if self._stamp_buffer and self._stamps_csv is not None:
+            lines = []
+            for t, row in self._stamp_buffer:
+                lines += [",".join([repr(float(t)), str(int(i))] + [repr(float(v)) for v in r])
+                          for i, r in zip(self.ids.tolist(), row)]
+            self._stamps_csv.write("\n".join(lines) + "\n")
+            self._stamps_csv.flush()
+            self._stamp_buffer.clear()
         if self._outer_buffer and self._outer_csv is not None:
             self._outer_csv.write("\n".join(self._outer_buffer) + "\n")
             self._outer_csv.flush()
@@ -170,6 +211,7 @@ class RunRecorder:
     def arrays(self):
         arrays = {name: series.array() for name, series in self.series.items()}
         arrays.update({name: series.array() for name, series in self.outer.items()})
+        arrays.update({name: series.array() for name, series in (self.stamps or {}).items()})
         arrays["ids"] = self.ids
         arrays["kinds"] = self.kinds
         return arrays
@@ -178,13 +220,20 @@ class RunRecorder:
         if self.dir is None:
             return
         self._maybe_flush(force=True)
+        if self.append:          # the reader joins the segments from the CSV files
+            record(self.dir, *(self.dir / name for name in (*(artifacts or {}), C.SUMMARY_FILE)))
+            self._write_summary(summary, artifacts)
+            return
         record(self.dir, *(self.dir / name for name in (C.TIMESERIES_FILE, *(artifacts or {}), C.SUMMARY_FILE)))
         np.savez_compressed(self.dir / C.TIMESERIES_FILE, **self.arrays())
+        self._write_summary(summary, artifacts)
+
+    def _write_summary(self, summary, artifacts):
         for name, content in (artifacts or {}).items():
             np.savez_compressed(self.dir / name, **content)
         with open(self.dir / C.SUMMARY_FILE, "w") as f:
             json.dump(_jsonable(summary), f, indent=2)
             f.write("\n")
-        for handle in (self._agents_csv, self._outer_csv, self._events):
+        for handle in (self._agents_csv, self._outer_csv, self._stamps_csv, self._events):
             if handle is not None:
                 handle.close()

@@ -1,0 +1,128 @@
+"""The master of a paced decentralised zenoh team (`timing.pace`; docs/decentralised.md).
+
+The agents step on their own clocks (agents/paced.py); the master never waits for one. It keeps its
+own clock, state k at wall time t0 + k h / pace: it records the latest pose it heard of every agent
+(with its send and receive stamps, stamps.csv) and, at outer steps, the costs of those positions
+under the true density and what the agents last reported (control.reported, latest reports). The
+run directory is written as for every run (CSV files flushed at least once a second), so a master
+killed outright leaves it readable up to its last flush; `attach` (from `hetcov attach`) resumes the
+record of a running team in the same directory, appending to its files after an `attached` event
+that marks the gap.
+"""
+
+import time
+
+import numpy as np
+
+from hetcov.contracts import step_count
+from hetcov.control.factory import make_controller
+from hetcov.errors import HetcovError, RunFault
+from hetcov.results.rundir import RunRecorder
+
+from .signals import Interrupted, StopSignals
+
+
+def is_paced_team(scenario):
+    return (scenario.timing.pace is not None and scenario.transport.kind == "zenoh"
+            and scenario.control.architecture == "decentralised")
+
+
+def _transport(scenario, out_dir, master_loss, attach):
+    # zenoh and the agents' geometry load only for distributed runs
+    from hetcov.agents.outer import Plan
+    from hetcov.transport.paced import PacedTransport
+    plan = Plan.from_scenario(scenario, wait=0.5 * float(scenario.transport.timeout))
+    plan.master_loss = None if master_loss is None else float(master_loss)
+    return PacedTransport(scenario.transport, out_dir, plan, attach=attach)
+
+
+def run_paced(scenario, out_dir=None, on_step=None, master_loss=None, attach=None):
+    """Record a paced team until its stop time; returns the summary. `attach`: the bus.json of a
+    running team whose record to resume in `out_dir` (None: start the team)."""
+    wall0 = time.perf_counter()
+    timing = scenario.timing
+    h, pace = float(timing.comm_step), float(timing.pace)
+    n_steps = step_count(float(timing.stop_time), h)
+    outer_every = max(1, step_count(float(timing.outer_period), h))
+    n = len(scenario.agents)
+    ids = [a.id for a in scenario.agents]
+    kinds = [a.kind for a in scenario.agents]
+    recorder = RunRecorder(out_dir, scenario.resolved, ids, kinds, append=attach is not None)
+    controller = make_controller(scenario)
+    controller.latest = True                 # the agents' newest reports, whatever their state
+    transport = _transport(scenario, out_dir, master_loss, attach)
+    controller.listen(transport.reports)
+    status, reason, stop_signal, user_error = "completed", f"reached stop_time {timing.stop_time}", None, None
+    first = decision = None
+    poses = np.asarray(scenario.initial_poses, float).copy()
+    alive = np.ones(n, bool)
+    t, done, k0, lost_all = 0.0, 0, 0, []
+    if attach is None:
+        recorder.event(0.0, "start", agents=n, steps=n_steps, comm_step=h, outer_every=outer_every,
+                       pace=pace)
+    signals = StopSignals().__enter__()
+    try:
+        poses = transport.start(scenario.agents, 0.0)
+        t0 = transport.t0
+        if attach is not None:
+            k0 = min(n_steps, max(0, int(np.ceil((time.time() - t0) * pace / h))))
+            gap_from = float(attach.get("recorded_to", 0.0))
+            recorder.event(k0 * h, "attached", gap_from=gap_from, gap_to=k0 * h, wall=time.time())
+        for k in range(k0, n_steps + 1):
+            time.sleep(max(0.0, t0 + k * h / pace - time.time()))
+            t = k * h
+            poses, alive, stamps, lost = transport.sample(t)
+            for agent_id in lost:
+                entry = next(e for e in reversed(transport.stats["agents_lost"]) if e["id"] == agent_id)
+                recorder.event(t, "agent_lost", id=int(agent_id), why=entry.get("why", ""))
+                lost_all.append({"id": int(agent_id), "time": t})
+            if not alive.any():
+                raise RunFault(f"every agent lost by t={t:.6g}")
+            if decision is None or k % outer_every == 0 or k == n_steps:
+                decision = controller.step(t, poses, alive)
+                first = first or decision
+                recorder.outer_sample(t, decision)
+            recorder.agents_sample(t, poses, decision.setpoints, decision.masses, alive)
+            recorder.stamps_sample(t, stamps, t0)
+            done = k
+            if on_step is not None:
+                on_step(k, t, poses, decision, alive)
+    except KeyboardInterrupt:
+        status, reason, stop_signal = "interrupted", f"interrupted by the user (Ctrl-C) at t={t:.6g}", "SIGINT"
+    except Interrupted as exc:
+        status, reason, stop_signal = "interrupted", f"stopped by {exc} at t={t:.6g}", str(exc)
+    except HetcovError as exc:
+        status, reason = "fault", str(exc)
+        user_error = exc if first is None else None
+    except RunFault as exc:
+        status, reason = "fault", str(exc)
+    except Exception as exc:  # a transport error mid-run: record it, never lose the run
+        status, reason = "fault", f"{type(exc).__name__}: {exc}"
+    finally:
+        try:
+            transport.close()
+        except Exception:
+            pass
+        signals.__exit__()
+    summary = {
+        "name": scenario.name, "status": status, "reason": reason, "converged": False,
+        "cost_initial": first.H if first else None, "cost_final": decision.H if decision else None,
+        "cost_centroid_initial": first.H_centroid if first else None,
+        "cost_centroid_final": decision.H_centroid if decision else None,
+        "sim_time": t, "steps": done, "outer_steps": recorder.outer_steps_recorded,
+        "wall_time_s": time.perf_counter() - wall0, "pace": pace,
+        "agents": [{"id": int(i), "kind": kind, "final_position": poses[j, :2].tolist(),
+                    "alive": bool(alive[j])} for j, (i, kind) in enumerate(zip(ids, kinds))],
+        "agents_lost": lost_all,
+        "dropped_messages": int(transport.stats.get("dropped_messages", 0)),
+    }
+    if attach is not None:
+        summary["attached_at"] = k0 * h
+    if stop_signal is not None:
+        summary["signal"] = stop_signal
+    summary.update(controller.summary())
+    recorder.event(t, "fault" if status == "fault" else "stop", status=status, reason=reason)
+    recorder.finish(summary, controller.artifacts())
+    if user_error is not None:
+        raise user_error
+    return summary

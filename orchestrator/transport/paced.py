@@ -1,0 +1,194 @@
+"""The master's side of a paced decentralised team on the bus (`timing.pace`; agents/paced.py).
+
+No barrier: the master spawns the agents (each gets the team's plan on its stdin pipe), waits for
+their liveliness tokens, publishes the wall-clock start t0 (START, repeated until every agent is
+heard), and from then on only listens: `sample()` gives the latest pose it heard of every agent (TIMED
+on <P>/state/<id>) with its send and receive stamps; `reports()` the agents' latest outer steps. An
+agent whose token goes is lost, unless its last pose was of the final state (it finished). A master
+started again on a running team (`attach`, `hetcov attach`) joins the run named by the run
+directory's bus.json instead of starting one: same run id, keys and key, the t0 recorded there.
+"""
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hetcov.agents import bus, keys as K, protocol as P
+from hetcov.contracts import BUS_FILE, KEY_FILE
+from hetcov.control.reported import Report
+from hetcov.errors import HetcovError, RunFault
+
+from .zenoh import ZenohTransport, _Agent
+
+_START_MARGIN = 0.3         # seconds between START and t0: every agent hears it before its first state
+_START_REPEAT = 0.1         # START again every this many seconds until every agent is heard
+
+
+class PacedTransport(ZenohTransport):
+    def __init__(self, config, run_dir=None, plan=None, attach=None):
+        """`attach`: the bus.json of the running team to join (None: start a team)."""
+        super().__init__(config, run_dir, plan)
+        self.attach = attach
+        self.t0 = None
+        self._latest = {}                 # row -> (k, t, sent, received, pose)
+
+    def start(self, agents, t0=0.0):
+        self.specs = list(agents)
+        self._agents = [_Agent(spec, i) for i, spec in enumerate(self.specs)]
+        self._by_id = {a.id: a for a in self._agents}
+        self._ids = np.array([spec.id for spec in self.specs], dtype=np.uint32)
+        self._poses = np.array([s.start_pose() for s in self.specs], dtype=float).reshape(-1, 5)
+        self._remaining, self._faults = 0, []
+        try:
+            if self.attach is not None:
+                self._join()
+            else:
+                self._begin()
+            for a in self._agents:
+                a.alive = True
+            self._update_stats()
+            return self._poses.copy()
+        except BaseException:
+            self.close()
+            raise
+
+    def _begin(self):
+        import secrets       # (only a new team needs a run id)
+        self.run_id = secrets.randbits(63)
+        self.prefix = P.run_prefix(self.key_prefix, self.run_id)
+        self.keys = P.keys(self.prefix)
+        self._identities()
+        key = self._run_key()
+        self.codec = P.Codec(self.run_id, P.MASTER, key)
+        self._open_bus()
+        self._spawn_agents(key)
+        self._wait_for_agents()
+        self.t0 = time.time() + _START_MARGIN
+        deadline = time.monotonic() + self.start_timeout
+        while True:
+            self._step_pub.put(self.codec.start(self.t0))
+            with self._cond:
+                silent = [a.id for a in self._agents if a.index not in self._latest]
+                if not silent:
+                    break
+                if time.monotonic() > deadline:
+                    raise RunFault(f"agents {silent} sent no pose within {self.start_timeout:g} s of START")
+                self._cond.wait(_START_REPEAT)
+        self._write_bus_file()
+
+    def _join(self):
+        info = self.attach
+        self.run_id = int(info["run_id"], 16)
+        self.prefix = info["key_prefix"]
+        self.keys = P.keys(self.prefix)
+        self.t0 = float(info["t0"])
+        key = None
+        if info.get("auth"):
+            self.key_path = Path(info["key_file"])
+            key = K.read_key_file(self.key_path)
+            self._own_key_file = self.run_dir is not None and self.key_path == (self.run_dir / KEY_FILE).resolve()
+        self.codec = P.Codec(self.run_id, P.MASTER, key)
+        self.listen = []
+        self._open_bus(write=False)
+        self.bus_file = None if self.run_dir is None else self.run_dir / BUS_FILE
+        deadline = time.monotonic() + self.start_timeout
+        with self._cond:
+            while not self._latest:
+                if time.monotonic() > deadline:
+                    raise HetcovError(f"no agent of run {info['run_id']} heard on {self.endpoint} "
+                                      f"within {self.start_timeout:g} s (has the team ended?)")
+                self._cond.wait(0.1)
+
+    def _open_bus(self, write=True):
+        if not write:
+            run_dir, self.run_dir = self.run_dir, None    # bus.json stays as the first master wrote it
+            try:
+                super()._open_bus()
+            finally:
+                self.run_dir = run_dir
+        else:
+            super()._open_bus()
+        self._entities.append(self._session.declare_subscriber(self.keys["state"].format(id="*"),
+                                                               bus.callback(self._on_timed)))
+
+    def _write_bus_file(self):
+        """bus.json with the team's t0, for `hetcov attach`."""
+        if self.bus_file is not None:
+            info = json.loads(self.bus_file.read_text())
+            info.update(t0=self.t0, pace=self.plan.pace, paced=True)
+            self.bus_file.write_text(json.dumps(info, indent=2) + "\n")
+
+    # ---- callbacks (zenoh threads) -----------------------------------------------------------
+    def _on_timed(self, sample):
+        received = time.time()
+        try:
+            msg = self.codec.decode(sample.payload.to_bytes())
+            if msg.type != P.TIMED or msg.sender != msg.id or msg.id not in self._by_id \
+                    or str(sample.key_expr) != self.keys["state"].format(id=msg.id):
+                raise P.ProtocolError(P.MALFORMED, "not a TIMED of this agent on its key", msg.type)
+        except P.ProtocolError as exc:
+            with self._cond:
+                self._drop(P.type_name(exc.type), exc.reason)
+            return
+        with self._cond:
+            try:
+                self.codec.check_replay(msg)
+            except P.ProtocolError as exc:
+                self._drop(msg.name, exc.reason)
+                return
+            a = self._by_id[msg.id]
+            a.heard = time.monotonic()
+            old = self._latest.get(a.index)
+            if old is None or msg.k > old[0]:
+                self._latest[a.index] = (msg.k, msg.t, msg.sent, received, np.asarray(msg.pose, float))
+                self._poses[a.index] = msg.pose
+            self._cond.notify_all()
+
+    def _on_answer(self, sample):
+        try:
+            msg = self.codec.decode(sample.payload.to_bytes())
+            if msg.type not in (P.REPORT, P.FAULT) or msg.sender != msg.id or msg.id not in self._by_id \
+                    or str(sample.key_expr) != self.keys["pose"].format(id=msg.id):
+                raise P.ProtocolError(P.MALFORMED, "not a REPORT or FAULT of this agent", msg.type)
+        except P.ProtocolError as exc:
+            with self._cond:
+                self._drop(P.type_name(exc.type), exc.reason)
+            return
+        with self._cond:
+            try:
+                self.codec.check_replay(msg)
+            except P.ProtocolError as exc:
+                self._drop(msg.name, exc.reason)
+                return
+            a = self._by_id[msg.id]
+            if msg.type == P.FAULT:
+                self._faults.append((msg.id, msg.text))
+                return
+            old = self._reports.get(a.index)
+            if old is None or msg.k > old.k:
+                self._reports[a.index] = Report.from_message(msg)
+
+    # ---- the master's clock --------------------------------------------------------------------
+    def sample(self, t):
+        """(poses (n, 5), alive (n,), stamps (n, 4) of k, t, sent, received of each pose (NaN: none
+        heard), lost ids) at the master's time t. Never waits."""
+        lost = []
+        with self._cond:
+            faults, self._faults = self._faults, []
+            failed = {agent_id: text for agent_id, text in faults}
+            for a in self._agents:
+                done = self._latest.get(a.index, (-1,))[0] >= self.plan.n_steps
+                if a.alive and (a.id in failed or (not a.present and not done)):
+                    lost.append(a.id)
+                    self._lose(a, t, failed.get(a.id, "left the bus"))
+            stamps = np.full((len(self._agents), 4), np.nan)
+            for row, (k, ts, sent, received, _) in self._latest.items():
+                stamps[row] = (k, ts, sent, received)
+            poses = self._poses.copy()
+            alive = np.array([a.alive for a in self._agents])
+        return poses, alive, stamps, lost
+
+    def step(self, k, t, h, setpoints, masses):
+        raise RuntimeError("a paced team is not stepped: the master samples it (PacedTransport.sample)")
