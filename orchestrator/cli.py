@@ -11,7 +11,7 @@ import traceback
 from .errors import HetcovError
 
 COMMANDS = ["run", "fmus", "reproduce", "plot", "animate", "report", "export", "compare",
-            "view", "study", "agent", "router", "key", "bench"]
+            "view", "study", "agent", "router", "key", "bench", "attach"]
 
 
 class Parser(argparse.ArgumentParser):

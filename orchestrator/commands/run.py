@@ -26,6 +26,10 @@ def register(sub):
                    help="watch the run in the browser while it runs; afterwards the page shows it "
                         "until Ctrl-C (see hetcov view)")
     p.add_argument("--listen", metavar="HOST:PORT", help="with --view: where the page is served")
+    p.add_argument("--stop-on-master-loss", metavar="SECONDS", type=float, nargs="?", const=2.0,
+                   help="a paced decentralised zenoh team (timing.pace) stops when its agents have not "
+                        "seen this master for SECONDS (default 2); without it they run on to their "
+                        "stop time, and `hetcov attach` resumes the record")
     p.set_defaults(func=main)
 
 
@@ -36,10 +40,18 @@ def main(args):
 
     if args.listen and not args.view:
         raise HetcovError("--listen: only with --view")
+    if args.stop_on_master_loss is not None and not args.stop_on_master_loss > 0:
+        raise HetcovError(f"--stop-on-master-loss: expected a positive number of seconds, got "
+                          f"{args.stop_on_master_loss:g}")
     overrides = list(args.overrides)
     if args.transport:
         overrides.append(f"transport.kind={args.transport}")
     scenario = load_scenario(args.scenario, overrides, output_dir=args.out)
+    if args.stop_on_master_loss is not None:
+        from hetcov.cosim.paced import is_paced_team
+        if not is_paced_team(scenario):
+            raise HetcovError("--stop-on-master-loss: only for a paced decentralised zenoh team "
+                              "(timing.pace, control.architecture: decentralised, transport.kind: zenoh)")
     for warning in scenario.warnings:
         print(f"hetcov: warning: {scenario.source}: {warning}", file=sys.stderr)
     if scenario.control.move != "jump":
@@ -59,7 +71,7 @@ def main(args):
         from hetcov.view.live import LiveView      # the viewer loads only when asked for
         viewer = LiveView(scenario, args.listen)
     summary = run(scenario, out_dir=scenario.output_dir, progress=not args.quiet and sys.stderr.isatty(),
-                  on_step=viewer and viewer.feed)
+                  on_step=viewer and viewer.feed, master_loss=args.stop_on_master_loss)
     if not args.quiet:
         print_summary(summary, shown)
     if args.plot and summary["status"] in ("completed", "converged", "interrupted"):

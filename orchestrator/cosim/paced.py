@@ -56,7 +56,7 @@ def run_paced(scenario, out_dir=None, on_step=None, master_loss=None, attach=Non
     first = decision = None
     poses = np.asarray(scenario.initial_poses, float).copy()
     alive = np.ones(n, bool)
-    t, done, k0, lost_all = 0.0, 0, 0, []
+    t, done, k0, lost_all, t0, last_wall = 0.0, 0, 0, [], None, None
     if attach is None:
         recorder.event(0.0, "start", agents=n, steps=n_steps, comm_step=h, outer_every=outer_every,
                        pace=pace)
@@ -84,7 +84,7 @@ def run_paced(scenario, out_dir=None, on_step=None, master_loss=None, attach=Non
                 recorder.outer_sample(t, decision)
             recorder.agents_sample(t, poses, decision.setpoints, decision.masses, alive)
             recorder.stamps_sample(t, stamps, t0)
-            done = k
+            done, last_wall = k, time.time()
             if on_step is not None:
                 on_step(k, t, poses, decision, alive)
     except KeyboardInterrupt:
@@ -116,6 +116,8 @@ def run_paced(scenario, out_dir=None, on_step=None, master_loss=None, attach=Non
         "agents_lost": lost_all,
         "dropped_messages": int(transport.stats.get("dropped_messages", 0)),
     }
+    if last_wall is not None:       # wall time from the first recorded state's due time to the last record
+        summary["paced_wall_s"] = last_wall - t0 - k0 * h / pace
     if attach is not None:
         summary["attached_at"] = k0 * h
     if stop_signal is not None:

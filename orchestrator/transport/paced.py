@@ -88,7 +88,7 @@ class PacedTransport(ZenohTransport):
         if info.get("auth"):
             self.key_path = Path(info["key_file"])
             key = K.read_key_file(self.key_path)
-            self._own_key_file = self.run_dir is not None and self.key_path == (self.run_dir / KEY_FILE).resolve()
+            self._own_key_file = self.run_dir is not None and self.key_path.resolve() == (self.run_dir / KEY_FILE).resolve()
         self.codec = P.Codec(self.run_id, P.MASTER, key)
         self.listen = []
         self._open_bus(write=False)
