@@ -1,7 +1,7 @@
 """The master of a paced decentralised zenoh team (`timing.pace`; docs/decentralised.md).
 
 The agents step on their own clocks (agents/paced.py); the master never waits for one. It keeps its
-own clock, state k at wall time t0 + k h / pace: it records the latest pose it heard of every agent
+own clock, state k half a step after its wall time t0 + k h / pace: it records the latest pose it heard of every agent
 (with its send and receive stamps, stamps.csv) and, at outer steps, the costs of those positions
 under the true density and what the agents last reported (control.reported, latest reports). The
 run directory is written as for every run (CSV files flushed at least once a second), so a master
@@ -20,6 +20,9 @@ from hetcov.errors import HetcovError, RunFault
 from hetcov.results.rundir import RunRecorder
 
 from .signals import Interrupted, StopSignals
+
+_RECORD_AFTER = 0.5         # the master records state k this many steps after it is due: the agents'
+                            # messages of state k have arrived (or, on a slow link, their latest)
 
 
 def is_paced_team(scenario):
@@ -69,9 +72,9 @@ def run_paced(scenario, out_dir=None, on_step=None, master_loss=None, attach=Non
             gap_from = float(attach.get("recorded_to", 0.0))
             recorder.event(k0 * h, "attached", gap_from=gap_from, gap_to=k0 * h, wall=time.time())
         for k in range(k0, n_steps + 1):
-            time.sleep(max(0.0, t0 + k * h / pace - time.time()))
+            time.sleep(max(0.0, t0 + (k + _RECORD_AFTER) * h / pace - time.time()))
             t = k * h
-            poses, alive, stamps, lost = transport.sample(t)
+            poses, alive, stamps, lost = transport.sample(k, t)
             for agent_id in lost:
                 entry = next(e for e in reversed(transport.stats["agents_lost"]) if e["id"] == agent_id)
                 recorder.event(t, "agent_lost", id=int(agent_id), why=entry.get("why", ""))
@@ -117,7 +120,7 @@ def run_paced(scenario, out_dir=None, on_step=None, master_loss=None, attach=Non
         "dropped_messages": int(transport.stats.get("dropped_messages", 0)),
     }
     if last_wall is not None:       # wall time from the first recorded state's due time to the last record
-        summary["paced_wall_s"] = last_wall - t0 - k0 * h / pace
+        summary["paced_wall_s"] = last_wall - t0 - (k0 + _RECORD_AFTER) * h / pace
     if attach is not None:
         summary["attached_at"] = k0 * h
     if stop_signal is not None:

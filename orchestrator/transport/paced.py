@@ -23,6 +23,7 @@ from hetcov.errors import HetcovError, RunFault
 from .zenoh import ZenohTransport, _Agent
 
 _START_MARGIN = 0.3         # seconds between START and t0: every agent hears it before its first state
+_RECENT = 8                 # states kept per agent, for the master's sample of its own state
 _START_REPEAT = 0.1         # START again every this many seconds until every agent is heard
 
 
@@ -32,7 +33,8 @@ class PacedTransport(ZenohTransport):
         super().__init__(config, run_dir, plan)
         self.attach = attach
         self.t0 = None
-        self._latest = {}                 # row -> (k, t, sent, received, pose)
+        self._latest = {}                 # row -> (k, t, sent, received, pose) of its newest state
+        self._recent = {}                 # row -> its last few of those, oldest first
 
     def start(self, agents, t0=0.0):
         self.specs = list(agents)
@@ -142,8 +144,11 @@ class PacedTransport(ZenohTransport):
             a.heard = time.monotonic()
             old = self._latest.get(a.index)
             if old is None or msg.k > old[0]:
-                self._latest[a.index] = (msg.k, msg.t, msg.sent, received, np.asarray(msg.pose, float))
-                self._poses[a.index] = msg.pose
+                entry = (msg.k, msg.t, msg.sent, received, np.asarray(msg.pose, float))
+                self._latest[a.index] = entry
+                recent = self._recent.setdefault(a.index, [])
+                recent.append(entry)
+                del recent[:-_RECENT]
             self._cond.notify_all()
 
     def _on_answer(self, sample):
@@ -171,9 +176,10 @@ class PacedTransport(ZenohTransport):
                 self._reports[a.index] = Report.from_message(msg)
 
     # ---- the master's clock --------------------------------------------------------------------
-    def sample(self, t):
+    def sample(self, k, t):
         """(poses (n, 5), alive (n,), stamps (n, 4) of k, t, sent, received of each pose (NaN: none
-        heard), lost ids) at the master's time t. Never waits."""
+        heard), lost ids) at the master's state k (time t): the newest pose of every agent of a
+        state up to k (one ahead of the master's clock waits for the next sample). Never waits."""
         lost = []
         with self._cond:
             faults, self._faults = self._faults, []
@@ -184,8 +190,11 @@ class PacedTransport(ZenohTransport):
                     lost.append(a.id)
                     self._lose(a, t, failed.get(a.id, "left the bus"))
             stamps = np.full((len(self._agents), 4), np.nan)
-            for row, (k, ts, sent, received, _) in self._latest.items():
-                stamps[row] = (k, ts, sent, received)
+            for row, recent in self._recent.items():
+                entry = next((e for e in reversed(recent) if e[0] <= k), None)
+                if entry is not None:
+                    stamps[row] = entry[:4]
+                    self._poses[row] = entry[4]
             poses = self._poses.copy()
             alive = np.array([a.alive for a in self._agents])
         return poses, alive, stamps, lost
