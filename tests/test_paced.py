@@ -216,7 +216,7 @@ def test_a_killed_master_leaves_the_team_covering_and_attach_records_the_rest(tm
         assert all(_alive(p) for p in pids)
         # the killed master's run directory reads up to its last flush
         partial = read_run(out)
-        assert partial["source"] == "csv" and 1.0 <= partial["t"][-1] <= killed_at + 0.1
+        assert partial["source"] == "csv" and killed_at - 1.6 <= partial["t"][-1] <= killed_at + 0.1
         attach = subprocess.run([sys.executable, "-m", "hetcov.cli", "attach", str(out), "--quiet"],
                                 capture_output=True, text=True, timeout=60)
         assert attach.returncode == 0, attach.stderr
