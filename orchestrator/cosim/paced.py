@@ -27,7 +27,7 @@ _RECORD_AFTER = 0.5         # the master records state k this many steps after i
 
 def is_paced_team(scenario):
     return (scenario.timing.pace is not None and scenario.transport.kind == "zenoh"
-            and scenario.control.architecture == "decentralised")
+            and scenario.control.architecture == "decentralised" and scenario.control.move != "jump")
 
 
 def _transport(scenario, out_dir, master_loss, attach):
