@@ -463,9 +463,10 @@ def _bus_step(plan):
 
 
 def run_agent(spec, connect, run, key_prefix, config_file=None, wait=30.0, key=None, spawned=False,
-              linger=None):
+              linger=None, plan=None):
     """Host one agent until the run ends; returns the process exit code. `linger`: seconds to wait
-    for a vanished master to come back (default: 0 when spawned, else `wait`)."""
+    for a vanished master to come back (default: 0 when spawned, else `wait`). `plan`: a paced
+    team's agents.outer.Plan for an agent started by hand (a spawned one reads it from stdin)."""
     stop_signal, parent_gone = threading.Event(), threading.Event()
 
     def on_signal(signum, _frame):
@@ -476,7 +477,6 @@ def run_agent(spec, connect, run, key_prefix, config_file=None, wait=30.0, key=N
     for signum in STOP_SIGNALS:
         if not (spawned and signum == signal.SIGHUP):
             signal.signal(signum, on_signal)
-    plan = None
     if spawned:
         key = read_spawned_key()
         plan = read_spawned_plan()

@@ -267,3 +267,47 @@ def test_stop_on_master_loss_ends_the_agents_within_the_stated_time(tmp_path, ro
     assert took <= 1.0 + 4.0              # zenoh's lease notices the master's loss, then 1 s
     for log in (out / "logs").glob("agent*.log"):
         assert "master gone for 1 s" in log.read_text()
+
+
+@pytest.mark.slow
+def test_agents_started_by_hand_join_a_paced_team_also_late(tmp_path, router):
+    """`hetcov agent` builds the team's plan from the scenario; the master repeats START every second,
+    so an agent started after the team began joins at the current state."""
+    out, stop = tmp_path / "run", 6
+    sc = _scenario(tmp_path, stop)
+    sets = [a for s in _paced(router, "timing.pace=1", "transport.spawn=false", "transport.start_timeout=20")
+            for a in ("--set", s)]
+    master = subprocess.Popen([sys.executable, "-m", "hetcov.cli", "run", str(sc), "--out", str(out),
+                               "--quiet", *sets], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE)
+    agents = []
+    try:
+        deadline = time.monotonic() + 30
+        while not (out / "bus.json").is_file() and time.monotonic() < deadline:
+            time.sleep(0.1)
+
+        def agent(i):
+            return subprocess.Popen([sys.executable, "-m", "hetcov.cli", "agent", "--scenario", str(sc),
+                                     *sets, "--id", str(i), "--bus", str(out / "bus.json")],
+                                    stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        agents = [agent(i) for i in range(3)]
+        deadline = time.monotonic() + 40
+        while "t0" not in json.loads((out / "bus.json").read_text()) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(1.5)
+        agents.append(agent(3))
+        assert master.wait(60) == 0, master.stderr.read().decode()
+        codes = [a.wait(20) for a in agents]
+    finally:
+        for p in [master, *agents]:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    assert codes == [0, 0, 0, 0], [a.stderr.read().decode() for a in agents]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed"
+    assert [e["id"] for e in summary["agents_joined"]] == [3] and summary["agents_joined"][0]["time"] > 1.0
+    z = np.load(out / "timeseries.npz")
+    alive = z["alive"]
+    assert alive[:, :3].all() and not alive[0, 3] and alive[-1, 3]
+    assert np.isfinite(z["pose_age"][-1]).all()

@@ -78,6 +78,17 @@ def main(args):
         raise HetcovError(f"{args.scenario}: has no {name} {', '.join(map(str, missing[:5]))}"
                           f"{' ...' if len(missing) > 5 else ''} (ids 0..{len(specs) - 1})")
     prefix = prefix or scenario.transport.key_prefix
+    plan = None
+    if scenario.control.architecture == "decentralised" and scenario.transport.kind == "zenoh":
+        from hetcov.cosim.paced import is_paced_team
+        if not is_paced_team(scenario):
+            raise HetcovError(f"{args.scenario}: a decentralised zenoh team of the lock-step takes only "
+                              f"agents its master spawns; agents started by hand join paced teams "
+                              f"(timing.pace)")
+        if ids is not None:
+            raise HetcovError("--ids: a paced team takes one agent per process (--id)")
+        from hetcov.agents.outer import Plan           # the geometry: decentralised runs only
+        plan = Plan.from_scenario(scenario, wait=0.5 * float(scenario.transport.timeout))
     if ids is not None:
         return run_host([specs[i] for i in ids], connect, run, prefix, args.zenoh_config, args.wait, key=key)
-    return run_agent(specs[args.id], connect, run, prefix, args.zenoh_config, args.wait, key=key)
+    return run_agent(specs[args.id], connect, run, prefix, args.zenoh_config, args.wait, key=key, plan=plan)

@@ -59,7 +59,7 @@ def run_paced(scenario, out_dir=None, on_step=None, master_loss=None, attach=Non
     first = decision = None
     poses = np.asarray(scenario.initial_poses, float).copy()
     alive = np.ones(n, bool)
-    t, done, k0, lost_all, t0, last_wall = 0.0, 0, 0, [], None, None
+    t, done, k0, lost_all, joined_all, t0, last_wall = 0.0, 0, 0, [], [], None, None
     if attach is None:
         recorder.event(0.0, "start", agents=n, steps=n_steps, comm_step=h, outer_every=outer_every,
                        pace=pace)
@@ -74,7 +74,10 @@ def run_paced(scenario, out_dir=None, on_step=None, master_loss=None, attach=Non
         for k in range(k0, n_steps + 1):
             time.sleep(max(0.0, t0 + (k + _RECORD_AFTER) * h / pace - time.time()))
             t = k * h
-            poses, alive, stamps, lost = transport.sample(k, t)
+            poses, alive, stamps, lost, joined = transport.sample(k, t)
+            for agent_id in joined:
+                recorder.event(t, "agent_joined", id=int(agent_id))
+                joined_all.append({"id": int(agent_id), "time": t})
             for agent_id in lost:
                 entry = next(e for e in reversed(transport.stats["agents_lost"]) if e["id"] == agent_id)
                 recorder.event(t, "agent_lost", id=int(agent_id), why=entry.get("why", ""))
@@ -121,6 +124,8 @@ def run_paced(scenario, out_dir=None, on_step=None, master_loss=None, attach=Non
     }
     if last_wall is not None:       # wall time from the first recorded state's due time to the last record
         summary["paced_wall_s"] = last_wall - t0 - (k0 + _RECORD_AFTER) * h / pace
+    if joined_all:
+        summary["agents_joined"] = joined_all
     if attach is not None:
         summary["attached_at"] = k0 * h
     if stop_signal is not None:

@@ -494,9 +494,10 @@ def _check_network(r, region):
                              "has no position (use control.architecture: decentralised for limited-range "
                              "cells)")
         return
-    if r["transport"]["kind"] == "zenoh" and not r["transport"]["spawn"]:
+    if r["transport"]["kind"] == "zenoh" and not r["transport"]["spawn"] and r["timing"]["pace"] is None:
         raise FieldError("transport.spawn", "decentralised zenoh runs spawn their agents (each gets the "
-                         "team's plan from the master): transport.spawn: true")
+                         "team's plan from the master): transport.spawn: true (or a paced team, "
+                         "timing.pace, whose agents `hetcov agent` starts from the scenario)")
     if r["transport"]["kind"] == "zenoh" and r["transport"]["processes"] != "per-agent":
         raise FieldError("transport.processes", "decentralised zenoh runs take one agent per process "
                          "(each answers with its own report of its step): transport.processes: per-agent")

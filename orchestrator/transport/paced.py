@@ -24,6 +24,7 @@ from .zenoh import ZenohTransport, _Agent
 
 _START_MARGIN = 0.3         # seconds between START and t0: every agent hears it before its first state
 _RECENT = 8                 # states kept per agent, for the master's sample of its own state
+_START_AGAIN = 1.0           # seconds between STARTs during the run, for agents that join later
 _START_REPEAT = 0.1         # START again every this many seconds until every agent is heard
 
 
@@ -35,6 +36,7 @@ class PacedTransport(ZenohTransport):
         self.t0 = None
         self._latest = {}                 # row -> (k, t, sent, received, pose) of its newest state
         self._recent = {}                 # row -> its last few of those, oldest first
+        self._lost_at = {}                # row -> its newest state when it was lost
 
     def start(self, agents, t0=0.0):
         self.specs = list(agents)
@@ -48,8 +50,9 @@ class PacedTransport(ZenohTransport):
                 self._join()
             else:
                 self._begin()
-            for a in self._agents:
-                a.alive = True
+            with self._cond:
+                for a in self._agents:
+                    a.alive = a.index in self._latest
             self._update_stats()
             return self._poses.copy()
         except BaseException:
@@ -65,19 +68,21 @@ class PacedTransport(ZenohTransport):
         key = self._run_key()
         self.codec = P.Codec(self.run_id, P.MASTER, key)
         self._open_bus()
-        self._spawn_agents(key)
+        if self.spawn:
+            self._spawn_agents(key)
         self._wait_for_agents()
         self.t0 = time.time() + _START_MARGIN
         deadline = time.monotonic() + self.start_timeout
         while True:
             self._step_pub.put(self.codec.start(self.t0))
             with self._cond:
-                silent = [a.id for a in self._agents if a.index not in self._latest]
+                silent = [a.id for a in self._agents if a.present and a.index not in self._latest]
                 if not silent:
                     break
                 if time.monotonic() > deadline:
                     raise RunFault(f"agents {silent} sent no pose within {self.start_timeout:g} s of START")
                 self._cond.wait(_START_REPEAT)
+        self._started_at = time.monotonic()
         self._write_bus_file()
 
     def _join(self):
@@ -86,6 +91,7 @@ class PacedTransport(ZenohTransport):
         self.prefix = info["key_prefix"]
         self.keys = P.keys(self.prefix)
         self.t0 = float(info["t0"])
+        self._started_at = -float("inf")
         key = None
         if info.get("auth"):
             self.key_path = Path(info["key_file"])
@@ -178,9 +184,12 @@ class PacedTransport(ZenohTransport):
     # ---- the master's clock --------------------------------------------------------------------
     def sample(self, k, t):
         """(poses (n, 5), alive (n,), stamps (n, 4) of k, t, sent, received of each pose (NaN: none
-        heard), lost ids) at the master's state k (time t): the newest pose of every agent of a
+        heard), lost ids, joined ids) at the master's state k (time t): the newest pose of every agent of a
         state up to k (one ahead of the master's clock waits for the next sample). Never waits."""
-        lost = []
+        lost, joined, now = [], [], time.monotonic()
+        if now - self._started_at >= _START_AGAIN:        # for agents that join later
+            self._started_at = now
+            self._step_pub.put(self.codec.start(self.t0))
         with self._cond:
             faults, self._faults = self._faults, []
             failed = {agent_id: text for agent_id, text in faults}
@@ -189,6 +198,12 @@ class PacedTransport(ZenohTransport):
                 if a.alive and (a.id in failed or (not a.present and not done)):
                     lost.append(a.id)
                     self._lose(a, t, failed.get(a.id, "left the bus"))
+                    self._lost_at[a.index] = self._latest.get(a.index, (-1,))[0]
+                elif not a.alive and a.present and a.id not in failed and \
+                        self._latest.get(a.index, (-1,))[0] > self._lost_at.get(a.index, -1):
+                    a.alive = True            # (back) on the bus and heard since: it joined
+                    joined.append(a.id)
+                    self.stats["agents_joined"].append({"id": a.id, "time": t, "wall": time.time()})
             stamps = np.full((len(self._agents), 4), np.nan)
             for row, recent in self._recent.items():
                 entry = next((e for e in reversed(recent) if e[0] <= k), None)
@@ -197,7 +212,7 @@ class PacedTransport(ZenohTransport):
                     self._poses[row] = entry[4]
             poses = self._poses.copy()
             alive = np.array([a.alive for a in self._agents])
-        return poses, alive, stamps, lost
+        return poses, alive, stamps, lost, joined
 
     def step(self, k, t, h, setpoints, masses):
         raise RuntimeError("a paced team is not stepped: the master samples it (PacedTransport.sample)")
