@@ -175,7 +175,15 @@ class PacedAgent:
                                  0 if reason else 1)
         plan, i = self.plan, self.id
         h, pace = float(plan.comm_step), float(plan.pace)
-        first = max(0, int(np.ceil((time.time() - self.t0) * pace / h - 1e-9)))   # joined late
+        first = max(0, int(np.ceil((time.time() - self.t0) * pace / h - 1e-9)))
+        if first > 0:                           # joined late: its FMU starts from its start state there
+            try:
+                self.agent.close()
+                self.agent = open_agent(self.spec, first * h)
+                self.agent.time = first * h
+                self.pose = np.asarray(self.agent.initialize(), float)
+            except Exception as exc:
+                return self._end(f"initialisation failed at t={first * h:.6g}: {exc}", 1)
         for k in range(first, plan.n_steps + 1):
             due = self.t0 + k * h / pace
             while True:

@@ -141,6 +141,27 @@ def read_outer(run_dir):
     return {name: table[:, j] for j, name in enumerate(header)}
 
 
+def read_stamps(run_dir):
+    """stamps.csv of a paced run as {STAMP_SERIES name: (K, n) array} and "t" (K,), or None without
+    it; a line or step cut off mid-write is dropped. (Attached segments follow each other.)"""
+    header, rows = _read_table(Path(run_dir) / C.STAMPS_CSV)
+    if not rows or header != list(C.STAMP_COLUMNS):
+        return None
+    table = np.array([[_float(v) for v in r] for r in rows], dtype=float)
+    ids = np.unique(table[:, 1].astype(int))
+    t, index = np.unique(table[:, 0], return_inverse=True)
+    whole = np.flatnonzero(np.bincount(index, minlength=len(t)) == len(ids))
+    keep = np.isin(index, whole)
+    step = np.searchsorted(t[whole], table[keep, 0])
+    col = np.searchsorted(ids, table[keep, 1].astype(int))
+    out = {"t": t[whole], "ids": ids}
+    for j, name in enumerate(C.STAMP_SERIES):
+        grid = np.full((len(whole), len(ids)), np.nan)
+        grid[step, col] = table[keep, 2 + j]
+        out[name] = grid
+    return out
+
+
 def _float(text):
     try:
         return float(text)

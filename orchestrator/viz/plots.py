@@ -15,9 +15,10 @@ import numpy as np  # noqa: E402
 
 from matplotlib.collections import LineCollection  # noqa: E402
 
-from hetcov.contracts import PLOTS_DIR  # noqa: E402
+from hetcov.contracts import PLOTS_DIR, STAMPS_CSV  # noqa: E402
 from hetcov.errors import HetcovError, writing  # noqa: E402
 from hetcov.results.manifest import record  # noqa: E402
+from hetcov.results.reader import read_stamps  # noqa: E402
 
 from . import fields, style  # noqa: E402
 from .rundata import RunData, load_run  # noqa: E402
@@ -46,6 +47,8 @@ def _write_figures(run, out, fmt):
         figures += [("outside", fig_outside)]
     if "pose_age" in run.extras:
         figures += [("network", fig_network)]
+    if (run.path / STAMPS_CSV).is_file():
+        figures += [("pacing", fig_pacing)]
     written = []
     for name, make in figures:
         fig = make(run)
@@ -258,6 +261,35 @@ def fig_network(run):
     axes[0].set_title("pose age")
     axes[1].set_title("own cell against the true cell")
     fig.suptitle(_title(run, f"decentralised: {what or 'perfect network'}"))
+    return fig
+
+
+def fig_pacing(run):
+    """Paced teams: for the pose of every agent the master recorded at each step, the real time from
+    its sending to its arrival at the master and its lag behind the master's clock (thin: per agent;
+    thick: the team's largest); the gap of a run a master attached to again stays empty."""
+    stamps = read_stamps(run.path)
+    if stamps is None or len(stamps["t"]) == 0:
+        return None
+    t = stamps["t"]
+    h = np.median(np.diff(t)) if len(t) > 1 else 1.0
+    breaks = np.flatnonzero(np.diff(t) > 1.5 * h) + 1          # no line across a gap
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), layout="constrained")
+    latency = 1e3 * (stamps["pose_received"] - stamps["pose_sent"])
+    for ax, values, label in ((axes[0], latency, "sent to received at the master [ms]"),
+                              (axes[1], stamps["pose_lag"], "lag behind the master's clock [s]")):
+        for seg_t, seg_v in zip(np.split(t, breaks), np.split(values, breaks)):
+            ax.plot(seg_t, seg_v, color="0.6", lw=0.5, alpha=0.6)
+            with np.errstate(all="ignore"):
+                worst = np.nanmax(np.where(np.isfinite(seg_v), seg_v, -np.inf), axis=1)
+            ax.plot(seg_t, np.where(np.isfinite(worst), worst, np.nan), color="tab:red", lw=1.6)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].set_title("pose latency")
+    axes[1].set_title("pose lag")
+    pace = (run.scenario.get("timing") or {}).get("pace")
+    fig.suptitle(_title(run, f"paced team (pace {pace:g})" if isinstance(pace, (int, float)) else "paced team"))
     return fig
 
 
