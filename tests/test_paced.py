@@ -18,7 +18,7 @@ import zenoh
 from hetcov.agents import bus, keys as K, protocol as P
 from hetcov.control.outer import outer_step
 from hetcov.cosim.master import run
-from hetcov.results.reader import read_outer, read_run
+from hetcov.results.reader import read_outer, read_run, read_stamps
 from hetcov.scenario.load import load_scenario
 
 SCENARIO = """name: paced
@@ -245,8 +245,11 @@ def test_a_killed_master_leaves_the_team_covering_and_attach_records_the_rest(tm
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "completed" and summary["attached_at"] == gap["gap_to"]
     assert not (out / "bus.json").exists()
+    stamps = read_stamps(out)                                # both segments' send and receive stamps
+    assert np.array_equal(stamps["t"], t) and np.isfinite(stamps["pose_sent"]).all()
+    assert (stamps["pose_received"] >= stamps["pose_sent"]).all()
     from hetcov.viz.plots import plot_run
-    assert plot_run(out)
+    assert {"positions.png", "pacing.png"} <= {p.name for p in plot_run(out)}
 
 
 @pytest.mark.slow

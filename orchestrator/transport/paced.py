@@ -25,6 +25,7 @@ from .zenoh import ZenohTransport, _Agent
 _START_MARGIN = 0.3         # seconds between START and t0: every agent hears it before its first state
 _RECENT = 8                 # states kept per agent, for the master's sample of its own state
 _START_AGAIN = 1.0           # seconds between STARTs during the run, for agents that join later
+_HEAR_ALL = 2.0             # attach: seconds to hear every agent on the bus once one was heard
 _START_REPEAT = 0.1         # START again every this many seconds until every agent is heard
 
 
@@ -108,6 +109,10 @@ class PacedTransport(ZenohTransport):
                     raise HetcovError(f"no agent of run {info['run_id']} heard on {self.endpoint} "
                                       f"within {self.start_timeout:g} s (has the team ended?)")
                 self._cond.wait(0.1)
+            rest = time.monotonic() + _HEAR_ALL     # the others on the bus are heard within a step or two
+            while any(a.present and a.index not in self._latest for a in self._agents) \
+                    and time.monotonic() < rest:
+                self._cond.wait(0.05)
 
     def _open_bus(self, write=True):
         if not write:
