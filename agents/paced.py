@@ -176,6 +176,8 @@ class PacedAgent:
         plan, i = self.plan, self.id
         h, pace = float(plan.comm_step), float(plan.pace)
         first = max(0, int(np.ceil((time.time() - self.t0) * pace / h - 1e-9)))
+        if first > plan.n_steps:
+            return self._end(f"the team's stop time {plan.n_steps * h:g} s has passed", 0)
         if first > 0:                           # joined late: its FMU starts from its start state there
             try:
                 self.agent.close()

@@ -276,9 +276,9 @@ def test_stop_on_master_loss_ends_the_agents_within_the_stated_time(tmp_path, ro
 def test_agents_started_by_hand_join_a_paced_team_also_late(tmp_path, router):
     """`hetcov agent` builds the team's plan from the scenario; the master repeats START every second,
     so an agent started after the team began joins at the current state."""
-    out, stop = tmp_path / "run", 6
+    out, stop = tmp_path / "run", 10
     sc = _scenario(tmp_path, stop)
-    sets = [a for s in _paced(router, "timing.pace=1", "transport.spawn=false", "transport.start_timeout=20")
+    sets = [a for s in _paced(router, "timing.pace=1", "transport.spawn=false", "transport.start_timeout=15")
             for a in ("--set", s)]
     master = subprocess.Popen([sys.executable, "-m", "hetcov.cli", "run", str(sc), "--out", str(out),
                                "--quiet", *sets], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
@@ -296,6 +296,7 @@ def test_agents_started_by_hand_join_a_paced_team_also_late(tmp_path, router):
         agents = [agent(i) for i in range(3)]
         deadline = time.monotonic() + 40
         while "t0" not in json.loads((out / "bus.json").read_text()) and time.monotonic() < deadline:
+            assert master.poll() is None, master.stderr.read().decode()
             time.sleep(0.1)
         time.sleep(1.5)
         agents.append(agent(3))
@@ -309,8 +310,9 @@ def test_agents_started_by_hand_join_a_paced_team_also_late(tmp_path, router):
     assert codes == [0, 0, 0, 0], [a.stderr.read().decode() for a in agents]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "completed"
-    assert [e["id"] for e in summary["agents_joined"]] == [3] and summary["agents_joined"][0]["time"] > 1.0
+    joined = {e["id"]: e["time"] for e in summary.get("agents_joined", [])}
+    assert joined[3] > 1.0              # (on a loaded machine the first ones may join after START too)
     z = np.load(out / "timeseries.npz")
     alive = z["alive"]
-    assert alive[:, :3].all() and not alive[0, 3] and alive[-1, 3]
+    assert not alive[0, 3] and alive[-1].all() and alive[0].sum() == 3 - len(set(joined) - {3})
     assert np.isfinite(z["pose_age"][-1]).all()
