@@ -316,3 +316,24 @@ def test_agents_started_by_hand_join_a_paced_team_also_late(tmp_path, router):
     alive = z["alive"]
     assert not alive[0, 3] and alive[-1].all() and alive[0].sum() == 3 - len(set(joined) - {3})
     assert np.isfinite(z["pose_age"][-1]).all()
+
+
+@pytest.mark.slow
+def test_attach_to_a_team_that_ended_is_one_line_and_leaves_the_run_directory_alone(tmp_path, router):
+    d = tmp_path / "done"
+    run(load_scenario(_scenario(tmp_path, 0.5), _paced(router, "timing.pace=1"), output_dir=d), d)
+    again = subprocess.run([sys.executable, "-m", "hetcov.cli", "attach", str(d)], capture_output=True,
+                           text=True, timeout=60)
+    assert again.returncode == 2 and "the run is over (summary.json says completed)" in again.stderr
+    gone = tmp_path / "gone"                 # killed master, team ended since: bus.json left behind
+    gone.mkdir()
+    (gone / "scenario.yaml").write_text((d / "scenario.yaml").read_text())
+    (gone / "events.jsonl").write_text('{"t": 0.0, "event": "start"}\n')
+    (gone / "bus.json").write_text(json.dumps({"run_id": "00000000000abcde", "t0": time.time() - 5,
+                                               "key_prefix": "hetcov/00000000000abcde", "auth": False}))
+    before = {p.name: p.read_bytes() for p in gone.iterdir()}
+    attach = subprocess.run([sys.executable, "-m", "hetcov.cli", "attach", str(gone)], capture_output=True,
+                            text=True, timeout=60)
+    assert attach.returncode == 2 and attach.stderr.count("\n") == 1, attach.stderr
+    assert "no agent of run 00000000000abcde heard" in attach.stderr and "has the team ended?" in attach.stderr
+    assert {p.name: p.read_bytes() for p in gone.iterdir()} == before

@@ -30,10 +30,10 @@ def main(args):
     from hetcov.scenario import load_scenario
 
     run_dir = args.run_dir
-    info = _bus_info(run_dir)
     done = _status(run_dir / SUMMARY_FILE)
     if done is not None:
         raise HetcovError(f"{run_dir}: the run is over ({SUMMARY_FILE} says {done}); nothing to attach to")
+    info = _bus_info(run_dir)
     overrides = [f"transport.connect=[{','.join(args.connect)}]"] if args.connect else []
     scenario = load_scenario(run_dir / SCENARIO_FILE, overrides, output_dir=run_dir)
     if not is_paced_team(scenario):
@@ -45,7 +45,7 @@ def main(args):
         info["recorded_to"] = float(read_run(run_dir)["t"][-1])
     except HetcovError:
         info["recorded_to"] = 0.0
-    summary = run_paced(scenario, run_dir, attach=info)
+    summary = run_paced(scenario, run_dir, attach=info, progress=not args.quiet and sys.stderr.isatty())
     if not args.quiet:
         print_summary(summary, run_dir)
     if summary["status"] == "fault":

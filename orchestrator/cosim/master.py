@@ -122,7 +122,7 @@ def run(scenario, out_dir=None, progress=False, transport=None, on_step=None, ma
     `on_step(k, t, poses, decision, alive)`, if given, is called after every communication step is
     recorded (e.g. by a live viewer); it must return at once and must not change its arguments."""
     if is_paced_team(scenario) and transport is None:
-        return run_paced(scenario, out_dir, on_step=on_step, master_loss=master_loss)
+        return run_paced(scenario, out_dir, on_step=on_step, master_loss=master_loss, progress=progress)
     wall0 = time.perf_counter()
     timing, control = scenario.timing, scenario.control
     h = float(timing.comm_step)

@@ -39,7 +39,7 @@ def _transport(scenario, out_dir, master_loss, attach):
     return PacedTransport(scenario.transport, out_dir, plan, attach=attach)
 
 
-def run_paced(scenario, out_dir=None, on_step=None, master_loss=None, attach=None):
+def run_paced(scenario, out_dir=None, on_step=None, master_loss=None, attach=None, progress=False):
     """Record a paced team until its stop time; returns the summary. `attach`: the bus.json of a
     running team whose record to resume in `out_dir` (None: start the team)."""
     wall0 = time.perf_counter()
@@ -50,7 +50,8 @@ def run_paced(scenario, out_dir=None, on_step=None, master_loss=None, attach=Non
     n = len(scenario.agents)
     ids = [a.id for a in scenario.agents]
     kinds = [a.kind for a in scenario.agents]
-    recorder = RunRecorder(out_dir, scenario.resolved, ids, kinds, append=attach is not None)
+    # attached: the run directory is touched only once the team is joined
+    recorder = None if attach is not None else RunRecorder(out_dir, scenario.resolved, ids, kinds)
     controller = make_controller(scenario)
     controller.latest = True                 # the agents' newest reports, whatever their state
     transport = _transport(scenario, out_dir, master_loss, attach)
@@ -63,10 +64,17 @@ def run_paced(scenario, out_dir=None, on_step=None, master_loss=None, attach=Non
     if attach is None:
         recorder.event(0.0, "start", agents=n, steps=n_steps, comm_step=h, outer_every=outer_every,
                        pace=pace)
+    bar = None
+    if progress:
+        from tqdm import tqdm                    # only for a terminal
+        bar = tqdm(total=n_steps, unit="step", desc=scenario.name, leave=False, mininterval=0.25,
+                   dynamic_ncols=True)
     signals = StopSignals().__enter__()
     try:
         poses = transport.start(scenario.agents, 0.0)
         t0 = transport.t0
+        if recorder is None:
+            recorder = RunRecorder(out_dir, scenario.resolved, ids, kinds, append=True)
         if attach is not None:
             k0 = min(n_steps, max(0, int(np.ceil((time.time() - t0) * pace / h))))
             gap_from = float(attach.get("recorded_to", 0.0))
@@ -91,6 +99,9 @@ def run_paced(scenario, out_dir=None, on_step=None, master_loss=None, attach=Non
             recorder.agents_sample(t, poses, decision.setpoints, decision.masses, alive)
             recorder.stamps_sample(t, stamps, t0)
             done, last_wall = k, time.time()
+            if bar is not None:
+                bar.n = k
+                bar.refresh()
             if on_step is not None:
                 on_step(k, t, poses, decision, alive)
     except KeyboardInterrupt:
@@ -110,6 +121,10 @@ def run_paced(scenario, out_dir=None, on_step=None, master_loss=None, attach=Non
         except Exception:
             pass
         signals.__exit__()
+    if bar is not None:
+        bar.close()
+    if recorder is None:                # the team was not joined: the run directory stays as it was
+        raise user_error or HetcovError(f"attach: {reason}")
     summary = {
         "name": scenario.name, "status": status, "reason": reason, "converged": False,
         "cost_initial": first.H if first else None, "cost_final": decision.H if decision else None,

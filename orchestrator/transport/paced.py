@@ -10,6 +10,7 @@ directory's bus.json instead of starting one: same run id, keys and key, the t0 
 """
 
 import json
+import secrets
 import time
 from pathlib import Path
 
@@ -25,6 +26,7 @@ from .zenoh import ZenohTransport, _Agent
 _START_MARGIN = 0.3         # seconds between START and t0: every agent hears it before its first state
 _RECENT = 8                 # states kept per agent, for the master's sample of its own state
 _START_AGAIN = 1.0           # seconds between STARTs during the run, for agents that join later
+_ATTACH_WAIT = 10.0         # attach: seconds to wait for a first agent of the running team
 _HEAR_ALL = 2.0             # attach: seconds to hear every agent on the bus once one was heard
 _START_REPEAT = 0.1         # START again every this many seconds until every agent is heard
 
@@ -61,7 +63,6 @@ class PacedTransport(ZenohTransport):
             raise
 
     def _begin(self):
-        import secrets       # (only a new team needs a run id)
         self.run_id = secrets.randbits(63)
         self.prefix = P.run_prefix(self.key_prefix, self.run_id)
         self.keys = P.keys(self.prefix)
@@ -97,22 +98,24 @@ class PacedTransport(ZenohTransport):
         if info.get("auth"):
             self.key_path = Path(info["key_file"])
             key = K.read_key_file(self.key_path)
-            self._own_key_file = self.run_dir is not None and self.key_path.resolve() == (self.run_dir / KEY_FILE).resolve()
         self.codec = P.Codec(self.run_id, P.MASTER, key)
-        self.listen = []
         self._open_bus(write=False)
-        self.bus_file = None if self.run_dir is None else self.run_dir / BUS_FILE
-        deadline = time.monotonic() + self.start_timeout
+        wait = min(self.start_timeout, _ATTACH_WAIT)
+        deadline = time.monotonic() + wait
         with self._cond:
             while not self._latest:
                 if time.monotonic() > deadline:
                     raise HetcovError(f"no agent of run {info['run_id']} heard on {self.endpoint} "
-                                      f"within {self.start_timeout:g} s (has the team ended?)")
+                                      f"within {wait:g} s (has the team ended?)")
                 self._cond.wait(0.1)
             rest = time.monotonic() + _HEAR_ALL     # the others on the bus are heard within a step or two
             while any(a.present and a.index not in self._latest for a in self._agents) \
                     and time.monotonic() < rest:
                 self._cond.wait(0.05)
+        if self.run_dir is not None:     # joined: at the end the run's bus file and key go, as they would have
+            self.bus_file = self.run_dir / BUS_FILE
+            self._own_key_file = self.key_path is not None and \
+                self.key_path.resolve() == (self.run_dir / KEY_FILE).resolve()
 
     def _open_bus(self, write=True):
         if not write:
