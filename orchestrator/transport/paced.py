@@ -202,7 +202,8 @@ class PacedTransport(ZenohTransport):
             faults, self._faults = self._faults, []
             failed = {agent_id: text for agent_id, text in faults}
             for a in self._agents:
-                done = self._latest.get(a.index, (-1,))[0] >= self.plan.n_steps
+                # at the last state an agent that reached it leaves the bus (maybe before its pose arrives)
+                done = max(k, self._latest.get(a.index, (-1,))[0]) >= self.plan.n_steps
                 if a.alive and (a.id in failed or (not a.present and not done)):
                     lost.append(a.id)
                     self._lose(a, t, failed.get(a.id, "left the bus"))
