@@ -463,9 +463,10 @@ def _bus_step(plan):
 
 
 def run_agent(spec, connect, run, key_prefix, config_file=None, wait=30.0, key=None, spawned=False,
-              linger=None):
+              linger=None, plan=None):
     """Host one agent until the run ends; returns the process exit code. `linger`: seconds to wait
-    for a vanished master to come back (default: 0 when spawned, else `wait`)."""
+    for a vanished master to come back (default: 0 when spawned, else `wait`). `plan`: a paced
+    team's agents.outer.Plan for an agent started by hand (a spawned one reads it from stdin)."""
     stop_signal, parent_gone = threading.Event(), threading.Event()
 
     def on_signal(signum, _frame):
@@ -476,16 +477,20 @@ def run_agent(spec, connect, run, key_prefix, config_file=None, wait=30.0, key=N
     for signum in STOP_SIGNALS:
         if not (spawned and signum == signal.SIGHUP):
             signal.signal(signum, on_signal)
-    plan = None
     if spawned:
         key = read_spawned_key()
         plan = read_spawned_plan()
-        _watch_parent(parent_gone)
+        if getattr(plan, "pace", None) is None:      # a paced team outlives its master
+            _watch_parent(parent_gone)
     session = open_client_session(connect, config_file, f"agent {spec.id}", wait, stop_signal, parent_gone)
     host = None
     try:
         run_id = int(run, 16) if run else find_run(session, key_prefix, wait)
         refuse_duplicate(session, P.run_prefix(key_prefix, run_id), spec.id)
+        if getattr(plan, "pace", None) is not None:
+            from hetcov.agents.paced import run_paced    # paced decentralised teams only
+            return run_paced(plan, spec, session, P.run_prefix(key_prefix, run_id), run_id, key, wait,
+                             stop_signal)
         host = AgentHost(spec, session, P.run_prefix(key_prefix, run_id), run_id, key=key,
                          linger=(0.0 if spawned else wait) if linger is None else linger,
                          outer=None if plan is None else _bus_step(plan))
