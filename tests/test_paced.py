@@ -20,6 +20,7 @@ from hetcov.control.outer import outer_step
 from hetcov.cosim.master import run
 from hetcov.results.reader import read_outer, read_run, read_stamps
 from hetcov.scenario.load import load_scenario
+from zenoh_support import command_line
 
 SCENARIO = """name: paced
 agents:
@@ -142,11 +143,8 @@ def _agent_pids(run_id):
     pids = []
     for entry in Path("/proc").iterdir():
         if entry.name.isdigit():
-            try:
-                cmd = (entry / "cmdline").read_bytes().split(b"\0")
-            except OSError:
-                continue
-            if b"hetcov.agents.host" in cmd and run_id.encode() in cmd:
+            cmd = command_line(entry.name) or []
+            if "hetcov.agents.host" in cmd and run_id in cmd:
                 pids.append(int(entry.name))
     return pids
 
