@@ -120,6 +120,7 @@ def _threads(pid):
 
 def test_spawned_agents_run_one_zenoh_runtime_thread_unless_the_user_set_zenoh_runtime(
         make_specs, tmp_path, monkeypatch):
+    monkeypatch.delenv("ZENOH_RUNTIME", raising=False)    # (`hetcov router` run in this process sets it)
     specs = make_specs(2)
     for method in ("fork", "exec"):
         tr = ZenohTransport(Transport.parse({"spawn_method": method}), run_dir=tmp_path / method)
