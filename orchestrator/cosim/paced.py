@@ -23,6 +23,7 @@ from .signals import Interrupted, StopSignals
 
 _RECORD_AFTER = 0.5         # the master records state k this many steps after it is due: the agents'
                             # messages of state k have arrived (or, on a slow link, their latest)
+_FINAL_WAIT = 1.0           # seconds the last record waits for every agent's pose of the final state
 
 
 def is_paced_team(scenario):
@@ -82,6 +83,8 @@ def run_paced(scenario, out_dir=None, on_step=None, master_loss=None, attach=Non
         for k in range(k0, n_steps + 1):
             time.sleep(max(0.0, t0 + (k + _RECORD_AFTER) * h / pace - time.time()))
             t = k * h
+            if k == n_steps:
+                transport.wait_for_state(k, _FINAL_WAIT)
             poses, alive, stamps, lost, joined = transport.sample(k, t)
             for agent_id in joined:
                 recorder.event(t, "agent_joined", id=int(agent_id))

@@ -139,20 +139,11 @@ class PacedTransport(ZenohTransport):
     # ---- callbacks (zenoh threads) -----------------------------------------------------------
     def _on_timed(self, sample):
         received = time.time()
-        try:
-            msg = self.codec.decode(sample.payload.to_bytes())
-            if msg.type != P.TIMED or msg.sender != msg.id or msg.id not in self._by_id \
-                    or str(sample.key_expr) != self.keys["state"].format(id=msg.id):
-                raise P.ProtocolError(P.MALFORMED, "not a TIMED of this agent on its key", msg.type)
-        except P.ProtocolError as exc:
-            with self._cond:
-                self._drop(P.type_name(exc.type), exc.reason)
+        msg = self._agent_message(sample, (P.TIMED,), "state")
+        if msg is None:
             return
         with self._cond:
-            try:
-                self.codec.check_replay(msg)
-            except P.ProtocolError as exc:
-                self._drop(msg.name, exc.reason)
+            if self._replayed(msg):
                 return
             a = self._by_id[msg.id]
             a.heard = time.monotonic()
@@ -166,20 +157,11 @@ class PacedTransport(ZenohTransport):
             self._cond.notify_all()
 
     def _on_answer(self, sample):
-        try:
-            msg = self.codec.decode(sample.payload.to_bytes())
-            if msg.type not in (P.REPORT, P.FAULT) or msg.sender != msg.id or msg.id not in self._by_id \
-                    or str(sample.key_expr) != self.keys["pose"].format(id=msg.id):
-                raise P.ProtocolError(P.MALFORMED, "not a REPORT or FAULT of this agent", msg.type)
-        except P.ProtocolError as exc:
-            with self._cond:
-                self._drop(P.type_name(exc.type), exc.reason)
+        msg = self._agent_message(sample, (P.REPORT, P.FAULT), "pose")
+        if msg is None:
             return
         with self._cond:
-            try:
-                self.codec.check_replay(msg)
-            except P.ProtocolError as exc:
-                self._drop(msg.name, exc.reason)
+            if self._replayed(msg):
                 return
             a = self._by_id[msg.id]
             if msg.type == P.FAULT:
@@ -222,6 +204,18 @@ class PacedTransport(ZenohTransport):
             poses = self._poses.copy()
             alive = np.array([a.alive for a in self._agents])
         return poses, alive, stamps, lost, joined
+
+    def wait_for_state(self, k, timeout):
+        """Wait up to `timeout` seconds until every agent still alive has been heard at state k (the
+        master's last record: the agents' last poses may still be on their way). True if all were."""
+        deadline = time.monotonic() + timeout
+        with self._cond:
+            while any(a.alive and self._latest.get(a.index, (-1,))[0] < k for a in self._agents):
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                self._cond.wait(left)
+        return True
 
     def step(self, k, t, h, setpoints, masses):
         raise RuntimeError("a paced team is not stepped: the master samples it (PacedTransport.sample)")

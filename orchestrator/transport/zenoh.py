@@ -538,22 +538,35 @@ class ZenohTransport(Transport):
                 self._forget(a)
             self._cond.notify_all()
 
-    def _on_answer(self, sample):
-        payload = sample.payload.to_bytes()
+    def _agent_message(self, sample, types, key):
+        """The message in `sample` if it decodes, is one of `types` and was sent by an agent of this
+        run on its own `key`; otherwise None, the drop counted."""
         try:
-            msg = self.codec.decode(payload)
-            if msg.type not in _ANSWERS or msg.sender != msg.id \
-                    or msg.id not in self._by_id or str(sample.key_expr) != self.keys["pose"].format(id=msg.id):
-                raise P.ProtocolError(P.MALFORMED, "not an answer of this agent on its key", msg.type)
+            msg = self.codec.decode(sample.payload.to_bytes())
+            if msg.type not in types or msg.sender != msg.id or msg.id not in self._by_id \
+                    or str(sample.key_expr) != self.keys[key].format(id=msg.id):
+                raise P.ProtocolError(P.MALFORMED, f"not an agent's message on its {key} key", msg.type)
         except P.ProtocolError as exc:
             with self._cond:
                 self._drop(P.type_name(exc.type), exc.reason)
+            return None
+        return msg
+
+    def _replayed(self, msg):
+        """True (the drop counted) if msg repeats or predates one already taken; call under the lock."""
+        try:
+            self.codec.check_replay(msg)
+        except P.ProtocolError as exc:
+            self._drop(msg.name, exc.reason)
+            return True
+        return False
+
+    def _on_answer(self, sample):
+        msg = self._agent_message(sample, _ANSWERS, "pose")
+        if msg is None:
             return
         with self._cond:
-            try:
-                self.codec.check_replay(msg)
-            except P.ProtocolError as exc:
-                self._drop(msg.name, exc.reason)
+            if self._replayed(msg):
                 return
             a = self._by_id[msg.id]
             a.heard = time.monotonic()
@@ -618,10 +631,7 @@ class ZenohTransport(Transport):
         ids, dropped, poses = entries["id"].tolist(), entries["dropped"].tolist(), entries["pose"]
         k, key, now, rows, taken = msg.k, (P.POSE, msg.k), time.monotonic(), [], []
         with self._cond:
-            try:
-                self.codec.check_replay(msg)
-            except P.ProtocolError as exc:
-                self._drop(msg.name, exc.reason)
+            if self._replayed(msg):
                 return
             by_id = self._by_id
             for j, agent_id in enumerate(ids):
