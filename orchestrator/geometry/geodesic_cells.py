@@ -1,0 +1,430 @@
+"""Exact geodesic Voronoi cells and their integrals, from the shortest path map of the agents.
+
+Sources: the agents p_i (weight 0) and the reflex vertices r of Q (holes' corners included) with
+weight w_r = min_i d_geo(p_i, r) (exact, visibility graph) and owner the argmin. A point q belongs to
+the source s that sees q and minimises w_s + |q - s|: its agent is s's owner, d_geo(q) = w_s + |q - s|,
+and for a reflex source the first leg of the shortest path, u_i, is the same over the whole subcell.
+Each subcell is star-shaped from its source (a point of the segment s -> q reached more cheaply
+otherwise would give q a cheaper path), so it is integrated in polar coordinates about s, rho from 0
+to R(theta). Every constraint on R has the form rho = L / (A + B cos theta + C sin theta):
+- a boundary edge's line (A = 0), valid where the ray meets the edge;
+- the tie with another source t, w_s + rho = w_t + |x - t|: L = (D^2 - delta^2) / 2, A = delta,
+  (B, C) = t - s, with D = |t - s| and delta = w_s - w_t (a hyperbola branch about t; the bisector when
+  delta = 0), counted where the tie point is seen from t and lies in t's wedge (below).
+R(theta) is the lowest valid constraint. Between two constraints the breakpoints solve
+alpha + beta cos theta + gamma sin theta = 0 in closed form; between consecutive breakpoints one
+constraint is the lowest, found at the midpoint.
+- A source t with delta >= D (it reaches s itself at least as cheaply) beats s wherever it is seen.
+  When t sees s that leaves s only t's shadow behind s, the wedge between the extension of t -> s and
+  the boundary edge at s on that side (the predecessor on s's own shortest path is such a t); s's
+  directions are limited to the intersection of these wedges. When t does not see s, t's shadow
+  boundaries are rays from t past reflex vertices r', and at such a boundary r' ties t, so r' (a
+  constraint of its own) cuts the ray first: t need not be a constraint. A tie that goes out of t's
+  sight or wedge along the hyperbola does so where another source ties t, a breakpoint already.
+- Integration: Gauss-Legendre in theta on every piece, the piece split until the Bernstein ellipse
+  of its nearest pole (a zero of A + B cos + C sin, known in closed form) has parameter at least
+  ELLIPSE; in rho the closed forms for a uniform density, else Gauss-Legendre in rho (RHO_ORDER nodes).
+  With THETA_ORDER nodes and ELLIPSE 4 the theta rule's error is of the order of 4^-40 of the
+  integrand's size on the ellipse: at the rounding level.
+Outputs are those of `GeodesicField.evaluate`: mass M_i, H_geo = 1/2 sum ∫_{G_i} d_geo^2 phi and
+g_i = (1/M_i) ∫_{G_i} d_geo u_i phi. Agents must lie inside Q (the caller falls back to the grid).
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["GeodesicCells", "geodesic_cells", "uniform_value"]
+
+THETA_ORDER = 20
+RHO_ORDER = 24
+ELLIPSE = 4.0
+MERGE = 1e-8                # agents closer than this (relative to the region's diameter) count as one
+TWO_PI = 2.0 * np.pi
+
+
+@dataclass(frozen=True)
+class GeodesicCells:
+    """Integrals over the exact geodesic cells. mass (n,), H (the geodesic cost), g (n, 2) (NaN rows
+    for empty cells), first (n, 2) = M_i g_i; pieces: one row per integrated angular piece
+    (source index, owner agent, theta0, theta1, constraint kind 0 edge / 1 tie), sources (S, 2) with
+    their weights w (S,) and owners (S,)."""
+    mass: np.ndarray
+    H: float
+    g: np.ndarray
+    first: np.ndarray
+    sources: np.ndarray
+    weights: np.ndarray
+    owners: np.ndarray
+    pieces: np.ndarray
+
+
+def uniform_value(density):
+    """The constant value of a uniform density (a Uniform or a Sum of them), else None."""
+    from ..density import Sum, Uniform     # density imports geometry: this import must stay inside
+    if isinstance(density, Uniform):
+        return density.value
+    if isinstance(density, Sum):
+        total = 0.0
+        for c, part in zip(density.coefs, density.parts):
+            v = uniform_value(part)
+            if v is None:
+                return None
+            total += c * v
+        return total
+    return None
+
+
+class _Frame:
+    """What depends on the region only: edges with their normals, reflex vertices with their ring
+    neighbours (the exterior cone at each), which reflex vertices see each other."""
+
+    def __init__(self, field):
+        e = np.asarray(field.edges, float)
+        self.a, self.b = e[:, :2], e[:, 2:]
+        d = self.b - self.a
+        self.normal = np.stack([-d[:, 1], d[:, 0]], 1) / np.hypot(d[:, 0], d[:, 1])[:, None]  # into Q
+        R = np.asarray(field.reflex, float).reshape(-1, 2)
+        self.reflex = R
+        k = len(R)
+        # ring neighbours: the edge ending at r (from `prev`) and the edge starting at r (to `next`)
+        self.prev, self.next = np.empty((k, 2)), np.empty((k, 2))
+        for j in range(k):
+            end = np.flatnonzero(np.all(np.isclose(self.b, R[j], rtol=0, atol=1e-12), axis=1))
+            start = np.flatnonzero(np.all(np.isclose(self.a, R[j], rtol=0, atol=1e-12), axis=1))
+            self.prev[j], self.next[j] = self.a[end[0]], self.b[start[0]]
+        self.ext_lo = np.arctan2(self.prev[:, 1] - R[:, 1], self.prev[:, 0] - R[:, 0])
+        ext_hi = np.arctan2(self.next[:, 1] - R[:, 1], self.next[:, 0] - R[:, 0])
+        self.ext_size = np.mod(ext_hi - self.ext_lo, TWO_PI)            # exterior cone, CCW, < pi
+        seen = np.eye(k, dtype=bool)
+        for i in range(k):
+            for j in range(i + 1, k):
+                seen[i, j] = seen[j, i] = field.segment_inside(R[i], R[j])
+        self.reflex_seen = seen
+        self.diameter = float(field.region.diameter)
+
+
+_FRAMES = weakref.WeakKeyDictionary()
+
+
+def _frame(field):
+    fr = _FRAMES.get(field)
+    if fr is None:
+        fr = _FRAMES[field] = _Frame(field)
+    return fr
+
+
+def _wedge(theta_in, j, fr):
+    """The shadow wedge behind reflex vertex j of a source seen from direction theta_in (the angle of
+    s - t): (lo, size), or None when the obstacle at j casts no shadow from there."""
+    lo, E = fr.ext_lo[j], fr.ext_size[j]
+    if np.mod(theta_in - lo, TWO_PI) <= E:
+        return None                                     # heads into the obstacle: no shadow
+    g1 = np.mod(lo - theta_in, TWO_PI)                  # CCW from theta_in to the cone
+    g2 = np.mod(theta_in - (lo + E), TWO_PI)            # CW from theta_in to the cone
+    if g1 + E < np.pi + 1e-12:                          # = pi: the predecessor along an edge at j
+        return float(theta_in), float(g1)
+    if g2 + E < np.pi + 1e-12:
+        return float(theta_in - g2), float(g2)
+    return None
+
+
+def _intersect(arc, other):
+    """Intersection of two angular arcs (lo, size), sizes below pi (or a full turn for the first)."""
+    if arc is None or other is None:
+        return None
+    lo1, s1 = arc
+    lo2 = lo1 + np.mod(other[0] - lo1 + np.pi, TWO_PI) - np.pi
+    lo, hi = max(lo1, lo2), min(lo1 + s1, lo2 + other[1])
+    if s1 >= TWO_PI:                                    # a full turn: the other arc itself
+        return other
+    return (float(lo), float(hi - lo)) if hi > lo else None
+
+
+def _sources(field, fr, P):
+    """Agents and reachable reflex vertices: positions, weights, owners, first-leg unit vectors
+    (zero for agents), angular ranges (lo, size) and the agent-reflex visibility."""
+    n, R = len(P), fr.reflex
+    k = len(R)
+    tol = MERGE * fr.diameter
+    pos, w, owner, u, arcs, kinds = [], [], [], [], [], []
+    for i in range(n):
+        dup = i and np.any(np.hypot(*(P[:i] - P[i]).T) <= tol)
+        pos.append(P[i]); w.append(0.0); owner.append(i); u.append((0.0, 0.0)); kinds.append(-1)
+        arcs.append(None if dup else (-np.pi, TWO_PI))
+    vis = np.zeros((n, k), bool)
+    if k:
+        vis = field.segments_inside(np.repeat(P, k, axis=0), np.tile(R, (n, 1))).reshape(n, k)
+        d0 = np.where(vis, np.linalg.norm(P[:, None] - R[None], axis=2), np.inf)   # (n, l)
+        via = d0[:, :, None] + field.reflex_dist[None]                              # (n, l, r)
+        first = np.argmin(via, axis=1)
+        dist = np.take_along_axis(via, first[:, None, :], axis=1)[:, 0]            # (n, r)
+        own = np.argmin(dist, axis=0)
+        for j in range(k):
+            i = int(own[j])
+            wj = float(dist[i, j])
+            if not np.isfinite(wj):
+                continue
+            hop = R[first[i, j]]
+            v = hop - P[i]
+            nv = float(np.hypot(*v))
+            pos.append(R[j]); w.append(wj); owner.append(i); kinds.append(j)
+            u.append(tuple(v / nv) if nv > 0 else (0.0, 0.0))
+            arcs.append(None)
+    pos, w = np.array(pos, float).reshape(-1, 2), np.array(w, float)
+    owner, kinds, u = np.array(owner, int), np.array(kinds, int), np.array(u, float).reshape(-1, 2)
+    # a reflex source's directions: the intersection of the shadow wedges of every source that sees it
+    # and reaches it at least as cheaply (its predecessor among them)
+    eps = 1e-12 * max(fr.diameter, 1.0)
+    for s in np.flatnonzero(kinds >= 0):
+        j = kinds[s]
+        arc = (-np.pi, TWO_PI)
+        for t in range(len(pos)):
+            if t == s or (arcs[t] is None and kinds[t] < 0):
+                continue
+            D = float(np.hypot(*(pos[t] - pos[s])))
+            if w[s] - w[t] < D - eps:
+                continue
+            sees = vis[t, j] if kinds[t] < 0 else fr.reflex_seen[kinds[t], j]
+            if not sees:
+                continue
+            arc = _intersect(arc, _wedge(np.arctan2(pos[s, 1] - pos[t, 1], pos[s, 0] - pos[t, 0]), j, fr))
+            if arc is None:
+                break
+        arcs[s] = arc if arc is None or arc[1] < TWO_PI else None
+    return pos, w, owner, u, arcs, kinds, vis
+
+
+TANGENT = 1e-8             # relative margin within which a near-double root counts as a breakpoint
+
+
+def _angles_of(a, b, c):
+    """theta with a + b cos theta + c sin theta = 0: (m, 2), NaN where none. Roots that are nearly
+    double count (curves that touch: a source and the reflex vertex that ties it along its shadow
+    boundary give tangent ties); a spurious breakpoint only splits a piece."""
+    r = np.hypot(b, c)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ac = np.arccos(np.clip(-a / r, -1.0, 1.0))
+        near = np.abs(1 - np.abs(a) / r) < TANGENT            # a double root: exactly at phi
+    ac = np.where(near, np.where(a < 0, 0.0, np.pi), np.where(r > np.abs(a), ac, np.nan))
+    phi = np.arctan2(c, b)
+    return np.stack([phi + ac, phi - ac], axis=-1)
+
+
+def _cuts(L, A, B, C):
+    """Breakpoints between every pair of the constraints (m,): (m*m*2,) angles (NaN where none)."""
+    al = L[:, None] * A[None] - L[None] * A[:, None]
+    be = L[:, None] * B[None] - L[None] * B[:, None]
+    ga = L[:, None] * C[None] - L[None] * C[:, None]
+    iu = np.triu_indices(len(L), 1)
+    return _angles_of(al[iu], be[iu], ga[iu]).ravel()
+
+
+def _rho(L, A, B, C, th):
+    """Each constraint at every angle: (p, m), +inf where the denominator is not positive."""
+    den = A[None] + B[None] * np.cos(th)[:, None] + C[None] * np.sin(th)[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(den > 0, L[None] / den, np.inf)
+
+
+def _in_arc(th, lo, size):
+    return np.mod(th - lo, TWO_PI) <= size
+
+
+def _edge_constraints(fr, s):
+    """Boundary edges s sees from the inside: L, A, B, C and their angular spans (lo, size)."""
+    l = np.einsum("ij,ij->i", fr.normal, fr.a - s)           # negative: s on the interior side
+    keep = l < -1e-12 * max(fr.diameter, 1.0)
+    a, b = fr.a[keep], fr.b[keep]
+    L, n = -l[keep], -fr.normal[keep]
+    lo = np.arctan2(a[:, 1] - s[1], a[:, 0] - s[0])
+    hi = np.arctan2(b[:, 1] - s[1], b[:, 0] - s[0])
+    return L, np.zeros(len(L)), n[:, 0], n[:, 1], lo, np.mod(hi - lo, TWO_PI)
+
+
+def _pieces_of(th_lo, size, cuts):
+    """The breakpoints inside the arc [th_lo, th_lo + size], sorted, with both ends."""
+    c = cuts[np.isfinite(cuts)]
+    c = th_lo + np.mod(c - th_lo, TWO_PI)
+    c = c[c < th_lo + size]
+    return np.unique(np.concatenate([[th_lo], c, [th_lo + size]]))
+
+
+def _envelope(th, L, A, B, C, valid):
+    """Index of the lowest valid constraint at each angle (-1: none) and its rho."""
+    r = np.where(valid, _rho(L, A, B, C, th), np.inf)
+    j = np.argmin(r, axis=1)
+    v = r[np.arange(len(th)), j]
+    return np.where(np.isfinite(v), j, -1), v
+
+
+def _source_pieces(field, fr, s_idx, pos, w, arcs, kinds):
+    """The angular pieces of source s's subcell: (theta0, theta1, L, A, B, C, kind) rows."""
+    s = pos[s_idx]
+    arc = arcs[s_idx]
+    lo, size = arc
+    eL, eA, eB, eC, elo, esz = _edge_constraints(fr, s)
+    # 1. the visibility polygon: lowest edge within its span
+    br = np.concatenate([_cuts(eL, eA, eB, eC), elo, elo + esz])
+    th = _pieces_of(lo, size, br)
+    mid = 0.5 * (th[:-1] + th[1:])
+    ok = _in_arc(mid[:, None], elo[None], esz[None])
+    je, rv = _envelope(mid, eL, eA, eB, eC, ok)
+    used = np.unique(je[je >= 0])
+    r_far = float(np.max(rv[je >= 0])) if np.any(je >= 0) else 0.0
+    # the visibility polygon's vertices are at most this far: the largest R at the pieces' ends
+    ends = np.concatenate([th[:-1], th[1:]])
+    jj = np.concatenate([je, je])
+    good = jj >= 0
+    if good.any():
+        den = eB[jj[good]] * np.cos(ends[good]) + eC[jj[good]] * np.sin(ends[good])
+        with np.errstate(divide="ignore"):
+            r_far = max(r_far, float(np.max(np.where(den > 0, eL[jj[good]] / den, 0.0))))
+    # 2. ties with sources that can reach s's visible region
+    eps = 1e-12 * max(fr.diameter, 1.0)
+    t_idx = np.array([t for t in range(len(pos)) if t != s_idx and arcs[t] is not None], int)
+    if len(t_idx):
+        dv = pos[t_idx] - s
+        D = np.hypot(dv[:, 0], dv[:, 1])
+        delta = w[s_idx] - w[t_idx]
+        keep = (D - np.abs(delta) > eps) & (0.5 * (D - delta) < r_far)
+        t_idx, dv, D, delta = t_idx[keep], dv[keep], D[keep], delta[keep]
+    m_e = len(used)
+    L = np.concatenate([eL[used], 0.5 * (D - delta) * (D + delta) if len(t_idx) else []])
+    A = np.concatenate([eA[used], delta if len(t_idx) else []])
+    B = np.concatenate([eB[used], dv[:, 0] if len(t_idx) else []])
+    C = np.concatenate([eC[used], dv[:, 1] if len(t_idx) else []])
+    br = np.concatenate([_cuts(L, A, B, C), elo[used], elo[used] + esz[used]])
+    th = _pieces_of(lo, size, br)
+    mid = 0.5 * (th[:-1] + th[1:])
+    valid = np.ones((len(mid), len(L)), bool)
+    valid[:, :m_e] = _in_arc(mid[:, None], elo[used][None], esz[used][None])
+    while True:
+        j, rho = _envelope(mid, L, A, B, C, valid)
+        tie = np.flatnonzero(j >= m_e)
+        if not len(tie):
+            break
+        t = t_idx[j[tie] - m_e]
+        x = s + rho[tie, None] * np.stack([np.cos(mid[tie]), np.sin(mid[tie])], 1)
+        fine = field.seen_from(pos[t], x)
+        for q in np.flatnonzero(fine):
+            a = arcs[t[q]]
+            if a[1] < TWO_PI:
+                y = x[q] - pos[t[q]]
+                fine[q] = _in_arc(np.arctan2(y[1], y[0]), a[0], a[1])
+        if fine.all():
+            break
+        valid[tie[~fine], j[tie[~fine]]] = False
+    seen = valid[:, :m_e].any(axis=1)              # rays leaving Q at once (a source on an edge): none
+    keep = (j >= 0) & seen
+    # merge neighbouring pieces under the same constraint
+    th0, th1, jk = th[:-1][keep], th[1:][keep], j[keep]
+    if len(jk):
+        start = np.concatenate([[True], (jk[1:] != jk[:-1]) | (th0[1:] != th1[:-1])])
+        grp = np.cumsum(start) - 1
+        th0 = th0[start]
+        th1 = np.array([th1[grp == g].max() for g in range(grp[-1] + 1)])
+        jk = jk[start]
+    return np.stack([th0, th1, L[jk], A[jk], B[jk], C[jk], (jk >= m_e).astype(float)], 1)
+
+
+def _poles(A, B, C):
+    """The zeros of A + B cos z + C sin z nearest the real axis, z = phi +- arccos(-A/r) (complex
+    when |A| > r): (m, 2) complex."""
+    r = np.hypot(B, C)
+    phi = np.arctan2(C, B)
+    ac = np.arccos((-A / r).astype(complex))
+    return np.stack([phi + ac, phi - ac], 1)
+
+
+def _split(pieces, ellipse):
+    """Split pieces until each pole's Bernstein ellipse parameter is at least `ellipse`."""
+    out = []
+    todo = pieces
+    for _ in range(60):
+        if not len(todo):
+            break
+        mid = 0.5 * (todo[:, 0] + todo[:, 1])
+        h = 0.5 * (todo[:, 1] - todo[:, 0])
+        z = _poles(todo[:, 3], todo[:, 4], todo[:, 5])                     # (p, 2)
+        z = z - TWO_PI * np.round((z.real - mid[:, None]) / TWO_PI)        # nearest copies
+        zz = np.concatenate([z, z + TWO_PI, z - TWO_PI], axis=1)
+        wv = (zz - mid[:, None]) / np.maximum(h, 1e-300)[:, None]
+        root = np.sqrt(wv * wv - 1)
+        rho_e = np.maximum(np.abs(wv + root), np.abs(wv - root)).min(axis=1)
+        ok = rho_e >= ellipse
+        out.append(todo[ok])
+        bad = todo[~ok]
+        m = 0.5 * (bad[:, 0] + bad[:, 1])
+        left, right = bad.copy(), bad.copy()
+        left[:, 1], right[:, 0] = m, m
+        todo = np.concatenate([left, right])
+    return np.concatenate(out) if out else pieces[:0]
+
+
+_GL = {}
+
+
+def _gl(n):
+    if n not in _GL:
+        _GL[n] = np.polynomial.legendre.leggauss(n)
+    return _GL[n]
+
+
+def geodesic_cells(field, points, density, theta_order=THETA_ORDER, rho_order=RHO_ORDER,
+                   ellipse=ELLIPSE):
+    """Exact geodesic cells of `points` (all inside Q) under `density`: GeodesicCells."""
+    fr = _frame(field)
+    P = np.asarray(points, float).reshape(-1, 2)
+    n = len(P)
+    pos, w, owner, u, arcs, kinds, _ = _sources(field, fr, P)
+    rows, src = [], []
+    for s in range(len(pos)):
+        if arcs[s] is None:
+            continue
+        pc = _source_pieces(field, fr, s, pos, w, arcs, kinds)
+        rows.append(pc)
+        src.append(np.full(len(pc), s))
+    pieces = np.concatenate(rows) if rows else np.zeros((0, 7))
+    sidx = np.concatenate(src) if src else np.zeros(0, int)
+    split = _split(np.column_stack([pieces, sidx]), ellipse)
+    s_of = split[:, 7].astype(int)
+    x, wt = _gl(theta_order)
+    th0, th1 = split[:, 0], split[:, 1]
+    half = 0.5 * (th1 - th0)
+    th = 0.5 * (th0 + th1)[:, None] + half[:, None] * x[None]              # (p, q)
+    wq = half[:, None] * wt[None]
+    L, A, B, C = (split[:, c, None] for c in (2, 3, 4, 5))
+    R = L / (A + B * np.cos(th) + C * np.sin(th))
+    cs, sn = np.cos(th), np.sin(th)
+    ws = w[s_of][:, None]
+    c = uniform_value(density)
+    if c is not None:
+        m0, m1, m2 = c * R ** 2 / 2, c * R ** 3 / 3, c * R ** 4 / 4       # ∫ phi rho^k rho drho
+    else:
+        xr, wr = _gl(rho_order)
+        rr = 0.5 * R[..., None] * (1 + xr)                                  # (p, q, r)
+        px = pos[s_of][:, None, None, 0] + rr * cs[..., None]
+        py = pos[s_of][:, None, None, 1] + rr * sn[..., None]
+        phi = np.asarray(density(np.stack([px.ravel(), py.ravel()], 1)), float).reshape(rr.shape)
+        base = phi * rr * (0.5 * R[..., None] * wr)
+        m0, m1, m2 = base.sum(-1), (base * rr).sum(-1), (base * rr * rr).sum(-1)
+    mass_p = (wq * m0).sum(1)
+    h_p = 0.5 * (wq * (ws ** 2 * m0 + 2 * ws * m1 + m2)).sum(1)
+    is_agent = kinds[s_of] < 0
+    radial = np.stack([(wq * m1 * cs).sum(1), (wq * m1 * sn).sum(1)], 1)    # ∫ (q - s) phi
+    along = (w[s_of] * mass_p + (wq * m1).sum(1))[:, None] * u[s_of]       # ∫ d_geo u phi
+    first_p = np.where(is_agent[:, None], radial, along)
+    own = owner[s_of]
+    mass = np.bincount(own, mass_p, minlength=n)
+    first = np.stack([np.bincount(own, first_p[:, 0], minlength=n),
+                      np.bincount(own, first_p[:, 1], minlength=n)], 1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        g = first / mass[:, None]
+    g[mass <= 1e-300] = np.nan
+    out_pieces = np.column_stack([sidx, owner[sidx], pieces[:, 0], pieces[:, 1], pieces[:, 6]]) \
+        if len(pieces) else np.zeros((0, 5))
+    return GeodesicCells(mass, float(h_p.sum()), g, first, pos, w, owner, out_pieces)
