@@ -32,10 +32,15 @@ g_i = (1/M_i) ∫_{G_i} d_geo u_i phi. Agents must lie inside Q (the caller fall
 
 from __future__ import annotations
 
+import ctypes
 import weakref
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+
+from .. import native
+from ..errors import HetcovError
 
 __all__ = ["GeodesicCells", "geodesic_cells", "uniform_value"]
 
@@ -331,6 +336,263 @@ def _source_pieces(field, fr, s_idx, pos, w, arcs, kinds):
     return np.stack([th0, th1, L[jk], A[jk], B[jk], C[jk], (jk >= m_e).astype(float)], 1)
 
 
+def _pair_cuts(L, A, B, C, mask):
+    """Breakpoints between every pair of constraints of each source (rows): (S, m(m-1)) angles,
+    NaN where a pair has none or a member is masked."""
+    iu, ju = np.triu_indices(L.shape[1], 1)
+    al = L[:, iu] * A[:, ju] - L[:, ju] * A[:, iu]
+    be = L[:, iu] * B[:, ju] - L[:, ju] * B[:, iu]
+    ga = L[:, iu] * C[:, ju] - L[:, ju] * C[:, iu]
+    ang = _angles_of(al, be, ga)                                   # (S, pairs, 2)
+    ang[~(mask[:, iu] & mask[:, ju])] = np.nan
+    return ang.reshape(len(L), -1)
+
+
+def _sorted_pieces(lo, size, cuts):
+    """Per row, the breakpoints inside the arc [lo, lo + size] with both ends, sorted: the pieces'
+    ends th0, th1 (S, W) and which pieces are real (positive length)."""
+    c = lo[:, None] + np.mod(cuts - lo[:, None], TWO_PI)
+    c = np.where(c < (lo + size)[:, None], c, np.nan)              # NaN stays NaN
+    th = np.sort(np.concatenate([lo[:, None], c, (lo + size)[:, None]], axis=1), axis=1)
+    th = th[:, :int(np.isfinite(th).sum(axis=1).max())]                  # NaN sorts last
+    th0, th1 = th[:, :-1], th[:, 1:]
+    return th0, th1, np.isfinite(th1) & (th1 > th0)
+
+
+def _lowest(mid, L, A, B, C, valid):
+    """Lowest valid constraint at each midpoint (S, W) of constraints (S, m): index and rho."""
+    cs, sn = np.cos(mid)[..., None], np.sin(mid)[..., None]
+    den = A[:, None] + B[:, None] * cs + C[:, None] * sn
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(valid & (den > 0), L[:, None] / den, np.inf)
+    j = np.argmin(r, axis=2)
+    return j, np.take_along_axis(r, j[..., None], axis=2)[..., 0]
+
+
+def _all_pieces(field, fr, pos, w, arcs):
+    """The angular pieces of every source's subcell, all sources at once: rows
+    (source, theta0, theta1, L, A, B, C, kind: 0 edge, 1 tie)."""
+    act = np.array([a is not None for a in arcs])
+    S_idx = np.flatnonzero(act)
+    if not len(S_idx):
+        return np.zeros((0, 8))
+    lo = np.array([arcs[s][0] for s in S_idx])
+    size = np.array([arcs[s][1] for s in S_idx])
+    s = pos[S_idx]                                                 # (S, 2)
+    S, nE = len(S_idx), len(fr.a)
+    eps = 1e-12 * max(fr.diameter, 1.0)
+    # edges seen from the inside: rho = L / (B cos + C sin)
+    l = (fr.normal[None, :, 0] * (fr.a[None, :, 0] - s[:, None, 0])
+         + fr.normal[None, :, 1] * (fr.a[None, :, 1] - s[:, None, 1]))          # (S, E)
+    ekeep = l < -eps
+    eL, eA = -l, np.zeros((S, nE))
+    eB, eC = np.broadcast_to(-fr.normal[:, 0], (S, nE)), np.broadcast_to(-fr.normal[:, 1], (S, nE))
+    elo = np.arctan2(fr.a[None, :, 1] - s[:, None, 1], fr.a[None, :, 0] - s[:, None, 0])
+    esz = np.mod(np.arctan2(fr.b[None, :, 1] - s[:, None, 1], fr.b[None, :, 0] - s[:, None, 0]) - elo,
+                 TWO_PI)
+    # 1. the visibility polygon
+    cuts = np.concatenate([_pair_cuts(eL, eA, eB, eC, ekeep), np.where(ekeep, elo, np.nan),
+                           np.where(ekeep, elo + esz, np.nan)], axis=1)
+    th0, th1, real = _sorted_pieces(lo, size, cuts)
+    mid = 0.5 * (th0 + th1)
+    ok = real[..., None] & ekeep[:, None] & _in_arc(mid[..., None], elo[:, None], esz[:, None])
+    je, rv = _lowest(mid, eL, eA, eB, eC, ok)
+    has = real & np.isfinite(rv)
+    th0, th1, je, has = _runs(th0, th1, np.where(has, je, -1), real)
+    # 2. ties whose hyperbola enters the visibility polygon: on some of its pieces (edge e),
+    # rho_t < rho_e, i.e. L_e A_t + (L_e (B_t, C_t) - L_t (B_e, C_e)) . u > 0
+    T = len(pos)
+    dv = pos[None] - s[:, None]                                                  # (S, T, 2)
+    D = np.hypot(dv[..., 0], dv[..., 1])
+    delta = w[S_idx][:, None] - w[None]
+    tL, tA, tB, tC = 0.5 * (D - delta) * (D + delta), delta, dv[..., 0], dv[..., 1]
+    tkeep = (D - np.abs(delta) > eps) & act[None]
+    Le = np.take_along_axis(eL, je, axis=1)[..., None]                          # (S, W, 1)
+    Be = np.take_along_axis(eB, je, axis=1)[..., None]
+    Ce = np.take_along_axis(eC, je, axis=1)[..., None]
+    ga_a = Le * tA[:, None]
+    ga_b = Le * tB[:, None] - tL[:, None] * Be
+    ga_c = Le * tC[:, None] - tL[:, None] * Ce                                   # (S, W, T)
+    g_end = np.maximum(ga_a + ga_b * np.cos(th0)[..., None] + ga_c * np.sin(th0)[..., None],
+                       ga_a + ga_b * np.cos(th1)[..., None] + ga_c * np.sin(th1)[..., None])
+    crit = np.arctan2(ga_c, ga_b)
+    inside = np.mod(crit - th0[..., None], TWO_PI) <= (th1 - th0)[..., None]
+    g_max = np.where(inside, ga_a + np.hypot(ga_b, ga_c), g_end)
+    reach = ((g_max > 0) & has[..., None]).any(axis=1) & tkeep                   # (S, T)
+    # 3. the subcells: R = min(R_vis, the reaching ties), ties compacted per source
+    m = int(reach.sum(axis=1).max())
+    order = np.argsort(~reach, axis=1, kind="stable")[:, :m]
+    tmask = np.take_along_axis(reach, order, axis=1)
+    L, A = np.take_along_axis(tL, order, axis=1), np.take_along_axis(tA, order, axis=1)
+    B, C = np.take_along_axis(tB, order, axis=1), np.take_along_axis(tC, order, axis=1)
+    # the visibility polygon's vertices, and where each tie crosses its edges
+    vp_cuts = th0
+    if m:
+        al = Le * A[:, None] - L[:, None] * 0.0
+        be = Le * B[:, None] - L[:, None] * Be
+        ga = Le * C[:, None] - L[:, None] * Ce                                 # (S, W, m)
+        ang = _angles_of(al, be, ga)                                           # (S, W, m, 2)
+        into = np.mod(ang - th0[..., None, None], TWO_PI) < (th1 - th0)[..., None, None]
+        ang = np.where(into & has[..., None, None] & tmask[:, None, :, None], ang, np.nan)
+        te_cuts = ang.reshape(S, -1)
+        tt_cuts = _pair_cuts(L, A, B, C, tmask)
+        keys0 = _keys(lo, th0)
+        r_cut = _rho_rows(tt_cuts, L, A, B, C, tmask)                          # lowest tie there
+        v_cut = _vis_at(tt_cuts, lo, keys0, je, has, eL, eB, eC)
+        tt_cuts = np.where(r_cut <= v_cut * (1 + 1e-9), tt_cuts, np.nan)
+        cuts = np.concatenate([vp_cuts, te_cuts, tt_cuts], axis=1)
+    else:
+        keys0 = _keys(lo, th0)
+        cuts = vp_cuts
+    p0, p1, real2 = _sorted_pieces(lo, size, cuts)
+    _STATS.append((S, th0.shape[1], m, cuts.shape[1], p0.shape[1]))
+    mid = 0.5 * (p0 + p1)
+    k_vis = _vis_index(lo, keys0, mid)
+    e_mid = np.take_along_axis(je, k_vis, axis=1)
+    seen = real2 & np.take_along_axis(has, k_vis, axis=1)
+    cs, sn = np.cos(mid), np.sin(mid)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r_vis = np.take_along_axis(eL, e_mid, axis=1) / (np.take_along_axis(eB, e_mid, axis=1) * cs
+                                                         + np.take_along_axis(eC, e_mid, axis=1) * sn)
+    wedge_lo = np.array([a[0] if a is not None else 0.0 for a in arcs])
+    wedge_sz = np.array([a[1] if a is not None else 0.0 for a in arcs])
+    if m:
+        den = A[:, None] + B[:, None] * cs[..., None] + C[:, None] * sn[..., None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.where(seen[..., None] & tmask[:, None] & (den > 0), L[:, None] / den, np.inf)
+        j = np.argmin(r, axis=2)
+        rho = np.take_along_axis(r, j[..., None], axis=2)[..., 0]
+    else:
+        j, rho = np.zeros(mid.shape, int), np.full(mid.shape, np.inf)
+    ss, ww = np.nonzero((rho < r_vis) & seen)
+    while len(ss):                    # a tie counts where t sees the tie point from within its wedge
+        jj = j[ss, ww]
+        tt = order[ss, jj]
+        x = s[ss] + rho[ss, ww, None] * np.stack([cs[ss, ww], sn[ss, ww]], 1)
+        fine = field.seen_from(pos[tt], x)
+        y = x - pos[tt]
+        fine &= _in_arc(np.arctan2(y[:, 1], y[:, 0]), wedge_lo[tt], wedge_sz[tt])
+        ss, ww, jj = ss[~fine], ww[~fine], jj[~fine]
+        r[ss, ww, jj] = np.inf
+        rs = r[ss, ww]
+        j[ss, ww] = jn = np.argmin(rs, axis=1)
+        rho[ss, ww] = rn = rs[np.arange(len(ss)), jn]
+        again = rn < r_vis[ss, ww]
+        ss, ww = ss[again], ww[again]
+    tie = rho < r_vis
+    ss, ww = np.nonzero(seen)
+    jt = np.where(tie[ss, ww], j[ss, ww], -1 - e_mid[ss, ww])        # ties >= 0, edges < 0
+    a0, a1 = p0[ss, ww], p1[ss, ww]
+    if len(ss):                       # one piece per run of the same constraint
+        start = np.flatnonzero(np.concatenate([[True], (ss[1:] != ss[:-1]) | (jt[1:] != jt[:-1])
+                                               | (a0[1:] != a1[:-1])]))
+        a1 = np.maximum.reduceat(a1, start)
+        ss, jt, a0 = ss[start], jt[start], a0[start]
+    is_tie = jt >= 0
+    jj, ee = np.maximum(jt, 0), np.maximum(-1 - jt, 0)
+    if m:
+        tie_c = [L[ss, jj], A[ss, jj], B[ss, jj], C[ss, jj]]
+    else:
+        tie_c = [np.zeros(len(ss))] * 4
+    edge_c = [eL[ss, ee], np.zeros(len(ss)), eB[ss, ee], eC[ss, ee]]
+    cols = [np.where(is_tie, t, e) for t, e in zip(tie_c, edge_c)]
+    return np.column_stack([S_idx[ss], a0, a1, *cols, is_tie.astype(float)])
+
+
+def _runs(th0, th1, lab, real):
+    """Merge neighbouring pieces (S, W) with the same label (-1: the ray leaves Q) into runs, padded
+    with NaN angles: th0, th1, label (>= 0, 0 where none), has (label >= 0) of shape (S, V)."""
+    S, W = th0.shape
+    prev = np.concatenate([np.full((S, 1), -2), lab[:, :-1]], axis=1)
+    start = real & ((lab != prev) | ~np.concatenate([np.zeros((S, 1), bool), real[:, :-1]], axis=1))
+    rr, cc = np.nonzero(real)
+    flat_start = start[rr, cc]
+    pos = np.flatnonzero(flat_start)
+    end = np.maximum.reduceat(th1[rr, cc], pos)
+    run_row = rr[pos]
+    slot = np.cumsum(flat_start)[pos] - 1 - np.concatenate([[0], np.cumsum(np.bincount(run_row, minlength=S))[:-1]])[run_row]
+    V = int(slot.max()) + 1 if len(slot) else 1
+    o0, o1 = np.full((S, V), np.nan), np.full((S, V), np.nan)
+    ol = np.full((S, V), -1)
+    o0[run_row, slot], o1[run_row, slot], ol[run_row, slot] = th0[rr[pos], cc[pos]], end, lab[rr[pos], cc[pos]]
+    return o0, o1, np.maximum(ol, 0), ol >= 0
+
+
+def _keys(lo, th):
+    """Sort keys of angles th (S, W) in [lo, lo + 2 pi] that order rows first: row * 8 + th - lo
+    (NaN: the row's end, row * 8 + 7)."""
+    return (np.arange(len(lo))[:, None] * 8.0 + np.nan_to_num(th - lo[:, None], nan=7.0)).ravel()
+
+
+def _vis_index(lo, keys0, th):
+    """Index of the stage-1 piece holding each angle th (S, W)."""
+    W1 = len(keys0) // len(lo)
+    k = _keys(lo, th)
+    idx = np.searchsorted(keys0, k, side="right") - 1
+    idx = idx.reshape(th.shape) - np.arange(len(lo))[:, None] * W1
+    return np.clip(idx, 0, W1 - 1)
+
+
+def _vis_at(th, lo, keys0, je, has, eL, eB, eC):
+    """R_vis at angles th (S, W): the visibility polygon's radius (0 where the ray leaves Q)."""
+    ok = np.isfinite(th)
+    t = lo[:, None] + np.mod(np.where(ok, th, lo[:, None]) - lo[:, None], TWO_PI)
+    k = _vis_index(lo, keys0, t)
+    e = np.take_along_axis(je, k, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.take_along_axis(eL, e, axis=1) / (np.take_along_axis(eB, e, axis=1) * np.cos(t)
+                                                 + np.take_along_axis(eC, e, axis=1) * np.sin(t))
+    return np.where(ok & np.take_along_axis(has, k, axis=1), r, 0.0)
+
+
+def _rho_rows(th, L, A, B, C, mask):
+    """The lowest of the constraints (S, m) at angles th (S, W), over valid ones (inf if none)."""
+    t = np.nan_to_num(th)
+    den = A[:, None] + B[:, None] * np.cos(t)[..., None] + C[:, None] * np.sin(t)[..., None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(mask[:, None] & (den > 0), L[:, None] / den, np.inf)
+    return np.where(np.isfinite(th), r.min(axis=2), np.inf)
+
+
+SOURCE = Path(__file__).resolve().parent / "geodesic_pieces.c"
+_KERNEL = {}
+
+
+def kernel():
+    """The C pass of `_all_pieces` (geodesic_pieces.c), compiled on first use; None without a C
+    compiler (then numpy computes the same pieces)."""
+    if "f" not in _KERNEL:
+        try:
+            path = native.shared_library("geodesic-pieces", SOURCE, [("geodesic_pieces.c", SOURCE)],
+                                         native.cache_root() / "native",
+                                         what="compiling the geodesic cell kernel")
+            f = ctypes.CDLL(str(path)).hc_geodesic_pieces
+            f.argtypes = [ctypes.c_long] + [ctypes.c_void_p] * 5 + [ctypes.c_long] + [ctypes.c_void_p] * 3 \
+                + [ctypes.c_double, ctypes.c_void_p, ctypes.c_long]
+            f.restype = ctypes.c_long
+            _KERNEL["f"] = f
+        except (HetcovError, OSError):
+            _KERNEL["f"] = None
+    return _KERNEL["f"]
+
+
+def _c_pieces(f, fr, pos, w, arcs):
+    """`_all_pieces` by the C pass; None when its buffers do not suffice."""
+    T = len(pos)
+    act = np.array([a is not None for a in arcs], dtype=np.int_)
+    lo = np.array([a[0] if a is not None else 0.0 for a in arcs])
+    size = np.array([a[1] if a is not None else 0.0 for a in arcs])
+    pos = np.ascontiguousarray(pos, float)
+    w = np.ascontiguousarray(w, float)
+    ea, eb, en = (np.ascontiguousarray(x, float) for x in (fr.a, fr.b, fr.normal))
+    cap = 64 * T * (len(ea) + T) + 64
+    out = np.empty((cap, 8))
+    eps = 1e-12 * max(fr.diameter, 1.0)
+    n = f(T, pos.ctypes.data, w.ctypes.data, act.ctypes.data, lo.ctypes.data, size.ctypes.data, len(ea),
+          ea.ctypes.data, eb.ctypes.data, en.ctypes.data, eps, out.ctypes.data, cap)
+    return None if n < 0 else out[:n]
+
+
 def _poles(A, B, C):
     """The zeros of A + B cos z + C sin z nearest the real axis, z = phi +- arccos(-A/r) (complex
     when |A| > r): (m, 2) complex."""
@@ -366,6 +628,7 @@ def _split(pieces, ellipse):
 
 
 _GL = {}
+_STATS = []
 
 
 def _gl(n):
@@ -375,22 +638,17 @@ def _gl(n):
 
 
 def geodesic_cells(field, points, density, theta_order=THETA_ORDER, rho_order=RHO_ORDER,
-                   ellipse=ELLIPSE):
+                   ellipse=ELLIPSE, use_c=True):
     """Exact geodesic cells of `points` (all inside Q) under `density`: GeodesicCells."""
     fr = _frame(field)
     P = np.asarray(points, float).reshape(-1, 2)
     n = len(P)
     pos, w, owner, u, arcs, kinds, _ = _sources(field, fr, P)
-    rows, src = [], []
-    for s in range(len(pos)):
-        if arcs[s] is None:
-            continue
-        pc = _source_pieces(field, fr, s, pos, w, arcs, kinds)
-        rows.append(pc)
-        src.append(np.full(len(pc), s))
-    pieces = np.concatenate(rows) if rows else np.zeros((0, 7))
-    sidx = np.concatenate(src) if src else np.zeros(0, int)
-    split = _split(np.column_stack([pieces, sidx]), ellipse)
+    f = kernel() if use_c else None
+    pieces = _c_pieces(f, fr, pos, w, arcs) if f is not None else None
+    if pieces is None:
+        pieces = _all_pieces(field, fr, pos, w, arcs)
+    split = _split(np.column_stack([pieces[:, 1:], pieces[:, 0]]), ellipse)
     s_of = split[:, 7].astype(int)
     x, wt = _gl(theta_order)
     th0, th1 = split[:, 0], split[:, 1]
@@ -425,6 +683,4 @@ def geodesic_cells(field, points, density, theta_order=THETA_ORDER, rho_order=RH
     with np.errstate(invalid="ignore", divide="ignore"):
         g = first / mass[:, None]
     g[mass <= 1e-300] = np.nan
-    out_pieces = np.column_stack([sidx, owner[sidx], pieces[:, 0], pieces[:, 1], pieces[:, 6]]) \
-        if len(pieces) else np.zeros((0, 5))
-    return GeodesicCells(mass, float(h_p.sum()), g, first, pos, w, owner, out_pieces)
+    return GeodesicCells(mass, float(h_p.sum()), g, first, pos, w, owner, pieces)
