@@ -35,6 +35,7 @@ import shapely
 from ..contracts import GAIN_DEFAULTS
 from ..contracts import KINDS as _KIND_NAMES
 from ..geometry.geodesic import field_for, star_shaped_edges
+from ..geometry.geodesic_cells import geodesic_cells
 from .base import OuterDecision
 from .excursions import ExcursionMonitor, MonitoredController
 
@@ -378,8 +379,11 @@ class GeodesicController(MonitoredController):
     every other method); extras['cost_geodesic'] is H_geo at the agents' positions."""
 
     def __init__(self, region, density, resolution=0.1, max_step=None, cost_resolution=0.05,
-                 model=None):
+                 model=None, cells="exact"):
+        if cells not in ("exact", "grid"):
+            raise ValueError(f"cells must be 'exact' or 'grid', got {cells!r}")
         self.region, self.density = region, density
+        self.cells = cells
         self.model = model
         self.previous = None
         self.phi = None
@@ -395,7 +399,8 @@ class GeodesicController(MonitoredController):
         kinds = [KINDS.get(a.kind, 0) for a in scenario.agents]
         model = InnerModel(kinds, [dict(a.parameters or {}) for a in scenario.agents],
                            mass_one=scenario.control.mass_input == "one")
-        return cls(scenario.region, scenario.density, resolution=scenario.nonconvex.resolution, model=model)
+        return cls(scenario.region, scenario.density, resolution=scenario.nonconvex.resolution, model=model,
+                   cells=scenario.nonconvex.cells)
 
     def step(self, t, poses, alive):
         poses, alive, idx, out = self._begin(t, poses, alive)
@@ -406,6 +411,10 @@ class GeodesicController(MonitoredController):
         if exact:                       # geodesic cells = Euclidean cells: exact figures
             mass, H_geo = np.asarray(out.mass, float), float(out.H)
             g = np.where(mass[:, None] > 0, np.asarray(out.centroid, float) - pts[idx], np.nan)
+        elif inside and self.cells == "exact":
+            cells = geodesic_cells(self.field, pts[idx], self.density)
+            mass, H_geo, g = cells.mass, cells.H, cells.g
+            exact = True
         else:
             _, mass, H_geo, g = self.field.evaluate(pts[idx], self.phi_nodes, exact=out, star=star)
         setpoints, masses, centroids = pts.copy(), np.zeros(n), pts.copy()

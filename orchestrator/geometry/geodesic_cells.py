@@ -149,6 +149,26 @@ def _intersect(arc, other):
     return (float(lo), float(hi - lo)) if hi > lo else None
 
 
+def _inward(fr, p):
+    """The directions from p into Q: a full turn inside, the interior side of an edge p lies on, the
+    interior cone at a vertex p lies at (lo, size)."""
+    eps = 1e-12 * max(fr.diameter, 1.0)
+    d = fr.b - fr.a
+    l = np.einsum("ij,ij->i", fr.normal, fr.a - p)
+    t = np.einsum("ij,ij->i", d, p - fr.a) / np.einsum("ij,ij->i", d, d)
+    on = np.flatnonzero((np.abs(l) <= eps) & (t >= -eps) & (t <= 1 + eps))
+    if not len(on):
+        return (-np.pi, TWO_PI)
+    start = [e for e in on if np.hypot(*(fr.a[e] - p)) <= eps]
+    end = [e for e in on if np.hypot(*(fr.b[e] - p)) <= eps]
+    if start and end:                                   # at a vertex: from the next edge to the previous
+        a0 = float(np.arctan2(*(fr.b[start[0]] - p)[::-1]))
+        a1 = float(np.arctan2(*(fr.a[end[0]] - p)[::-1]))
+        return (a0, float(np.mod(a1 - a0, TWO_PI)))
+    e = on[0]
+    return (float(np.arctan2(d[e, 1], d[e, 0])), float(np.pi))
+
+
 def _sources(field, fr, P):
     """Agents and reachable reflex vertices: positions, weights, owners, first-leg unit vectors
     (zero for agents), angular ranges (lo, size) and the agent-reflex visibility."""
@@ -159,7 +179,7 @@ def _sources(field, fr, P):
     for i in range(n):
         dup = i and np.any(np.hypot(*(P[:i] - P[i]).T) <= tol)
         pos.append(P[i]); w.append(0.0); owner.append(i); u.append((0.0, 0.0)); kinds.append(-1)
-        arcs.append(None if dup else (-np.pi, TWO_PI))
+        arcs.append(None if dup else _inward(fr, P[i]))
     vis = np.zeros((n, k), bool)
     if k:
         vis = field.segments_inside(np.repeat(P, k, axis=0), np.tile(R, (n, 1))).reshape(n, k)
@@ -171,7 +191,7 @@ def _sources(field, fr, P):
         for j in range(k):
             i = int(own[j])
             wj = float(dist[i, j])
-            if not np.isfinite(wj):
+            if not wj > tol or not np.isfinite(wj):       # unreachable, or an agent stands on it
                 continue
             hop = R[first[i, j]]
             v = hop - P[i]
@@ -585,7 +605,7 @@ def _c_pieces(f, fr, pos, w, arcs):
     pos = np.ascontiguousarray(pos, float)
     w = np.ascontiguousarray(w, float)
     ea, eb, en = (np.ascontiguousarray(x, float) for x in (fr.a, fr.b, fr.normal))
-    cap = 64 * T * (len(ea) + T) + 64
+    cap = 8 * T * (len(ea) + T) + 64
     out = np.empty((cap, 8))
     eps = 1e-12 * max(fr.diameter, 1.0)
     n = f(T, pos.ctypes.data, w.ctypes.data, act.ctypes.data, lo.ctypes.data, size.ctypes.data, len(ea),

@@ -83,7 +83,8 @@ long hc_geodesic_pieces(long T, const double *pos, const double *w, const long *
     int *tid = reach + T;
     double *tL = malloc(sizeof(double) * T * 4), *tA = tL + T, *tB = tA + T, *tC = tB + T;
     double *cuts = malloc(sizeof(double) * MAXC);
-    double *v0 = malloc(sizeof(double) * MAXC * 2), *v1 = v0 + MAXC;
+    double *v0 = malloc(sizeof(double) * MAXC * 6), *v1 = v0 + MAXC, *vc0 = v1 + MAXC, *vs0 = vc0 + MAXC,
+           *vc1 = vs0 + MAXC, *vs1 = vc1 + MAXC;
     int *vlab = malloc(sizeof(int) * MAXC);
     long count = 0;
     if (!eL || !ekeep || !tL || !cuts || !v0 || !vlab) { count = -1; goto done; }
@@ -123,6 +124,10 @@ long hc_geodesic_pieces(long T, const double *pos, const double *w, const long *
             if (nv && vlab[nv - 1] == lab && v1[nv - 1] == t0) v1[nv - 1] = t1;
             else { v0[nv] = t0; v1[nv] = t1; vlab[nv] = lab; nv++; }
         }
+        for (int v = 0; v < nv; v++) {
+            vc0[v] = cos(lo + v0[v]); vs0[v] = sin(lo + v0[v]);
+            vc1[v] = cos(lo + v1[v]); vs1[v] = sin(lo + v1[v]);
+        }
         /* 2. ties whose hyperbola enters the visibility polygon */
         int m = 0;
         for (long t = 0; t < T; t++) {
@@ -135,9 +140,10 @@ long hc_geodesic_pieces(long T, const double *pos, const double *w, const long *
                 if (vlab[v] < 0) continue;
                 int e = vlab[v];
                 double ga = eL[e] * dl, gb = eL[e] * dx - L * eB[e], gc = eL[e] * dy - L * eC[e];
-                double a0 = lo + v0[v], a1 = lo + v1[v];
-                double g = fmax(ga + gb * cos(a0) + gc * sin(a0), ga + gb * cos(a1) + gc * sin(a1));
-                if (wrap(atan2(gc, gb), a0) <= v1[v] - v0[v]) g = ga + hypot(gb, gc);
+                double c0 = vc0[v], s0 = vs0[v], c1 = vc1[v], s1 = vs1[v];
+                double g = fmax(ga + gb * c0 + gc * s0, ga + gb * c1 + gc * s1);
+                /* the maximum of gb cos + gc sin, at the direction (gb, gc), inside the run (< pi) */
+                if (c0 * gc - s0 * gb >= 0 && gb * s1 - gc * c1 >= 0) g = ga + hypot(gb, gc);
                 in = g > 0;
             }
             if (!in) continue;
@@ -207,8 +213,8 @@ long hc_geodesic_pieces(long T, const double *pos, const double *w, const long *
                 if (kb < 0 || !(best < rv)) break;
                 int t = tid[kb];
                 double x = sx + best * cs, y = sy + best * sn;
-                if (sees(pos + 2 * t, x, y, (int)nE, ea, eb) &&
-                    wrap(atan2(y - pos[2 * t + 1], x - pos[2 * t]), lo_[t]) <= size_[t]) {
+                if (sees(pos + 2 * t, x, y, (int)nE, ea, eb) && (size_[t] >= TWO_PI ||
+                    wrap(atan2(y - pos[2 * t + 1], x - pos[2 * t]), lo_[t]) <= size_[t])) {
                     rho = best; lab = kb;
                     break;
                 }

@@ -388,7 +388,10 @@ class Nonconvex(Section):
     heuristic: Heuristic | None = setting("dict", nullable=True, section=Heuristic, union=("bool",),
                                           doc="phi + d exp(-c t) D(q) for the centroids; true for Table 5.1")
     partition: str = setting("str", "euclidean", choices=("euclidean", "geodesic"), doc="cell metric")
-    resolution: float = setting("number", 0.1, positive=True, doc="geodesic distance grid spacing")
+    cells: str = setting("str", "exact", choices=("exact", "grid"),
+                         doc="geodesic cells: exact (segments and hyperbola arcs) or the grid of `resolution`")
+    resolution: float = setting("number", 0.1, positive=True,
+                                doc="spacing of the geodesic grid (cells: grid, and agents outside Q)")
 
 
 @section
