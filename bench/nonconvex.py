@@ -9,8 +9,11 @@ Errors, against independent references:
   from the D moments integrated piece by piece over each cell's own convex pieces
   (`direct_distance_moments`, no shared region parts); the thin-strip cell of the start against its
   closed form (relative error of ∫ D).
-- geodesic: max over agents and steps of |M_i - M_i,ref| / |Q|, M_ref from the same grid method at
-  a quarter of the resolution (0.025): the grid's error, not certified.
+- geodesic: the exact cells (segments and hyperbola arcs): max over agents and steps of
+  |M_i - M_i,ref| / |Q|, M_ref from the independent grid method at resolution 0.025 (exact distances,
+  squares clipped to Q); `reference_error` is that grid's own difference to resolution 0.05, the
+  scale of the reference's error (O(h^2): the 0.025 grid is about a third of it off). The difference
+  is the reference's error, not the exact cells': their total mass equals |Q| phi to 1e-15.
 """
 
 import numpy as np
@@ -90,16 +93,18 @@ def strip_error(region):
 
 
 def geodesic_error(region, density, poses, decisions, resolution=0.025):
-    field = field_for(region, resolution)
-    phi = np.asarray(density(field.nodes), float)
-    worst = 0.0
+    """(max |M - M_ref| / |Q| against the grid at `resolution`, max |M_ref - M_coarse| / |Q| against
+    the grid at twice it)."""
+    fine, coarse = field_for(region, resolution), field_for(region, 2 * resolution)
+    phi_f, phi_c = np.asarray(density(fine.nodes), float), np.asarray(density(coarse.nodes), float)
+    worst, ref = 0.0, 0.0
     for p, dec in zip(poses, decisions):
-        if dec.extras.get("geodesic_exact"):
-            continue
         st = outer_step(p[:, :2], region, density)
-        _, mass, _, _ = field.evaluate(p[:, :2], phi, exact=st)
+        _, mass, _, _ = fine.evaluate(p[:, :2], phi_f, exact=st)
+        _, mass_c, _, _ = coarse.evaluate(p[:, :2], phi_c, exact=st)
         worst = max(worst, float(np.max(np.abs(dec.masses - mass))) / region.area)
-    return worst
+        ref = max(ref, float(np.max(np.abs(mass - mass_c))) / region.area)
+    return worst, ref
 
 
 def run(quick=False):
@@ -112,11 +117,14 @@ def run(quick=False):
             poses, decisions = trajectory(method, region, density, steps)
             t = median_ms(_replay(method, region, density, poses), repeat=3 if quick else 5,
                           min_time=0.0) / len(poses)
-            err = heuristic_error(region, density, poses, decisions) if method == "heuristic" else \
-                geodesic_error(region, density, poses, decisions)
+            extra = {}
+            if method == "heuristic":
+                err = heuristic_error(region, density, poses, decisions)
+            else:
+                err, extra["reference_error"] = geodesic_error(region, density, poses, decisions)
             floor = FLOORS_MS[method]
             rows.append(row("nonconvex_step", len(START), f"{method} {preset}", t, err,
-                            floor_ms=floor, within_floor=bool(t <= floor)))
+                            floor_ms=floor, within_floor=bool(t <= floor), **extra))
     notch = Region.from_preset("notch")
     rows.append(row("nonconvex_step", 1, "D moments thin strip (closed form)",
                     median_ms(lambda: strip_error(notch), repeat=3), strip_error(notch)))
