@@ -149,14 +149,22 @@ def _intersect(arc, other):
     return (float(lo), float(hi - lo)) if hi > lo else None
 
 
-def _inward(fr, p):
-    """The directions from p into Q: a full turn inside, the interior side of an edge p lies on, the
-    interior cone at a vertex p lies at (lo, size)."""
+def _on_boundary(fr, P):
+    """(n, E) bool: point i lies on edge e (within 1e-12 of the region's size)."""
     eps = 1e-12 * max(fr.diameter, 1.0)
     d = fr.b - fr.a
-    l = np.einsum("ij,ij->i", fr.normal, fr.a - p)
-    t = np.einsum("ij,ij->i", d, p - fr.a) / np.einsum("ij,ij->i", d, d)
-    on = np.flatnonzero((np.abs(l) <= eps) & (t >= -eps) & (t <= 1 + eps))
+    rel = P[:, None] - fr.a[None]
+    l = np.einsum("ej,iej->ie", fr.normal, rel)
+    t = np.einsum("ej,iej->ie", d, rel) / np.einsum("ij,ij->i", d, d)[None]
+    return (np.abs(l) <= eps) & (t >= -eps) & (t <= 1 + eps)
+
+
+def _inward(fr, p, on):
+    """The directions from p into Q: a full turn inside, the interior side of the edge p lies on, the
+    interior cone at the vertex p lies at (lo, size); `on`: the edges p lies on."""
+    eps = 1e-12 * max(fr.diameter, 1.0)
+    d = fr.b - fr.a
+    on = np.flatnonzero(on)
     if not len(on):
         return (-np.pi, TWO_PI)
     start = [e for e in on if np.hypot(*(fr.a[e] - p)) <= eps]
@@ -176,10 +184,13 @@ def _sources(field, fr, P):
     k = len(R)
     tol = MERGE * fr.diameter
     pos, w, owner, u, arcs, kinds = [], [], [], [], [], []
+    near = np.hypot(*(P[:, None] - P[None]).transpose(2, 0, 1)) <= tol
+    dup = np.tril(near, -1).any(axis=1)                 # a lower index already has the cell
+    on = _on_boundary(fr, P)
+    edge = on.any(axis=1)
     for i in range(n):
-        dup = i and np.any(np.hypot(*(P[:i] - P[i]).T) <= tol)
         pos.append(P[i]); w.append(0.0); owner.append(i); u.append((0.0, 0.0)); kinds.append(-1)
-        arcs.append(None if dup else _inward(fr, P[i]))
+        arcs.append(None if dup[i] else _inward(fr, P[i], on[i]) if edge[i] else (-np.pi, TWO_PI))
     vis = np.zeros((n, k), bool)
     if k:
         vis = field.segments_inside(np.repeat(P, k, axis=0), np.tile(R, (n, 1))).reshape(n, k)
@@ -204,17 +215,16 @@ def _sources(field, fr, P):
     # a reflex source's directions: the intersection of the shadow wedges of every source that sees it
     # and reaches it at least as cheaply (its predecessor among them)
     eps = 1e-12 * max(fr.diameter, 1.0)
+    alive = np.array([a is not None for a in arcs]) | (kinds >= 0)
     for s in np.flatnonzero(kinds >= 0):
         j = kinds[s]
         arc = (-np.pi, TWO_PI)
-        for t in range(len(pos)):
-            if t == s or (arcs[t] is None and kinds[t] < 0):
-                continue
-            D = float(np.hypot(*(pos[t] - pos[s])))
-            if w[s] - w[t] < D - eps:
-                continue
-            sees = vis[t, j] if kinds[t] < 0 else fr.reflex_seen[kinds[t], j]
-            if not sees:
+        D = np.hypot(*(pos - pos[s]).T)
+        sees = np.where(kinds < 0, np.pad(vis[:, j], (0, len(pos) - n)),
+                        fr.reflex_seen[np.maximum(kinds, 0), j])
+        dominators = np.flatnonzero((w[s] - w >= D - eps) & sees & alive)
+        for t in dominators:
+            if t == s:
                 continue
             arc = _intersect(arc, _wedge(np.arctan2(pos[s, 1] - pos[t, 1], pos[s, 0] - pos[t, 0]), j, fr))
             if arc is None:
@@ -657,6 +667,49 @@ def _gl(n):
     return _GL[n]
 
 
+def _line_integrals(pc, c):
+    """Pieces bounded by a line (A = 0) under the uniform density c: the triangle (s, X0, X1) with
+    X = s + R u. ∫ phi, ∫ rho phi, ∫ (q - s) phi, ∫ rho^2 phi over it ((p,), (p,), (p, 2), (p,))."""
+    th0, th1, L, B, C = pc[:, 1], pc[:, 2], pc[:, 3], pc[:, 5], pc[:, 6]
+    r = np.hypot(B, C)
+    d, phi = L / r, np.arctan2(C, B)
+    psi0, psi1 = th0 - phi, th1 - phi
+    a = (d / np.cos(psi0))[:, None] * np.stack([np.cos(th0), np.sin(th0)], 1)
+    b = (d / np.cos(psi1))[:, None] * np.stack([np.cos(th1), np.sin(th1)], 1)
+    area = 0.5 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+    t0, t1 = np.tan(psi0), np.tan(psi1)
+    sec3 = t1 * np.sqrt(1 + t1 * t1) + np.arcsinh(t1) - t0 * np.sqrt(1 + t0 * t0) - np.arcsinh(t0)
+    I1 = d ** 3 / 6 * sec3                                          # ∫ R^3 / 3 dtheta, R = d sec(psi)
+    I2 = area / 6 * (np.einsum("ij,ij->i", a, a) + np.einsum("ij,ij->i", b, b) + np.einsum("ij,ij->i", a, b))
+    return c * area, c * I1, c * area[:, None] * (a + b) / 3, c * I2
+
+
+def _quadrature_integrals(split, pos, density, c, theta_order, rho_order):
+    """`_line_integrals` of any pieces (rows th0, th1, L, A, B, C, kind, source) by Gauss-Legendre in
+    theta (and in rho unless the density is the uniform c)."""
+    s_of = split[:, 7].astype(int)
+    x, wt = _gl(theta_order)
+    th0, th1 = split[:, 0], split[:, 1]
+    half = 0.5 * (th1 - th0)
+    th = 0.5 * (th0 + th1)[:, None] + half[:, None] * x[None]              # (p, q)
+    wq = half[:, None] * wt[None]
+    L, A, B, C = (split[:, k, None] for k in (2, 3, 4, 5))
+    cs, sn = np.cos(th), np.sin(th)
+    R = L / (A + B * cs + C * sn)
+    if c is not None:
+        m0, m1, m2 = c * R ** 2 / 2, c * R ** 3 / 3, c * R ** 4 / 4       # ∫ phi rho^k rho drho
+    else:
+        xr, wr = _gl(rho_order)
+        rr = 0.5 * R[..., None] * (1 + xr)                                  # (p, q, r)
+        px = pos[s_of][:, None, None, 0] + rr * cs[..., None]
+        py = pos[s_of][:, None, None, 1] + rr * sn[..., None]
+        phi = np.asarray(density(np.stack([px.ravel(), py.ravel()], 1)), float).reshape(rr.shape)
+        base = phi * rr * (0.5 * R[..., None] * wr)
+        m0, m1, m2 = base.sum(-1), (base * rr).sum(-1), (base * rr * rr).sum(-1)
+    return ((wq * m0).sum(1), (wq * m1).sum(1),
+            np.stack([(wq * m1 * cs).sum(1), (wq * m1 * sn).sum(1)], 1), (wq * m2).sum(1))
+
+
 def geodesic_cells(field, points, density, theta_order=THETA_ORDER, rho_order=RHO_ORDER,
                    ellipse=ELLIPSE, use_c=True):
     """Exact geodesic cells of `points` (all inside Q) under `density`: GeodesicCells."""
@@ -668,34 +721,25 @@ def geodesic_cells(field, points, density, theta_order=THETA_ORDER, rho_order=RH
     pieces = _c_pieces(f, fr, pos, w, arcs) if f is not None else None
     if pieces is None:
         pieces = _all_pieces(field, fr, pos, w, arcs)
-    split = _split(np.column_stack([pieces[:, 1:], pieces[:, 0]]), ellipse)
-    s_of = split[:, 7].astype(int)
-    x, wt = _gl(theta_order)
-    th0, th1 = split[:, 0], split[:, 1]
-    half = 0.5 * (th1 - th0)
-    th = 0.5 * (th0 + th1)[:, None] + half[:, None] * x[None]              # (p, q)
-    wq = half[:, None] * wt[None]
-    L, A, B, C = (split[:, c, None] for c in (2, 3, 4, 5))
-    R = L / (A + B * np.cos(th) + C * np.sin(th))
-    cs, sn = np.cos(th), np.sin(th)
-    ws = w[s_of][:, None]
     c = uniform_value(density)
-    if c is not None:
-        m0, m1, m2 = c * R ** 2 / 2, c * R ** 3 / 3, c * R ** 4 / 4       # ∫ phi rho^k rho drho
-    else:
-        xr, wr = _gl(rho_order)
-        rr = 0.5 * R[..., None] * (1 + xr)                                  # (p, q, r)
-        px = pos[s_of][:, None, None, 0] + rr * cs[..., None]
-        py = pos[s_of][:, None, None, 1] + rr * sn[..., None]
-        phi = np.asarray(density(np.stack([px.ravel(), py.ravel()], 1)), float).reshape(rr.shape)
-        base = phi * rr * (0.5 * R[..., None] * wr)
-        m0, m1, m2 = base.sum(-1), (base * rr).sum(-1), (base * rr * rr).sum(-1)
-    mass_p = (wq * m0).sum(1)
-    h_p = 0.5 * (wq * (ws ** 2 * m0 + 2 * ws * m1 + m2)).sum(1)
+    line = pieces[:, 4] == 0.0                     # edges and bisectors: closed forms (uniform phi)
+    parts = []
+    if c is not None and line.any():
+        parts.append((pieces[line, 0].astype(int), *_line_integrals(pieces[line], c)))
+    curved = pieces if c is None else pieces[~line]
+    if len(curved):
+        split = _split(np.column_stack([curved[:, 1:], curved[:, 0]]), ellipse)
+        parts.append((split[:, 7].astype(int),
+                      *_quadrature_integrals(split, pos, density, c, theta_order, rho_order)))
+    s_of = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0, int)
+    mass_p, I1, V1, I2 = (np.concatenate([p[k] for p in parts]) if parts else np.zeros((0,) * 1)
+                          for k in range(1, 5))
+    V1 = V1.reshape(-1, 2)
+    ws = w[s_of]
+    h_p = 0.5 * (ws ** 2 * mass_p + 2 * ws * I1 + I2)
     is_agent = kinds[s_of] < 0
-    radial = np.stack([(wq * m1 * cs).sum(1), (wq * m1 * sn).sum(1)], 1)    # ∫ (q - s) phi
-    along = (w[s_of] * mass_p + (wq * m1).sum(1))[:, None] * u[s_of]       # ∫ d_geo u phi
-    first_p = np.where(is_agent[:, None], radial, along)
+    along = (ws * mass_p + I1)[:, None] * u[s_of]                      # ∫ d_geo u phi
+    first_p = np.where(is_agent[:, None], V1, along)                    # agents: ∫ (q - p_i) phi
     own = owner[s_of]
     mass = np.bincount(own, mass_p, minlength=n)
     first = np.stack([np.bincount(own, first_p[:, 0], minlength=n),
