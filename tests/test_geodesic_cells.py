@@ -181,3 +181,30 @@ def test_the_c_pass_and_numpy_agree(preset):
         np.testing.assert_allclose(a.mass, b.mass, rtol=0, atol=1e-14)
         assert a.H == pytest.approx(b.H, abs=1e-13)
         np.testing.assert_allclose(a.g, b.g, rtol=0, atol=1e-12)
+
+
+@pytest.mark.slow
+def test_random_teams_keep_the_mass_of_the_region():
+    """Random teams of 1 to 24 on four regions (two with holes), every fourth with agents 1e-9 from
+    reflex corners: the subcells tile Q (sum of masses = |Q| to 1e-11; 1e-14 typical), and the C pass
+    gives numpy's figures."""
+    regions = [Region.from_preset("notch"), Region.from_preset("L-obstacle"), _holed(),
+               Region.from_vertices(SQUARE, holes=[[(2, 2), (4, 2), (4, 4), (2, 4)], [(6, 5), (8, 5), (7, 8)]])]
+    rng = np.random.default_rng(0)
+    for region in regions:
+        f = field_for(region, 0.5)
+        for trial in range(60):
+            n = int(rng.integers(1, 25))
+            P = rng.uniform(0, 10, (3 * n, 2))
+            P = P[region.contains(P)][:n]
+            if trial % 4 == 0:
+                k = min(len(P), 2)
+                P[:k] = f.reflex[rng.integers(0, len(f.reflex), k)] + rng.normal(0, 1e-9, (k, 2))
+                P = P[region.contains(P)]
+            if not len(P):
+                continue
+            cells = G.geodesic_cells(f, P, Uniform())
+            assert cells.mass.sum() == pytest.approx(region.area, rel=1e-11), (trial, P)
+            if G.kernel() is not None:
+                ref = G.geodesic_cells(f, P, Uniform(), use_c=False)
+                np.testing.assert_allclose(cells.mass, ref.mass, rtol=0, atol=1e-12)

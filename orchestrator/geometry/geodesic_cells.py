@@ -48,6 +48,8 @@ THETA_ORDER = 20
 RHO_ORDER = 24
 ELLIPSE = 4.0
 MERGE = 1e-8                # agents closer than this (relative to the region's diameter) count as one
+EDGE_EPS = 1e-14            # a source this close to an edge's line (relative) is on it
+TIE_EPS = 1e-12             # |w_s - w_t| within this of |s - t| (relative): t reaches s as cheaply
 TWO_PI = 2.0 * np.pi
 
 
@@ -150,8 +152,8 @@ def _intersect(arc, other):
 
 
 def _on_boundary(fr, P):
-    """(n, E) bool: point i lies on edge e (within 1e-12 of the region's size)."""
-    eps = 1e-12 * max(fr.diameter, 1.0)
+    """(n, E) bool: point i lies on edge e (within EDGE_EPS of the region's size)."""
+    eps = EDGE_EPS * max(fr.diameter, 1.0)
     d = fr.b - fr.a
     rel = P[:, None] - fr.a[None]
     l = np.einsum("ej,iej->ie", fr.normal, rel)
@@ -162,7 +164,7 @@ def _on_boundary(fr, P):
 def _inward(fr, p, on):
     """The directions from p into Q: a full turn inside, the interior side of the edge p lies on, the
     interior cone at the vertex p lies at (lo, size); `on`: the edges p lies on."""
-    eps = 1e-12 * max(fr.diameter, 1.0)
+    eps = EDGE_EPS * max(fr.diameter, 1.0)
     d = fr.b - fr.a
     on = np.flatnonzero(on)
     if not len(on):
@@ -198,11 +200,12 @@ def _sources(field, fr, P):
         via = d0[:, :, None] + field.reflex_dist[None]                              # (n, l, r)
         first = np.argmin(via, axis=1)
         dist = np.take_along_axis(via, first[:, None, :], axis=1)[:, 0]            # (n, r)
+        dist[dup] = np.inf                                  # twins own nothing
         own = np.argmin(dist, axis=0)
         for j in range(k):
             i = int(own[j])
             wj = float(dist[i, j])
-            if not wj > tol or not np.isfinite(wj):       # unreachable, or an agent stands on it
+            if not wj > 0 or not np.isfinite(wj):         # unreachable, or an agent stands on it
                 continue
             hop = R[first[i, j]]
             v = hop - P[i]
@@ -214,7 +217,7 @@ def _sources(field, fr, P):
     owner, kinds, u = np.array(owner, int), np.array(kinds, int), np.array(u, float).reshape(-1, 2)
     # a reflex source's directions: the intersection of the shadow wedges of every source that sees it
     # and reaches it at least as cheaply (its predecessor among them)
-    eps = 1e-12 * max(fr.diameter, 1.0)
+    eps = TIE_EPS * max(fr.diameter, 1.0)
     alive = np.array([a is not None for a in arcs]) | (kinds >= 0)
     for s in np.flatnonzero(kinds >= 0):
         j = kinds[s]
@@ -249,121 +252,8 @@ def _angles_of(a, b, c):
     return np.stack([phi + ac, phi - ac], axis=-1)
 
 
-def _cuts(L, A, B, C):
-    """Breakpoints between every pair of the constraints (m,): (m*m*2,) angles (NaN where none)."""
-    al = L[:, None] * A[None] - L[None] * A[:, None]
-    be = L[:, None] * B[None] - L[None] * B[:, None]
-    ga = L[:, None] * C[None] - L[None] * C[:, None]
-    iu = np.triu_indices(len(L), 1)
-    return _angles_of(al[iu], be[iu], ga[iu]).ravel()
-
-
-def _rho(L, A, B, C, th):
-    """Each constraint at every angle: (p, m), +inf where the denominator is not positive."""
-    den = A[None] + B[None] * np.cos(th)[:, None] + C[None] * np.sin(th)[:, None]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(den > 0, L[None] / den, np.inf)
-
-
 def _in_arc(th, lo, size):
     return np.mod(th - lo, TWO_PI) <= size
-
-
-def _edge_constraints(fr, s):
-    """Boundary edges s sees from the inside: L, A, B, C and their angular spans (lo, size)."""
-    l = np.einsum("ij,ij->i", fr.normal, fr.a - s)           # negative: s on the interior side
-    keep = l < -1e-12 * max(fr.diameter, 1.0)
-    a, b = fr.a[keep], fr.b[keep]
-    L, n = -l[keep], -fr.normal[keep]
-    lo = np.arctan2(a[:, 1] - s[1], a[:, 0] - s[0])
-    hi = np.arctan2(b[:, 1] - s[1], b[:, 0] - s[0])
-    return L, np.zeros(len(L)), n[:, 0], n[:, 1], lo, np.mod(hi - lo, TWO_PI)
-
-
-def _pieces_of(th_lo, size, cuts):
-    """The breakpoints inside the arc [th_lo, th_lo + size], sorted, with both ends."""
-    c = cuts[np.isfinite(cuts)]
-    c = th_lo + np.mod(c - th_lo, TWO_PI)
-    c = c[c < th_lo + size]
-    return np.unique(np.concatenate([[th_lo], c, [th_lo + size]]))
-
-
-def _envelope(th, L, A, B, C, valid):
-    """Index of the lowest valid constraint at each angle (-1: none) and its rho."""
-    r = np.where(valid, _rho(L, A, B, C, th), np.inf)
-    j = np.argmin(r, axis=1)
-    v = r[np.arange(len(th)), j]
-    return np.where(np.isfinite(v), j, -1), v
-
-
-def _source_pieces(field, fr, s_idx, pos, w, arcs, kinds):
-    """The angular pieces of source s's subcell: (theta0, theta1, L, A, B, C, kind) rows."""
-    s = pos[s_idx]
-    arc = arcs[s_idx]
-    lo, size = arc
-    eL, eA, eB, eC, elo, esz = _edge_constraints(fr, s)
-    # 1. the visibility polygon: lowest edge within its span
-    br = np.concatenate([_cuts(eL, eA, eB, eC), elo, elo + esz])
-    th = _pieces_of(lo, size, br)
-    mid = 0.5 * (th[:-1] + th[1:])
-    ok = _in_arc(mid[:, None], elo[None], esz[None])
-    je, rv = _envelope(mid, eL, eA, eB, eC, ok)
-    used = np.unique(je[je >= 0])
-    r_far = float(np.max(rv[je >= 0])) if np.any(je >= 0) else 0.0
-    # the visibility polygon's vertices are at most this far: the largest R at the pieces' ends
-    ends = np.concatenate([th[:-1], th[1:]])
-    jj = np.concatenate([je, je])
-    good = jj >= 0
-    if good.any():
-        den = eB[jj[good]] * np.cos(ends[good]) + eC[jj[good]] * np.sin(ends[good])
-        with np.errstate(divide="ignore"):
-            r_far = max(r_far, float(np.max(np.where(den > 0, eL[jj[good]] / den, 0.0))))
-    # 2. ties with sources that can reach s's visible region
-    eps = 1e-12 * max(fr.diameter, 1.0)
-    t_idx = np.array([t for t in range(len(pos)) if t != s_idx and arcs[t] is not None], int)
-    if len(t_idx):
-        dv = pos[t_idx] - s
-        D = np.hypot(dv[:, 0], dv[:, 1])
-        delta = w[s_idx] - w[t_idx]
-        keep = (D - np.abs(delta) > eps) & (0.5 * (D - delta) < r_far)
-        t_idx, dv, D, delta = t_idx[keep], dv[keep], D[keep], delta[keep]
-    m_e = len(used)
-    L = np.concatenate([eL[used], 0.5 * (D - delta) * (D + delta) if len(t_idx) else []])
-    A = np.concatenate([eA[used], delta if len(t_idx) else []])
-    B = np.concatenate([eB[used], dv[:, 0] if len(t_idx) else []])
-    C = np.concatenate([eC[used], dv[:, 1] if len(t_idx) else []])
-    br = np.concatenate([_cuts(L, A, B, C), elo[used], elo[used] + esz[used]])
-    th = _pieces_of(lo, size, br)
-    mid = 0.5 * (th[:-1] + th[1:])
-    valid = np.ones((len(mid), len(L)), bool)
-    valid[:, :m_e] = _in_arc(mid[:, None], elo[used][None], esz[used][None])
-    while True:
-        j, rho = _envelope(mid, L, A, B, C, valid)
-        tie = np.flatnonzero(j >= m_e)
-        if not len(tie):
-            break
-        t = t_idx[j[tie] - m_e]
-        x = s + rho[tie, None] * np.stack([np.cos(mid[tie]), np.sin(mid[tie])], 1)
-        fine = field.seen_from(pos[t], x)
-        for q in np.flatnonzero(fine):
-            a = arcs[t[q]]
-            if a[1] < TWO_PI:
-                y = x[q] - pos[t[q]]
-                fine[q] = _in_arc(np.arctan2(y[1], y[0]), a[0], a[1])
-        if fine.all():
-            break
-        valid[tie[~fine], j[tie[~fine]]] = False
-    seen = valid[:, :m_e].any(axis=1)              # rays leaving Q at once (a source on an edge): none
-    keep = (j >= 0) & seen
-    # merge neighbouring pieces under the same constraint
-    th0, th1, jk = th[:-1][keep], th[1:][keep], j[keep]
-    if len(jk):
-        start = np.concatenate([[True], (jk[1:] != jk[:-1]) | (th0[1:] != th1[:-1])])
-        grp = np.cumsum(start) - 1
-        th0 = th0[start]
-        th1 = np.array([th1[grp == g].max() for g in range(grp[-1] + 1)])
-        jk = jk[start]
-    return np.stack([th0, th1, L[jk], A[jk], B[jk], C[jk], (jk >= m_e).astype(float)], 1)
 
 
 def _pair_cuts(L, A, B, C, mask):
@@ -410,11 +300,11 @@ def _all_pieces(field, fr, pos, w, arcs):
     size = np.array([arcs[s][1] for s in S_idx])
     s = pos[S_idx]                                                 # (S, 2)
     S, nE = len(S_idx), len(fr.a)
-    eps = 1e-12 * max(fr.diameter, 1.0)
+    eps = TIE_EPS * max(fr.diameter, 1.0)
     # edges seen from the inside: rho = L / (B cos + C sin)
     l = (fr.normal[None, :, 0] * (fr.a[None, :, 0] - s[:, None, 0])
          + fr.normal[None, :, 1] * (fr.a[None, :, 1] - s[:, None, 1]))          # (S, E)
-    ekeep = l < -eps
+    ekeep = l < -EDGE_EPS * max(fr.diameter, 1.0)
     eL, eA = -l, np.zeros((S, nE))
     eB, eC = np.broadcast_to(-fr.normal[:, 0], (S, nE)), np.broadcast_to(-fr.normal[:, 1], (S, nE))
     elo = np.arctan2(fr.a[None, :, 1] - s[:, None, 1], fr.a[None, :, 0] - s[:, None, 0])
@@ -598,7 +488,7 @@ def kernel():
                                          what="compiling the geodesic cell kernel")
             f = ctypes.CDLL(str(path)).hc_geodesic_pieces
             f.argtypes = [ctypes.c_long] + [ctypes.c_void_p] * 5 + [ctypes.c_long] + [ctypes.c_void_p] * 3 \
-                + [ctypes.c_double, ctypes.c_void_p, ctypes.c_long]
+                + [ctypes.c_double, ctypes.c_double, ctypes.c_void_p, ctypes.c_long]
             f.restype = ctypes.c_long
             _KERNEL["f"] = f
         except (HetcovError, OSError):
@@ -617,9 +507,10 @@ def _c_pieces(f, fr, pos, w, arcs):
     ea, eb, en = (np.ascontiguousarray(x, float) for x in (fr.a, fr.b, fr.normal))
     cap = 8 * T * (len(ea) + T) + 64
     out = np.empty((cap, 8))
-    eps = 1e-12 * max(fr.diameter, 1.0)
+    scale = max(fr.diameter, 1.0)
     n = f(T, pos.ctypes.data, w.ctypes.data, act.ctypes.data, lo.ctypes.data, size.ctypes.data, len(ea),
-          ea.ctypes.data, eb.ctypes.data, en.ctypes.data, eps, out.ctypes.data, cap)
+          ea.ctypes.data, eb.ctypes.data, en.ctypes.data, EDGE_EPS * scale, TIE_EPS * scale,
+          out.ctypes.data, cap)
     return None if n < 0 else out[:n]
 
 

@@ -74,7 +74,8 @@ static int arrange(double *c, int n, double lo, double size)
 
 long hc_geodesic_pieces(long T, const double *pos, const double *w, const long *active,
                         const double *lo_, const double *size_, long nE, const double *ea,
-                        const double *eb, const double *en, double eps, double *out, long cap)
+                        const double *eb, const double *en, double edge_eps, double eps, double *out,
+                        long cap)
 {
     double *eL = malloc(sizeof(double) * nE * 5), *eB = eL + nE, *eC = eB + nE, *elo = eC + nE,
            *esz = elo + nE;
@@ -95,7 +96,7 @@ long hc_geodesic_pieces(long T, const double *pos, const double *w, const long *
         int nc = 0;
         for (int e = 0; e < nE; e++) {
             double l = en[2 * e] * (ea[2 * e] - sx) + en[2 * e + 1] * (ea[2 * e + 1] - sy);
-            ekeep[e] = l < -eps;
+            ekeep[e] = l < -edge_eps;
             eL[e] = -l; eB[e] = -en[2 * e]; eC[e] = -en[2 * e + 1];
             elo[e] = atan2(ea[2 * e + 1] - sy, ea[2 * e] - sx);
             esz[e] = wrap(atan2(eb[2 * e + 1] - sy, eb[2 * e] - sx), elo[e]);
