@@ -9,7 +9,8 @@ Distances, cells and their integrals are geometry.geodesic's; this module turns 
   the stationary points of H_geo (centroidal geodesic Voronoi configurations). One distance evaluation
   per agent per outer step, instead of one per candidate point for an argmin of ∫ d_geo(q, x)^2 phi.
   While every clipped Euclidean cell is star-shaped from its agent the exact Euclidean figures are used
-  (the geodesic cells are then the Euclidean ones).
+  (the geodesic cells are then the Euclidean ones); otherwise the exact geodesic cells
+  (geometry.geodesic_cells), or with `cells="grid"` the grid of geometry.geodesic.
 - Steering. The setpoint is the candidate nearest to T_i whose predicted path stays inside Q.
   Candidates: T_i, its projection onto Q, p_i + a R(b) g_i for a in {1, 1/2, 1/4, 1/10} and rotations b
   up to +-120 deg, the previous setpoint and the agent's own position. For single integrators the path
@@ -22,7 +23,8 @@ Distances, cells and their integrals are geometry.geodesic's; this module turns 
   descent direction for H_geo. A user's own FMU is predicted by the laws of its kind.
 - An agent outside Q (possible only with another controller) gets its nearest point in Q as setpoint.
 
-Grid resolution: controller default 0.1 (the per-step figures), 0.05 for the final cost (summary).
+Grid resolution (cells="grid", and agents outside Q): controller default 0.1, 0.05 for the final
+cost (summary).
 """
 
 from __future__ import annotations

@@ -12,7 +12,11 @@ the region Q; the geodesic Voronoi cell G_i of p_i holds the points geodesically
   Visibility: segments from an agent or a reflex vertex to an interior sample point are tested for a
   proper crossing with every boundary edge (numpy); segments between boundary points (agent-to-reflex,
   reflex-to-reflex) with shapely `covers`, which also catches a chord across a hole.
-- Integration over the geodesic cells: squares of side `resolution` covering Q, each clipped to Q
+- Exact geodesic cells (segments and hyperbola arcs, closed forms and Gauss-Legendre at the rounding
+  level) are geometry.geodesic_cells', from this field's reflex vertices and visibility graph; the
+  geodesic controller uses them by default. The grid below is the independent reference, the method
+  of `nonconvex.cells: grid` and of agents outside Q.
+- Integration over the geodesic cells on the grid: squares of side `resolution` covering Q, each clipped to Q
   exactly (shapely); the weight is the clipped area, the node its centroid. Error: O(resolution^2) for
   smooth phi inside cells plus the cell boundaries crossing squares (measured in
   tests/test_geodesic_field.py against closed forms).

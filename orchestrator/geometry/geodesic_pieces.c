@@ -21,25 +21,50 @@ static double wrap(double th, double lo)
     return d;
 }
 
-static int roots(double a, double b, double c, double *out)
+/* theta with a + b cos theta + c sin theta = 0 (near-double roots count, at the double root), and
+ * their cosines and sines; returns their number (0 or 2) */
+static int roots_cs(double a, double b, double c, double *th, double *cs, double *sn)
 {
-    double r = hypot(b, c), ac;
+    double r = sqrt(b * b + c * c), q, s;
     if (!(r > 0)) return 0;
-    if (fabs(1.0 - fabs(a) / r) < TANGENT) ac = a < 0 ? 0.0 : PI;
-    else if (r > fabs(a)) {
-        double q = -a / r;
-        ac = acos(q < -1 ? -1 : (q > 1 ? 1 : q));
-    } else return 0;
-    double phi = atan2(c, b);
-    out[0] = phi + ac;
-    out[1] = phi - ac;
+    if (fabs(1.0 - fabs(a) / r) < TANGENT) { q = a < 0 ? 1.0 : -1.0; s = 0.0; }
+    else if (r > fabs(a)) { q = -a / r; s = sqrt(1.0 - q * q); }
+    else return 0;
+    double cp = b / r, sp = c / r;
+    cs[0] = cp * q - sp * s; sn[0] = sp * q + cp * s;
+    cs[1] = cp * q + sp * s; sn[1] = sp * q - cp * s;
+    if (th) {
+        th[0] = atan2(sn[0], cs[0]);
+        th[1] = atan2(sn[1], cs[1]);
+    }
     return 2;
 }
 
-static int cmp(const void *x, const void *y)
+static int roots(double a, double b, double c, double *out)
 {
-    double a = *(const double *)x, b = *(const double *)y;
-    return (a > b) - (a < b);
+    double cs[2], sn[2];
+    return roots_cs(a, b, c, out, cs, sn);
+}
+
+static void sort(double *a, int n)            /* quicksort, insertion sort below 16 */
+{
+    while (n > 16) {
+        double p = a[n / 2], t;
+        int i = 0, j = n - 1;
+        while (i <= j) {
+            while (a[i] < p) i++;
+            while (a[j] > p) j--;
+            if (i <= j) { t = a[i]; a[i] = a[j]; a[j] = t; i++; j--; }
+        }
+        if (j + 1 < n - i) { sort(a, j + 1); a += i; n -= i; }
+        else { sort(a + i, n - i); n = j + 1; }
+    }
+    for (int i = 1; i < n; i++) {
+        double v = a[i];
+        int j = i - 1;
+        while (j >= 0 && a[j] > v) { a[j + 1] = a[j]; j--; }
+        a[j + 1] = v;
+    }
 }
 
 static double orient(double ax, double ay, double bx, double by, double cx, double cy)
@@ -68,7 +93,7 @@ static int arrange(double *c, int n, double lo, double size)
     }
     c[k++] = 0.0;
     c[k++] = size;
-    qsort(c, k, sizeof(double), cmp);
+    sort(c, k);
     return k;
 }
 
@@ -133,7 +158,7 @@ long hc_geodesic_pieces(long T, const double *pos, const double *w, const long *
         int m = 0;
         for (long t = 0; t < T; t++) {
             if (t == s || !active[t]) continue;
-            double dx = pos[2 * t] - sx, dy = pos[2 * t + 1] - sy, D = hypot(dx, dy), dl = w[s] - w[t];
+            double dx = pos[2 * t] - sx, dy = pos[2 * t + 1] - sy, D = sqrt(dx * dx + dy * dy), dl = w[s] - w[t];
             if (!(D - fabs(dl) > eps)) continue;
             double L = 0.5 * (D - dl) * (D + dl);
             int in = 0;
@@ -166,17 +191,28 @@ long hc_geodesic_pieces(long T, const double *pos, const double *w, const long *
                     }
             }
         }
+        double r_far = 0.0;                     /* the visibility polygon's largest radius */
+        for (int v = 0; v < nv; v++) {
+            if (vlab[v] < 0) continue;
+            int e = vlab[v];
+            double d0 = eB[e] * vc0[v] + eC[e] * vs0[v], d1 = eB[e] * vc1[v] + eC[e] * vs1[v];
+            if (d0 > 0) r_far = fmax(r_far, eL[e] / d0);
+            if (d1 > 0) r_far = fmax(r_far, eL[e] / d1);
+        }
         for (int i = 0; i < m; i++)
             for (int j = i + 1; j < m; j++) {
-                double r2[2];
-                int nr = roots(tL[i] * tA[j] - tL[j] * tA[i], tL[i] * tB[j] - tL[j] * tB[i],
-                               tL[i] * tC[j] - tL[j] * tC[i], r2);
+                double r2[2], c2[2], s2[2];
+                int nr = roots_cs(tL[i] * tA[j] - tL[j] * tA[i], tL[i] * tB[j] - tL[j] * tB[i],
+                                  tL[i] * tC[j] - tL[j] * tC[i], NULL, c2, s2);
                 for (int q = 0; q < nr; q++) {
-                    double th = lo + wrap(r2[q], lo), cs = cos(th), sn = sin(th), low = INFINITY, vis = 0;
+                    double cs = c2[q], sn = s2[q], low = INFINITY, vis = 0;
                     for (int k = 0; k < m; k++) {
                         double den = tA[k] + tB[k] * cs + tC[k] * sn;
                         if (den > 0 && tL[k] / den < low) low = tL[k] / den;
                     }
+                    if (!(low <= r_far * (1 + 1e-9))) continue;
+                    r2[q] = atan2(s2[q], c2[q]);
+                    double th = lo + wrap(r2[q], lo);
                     for (int v = nv - 1; v >= 0; v--)
                         if (v0[v] <= th - lo) {
                             if (vlab[v] >= 0) {
