@@ -284,18 +284,18 @@ def _candidates(p, g, L, projected, prev):
     cands = []
     if np.isfinite(L):
         target = p + g
-        cands.append(target)
-        cands.append(projected)
+        cands.append(target[None])
+        cands.append(np.asarray(projected, float)[None])
         if L > 1e-12:
             turn = np.arctan2(g[1], g[0]) + _TURNS
             u = np.stack([np.cos(turn), np.sin(turn)], axis=1)                 # (11, 2)
-            cands.extend((p + (_STEPS * L)[None, :, None] * u[:, None, :]).reshape(-1, 2))
+            cands.append((p + (_STEPS * L)[None, :, None] * u[:, None, :]).reshape(-1, 2))
     else:
         target = p.copy()
     if prev is not None and np.all(np.isfinite(prev)):
-        cands.append(np.asarray(prev, float))
-    cands.append(p.copy())
-    return target, np.array(cands)
+        cands.append(np.asarray(prev, float)[None])
+    cands.append(p[None])
+    return target, np.concatenate(cands)
 
 
 DISC_MARGIN = 1.05
