@@ -34,7 +34,7 @@ def run_all(quick=False, only=None, progress=print):
 
 
 DETAILS = (("p99_ms", "p99 {:.4g} ms"), ("agents_lost", "lost {}"), ("dropped_messages", "dropped {}"),
-           ("resent", "resent {}"))
+           ("resent", "resent {}"), ("reference_error", "reference's own error {:.1e}"))
 
 
 def table(rows):
