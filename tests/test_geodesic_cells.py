@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from hetcov.control.outer import outer_step
-from hetcov.density import GaussianMixture, Uniform
+from hetcov.density import GaussianMixture, Uniform, constant_value
 from hetcov.geometry import geodesic_cells as G
 from hetcov.geometry.geodesic import GeodesicField, field_for, star_shaped_edges
 from hetcov.geometry.region import Region
@@ -41,7 +41,7 @@ def _pointwise(region, P, res=0.2, tie=1e-9):
     """Every grid node lies in exactly one subcell, whose distance w_s + |q - s| is the exact geodesic
     distance to the nearest agent and whose owner is that agent (nodes within `tie` of a tie aside)."""
     f = field_for(region, res)
-    cells = G.geodesic_cells(f, P, Uniform())
+    cells = G.geodesic_cells(f, P, Uniform(), 1.0)
     dist = np.stack([f.distances(p)[0] for p in P])
     order = np.sort(dist, axis=0)
     clear = order[1] - order[0] > tie
@@ -57,11 +57,25 @@ def test_convex_region_gives_the_exact_euclidean_figures(seed):
     region = Region.from_vertices(SQUARE)
     density = Uniform().normalised(region)
     P = np.random.default_rng(seed).uniform(0.5, 9.5, (12, 2))
-    cells = G.geodesic_cells(field_for(region, 0.5), P, density)
+    cells = G.geodesic_cells(field_for(region, 0.5), P, density, constant_value(density))
     st = outer_step(P, region, density)
     np.testing.assert_allclose(cells.mass, st.mass, rtol=0, atol=1e-13)
     assert cells.H == pytest.approx(st.H, rel=1e-13)
     np.testing.assert_allclose(cells.g, st.centroid - P, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("region", [Region.from_preset("notch"), _holed()], ids=["notch", "holed"])
+def test_the_uniform_closed_forms_equal_the_quadrature(region):
+    """Triangles, the sec^3 integral and the rho closed forms against Gauss-Legendre in theta and rho."""
+    density = Uniform().normalised(region)
+    P = np.random.default_rng(4).uniform(0, 10, (40, 2))
+    P = P[region.contains(P)][:12]
+    f = field_for(region, 0.5)
+    a = G.geodesic_cells(f, P, density, constant_value(density))
+    b = G.geodesic_cells(f, P, density, None)
+    np.testing.assert_allclose(a.mass, b.mass, rtol=0, atol=1e-13)
+    assert a.H == pytest.approx(b.H, rel=1e-12)
+    np.testing.assert_allclose(a.g, b.g, rtol=0, atol=1e-11)
 
 
 def test_convex_region_under_a_gaussian_mixture():
@@ -69,7 +83,7 @@ def test_convex_region_under_a_gaussian_mixture():
     density = GaussianMixture([0.6, 0.4], [[3.0, 4.0], [7.0, 6.5]],
                               [np.eye(2) * 4.0, [[6.0, 1.0], [1.0, 3.0]]])
     P = np.random.default_rng(7).uniform(0.5, 9.5, (10, 2))
-    cells = G.geodesic_cells(field_for(region, 0.5), P, density)
+    cells = G.geodesic_cells(field_for(region, 0.5), P, density, constant_value(density))
     st = outer_step(P, region, density)
     np.testing.assert_allclose(cells.mass, st.mass, rtol=1e-11, atol=0)
     assert cells.H == pytest.approx(st.H, rel=1e-11)
@@ -82,10 +96,11 @@ def test_holed_square_against_the_grid_and_its_own_higher_orders():
     region = _holed()
     density = Uniform().normalised(region)
     f = field_for(region, 0.5)
-    cells = G.geodesic_cells(f, HOLED_AGENTS, density)
+    cells = G.geodesic_cells(f, HOLED_AGENTS, density, constant_value(density))
     assert cells.H == pytest.approx(2.2223789617, abs=5e-11)
     assert cells.mass.sum() == pytest.approx(1.0, abs=1e-14)
-    finer = G.geodesic_cells(f, HOLED_AGENTS, density, theta_order=40, ellipse=8.0)
+    finer = G.geodesic_cells(f, HOLED_AGENTS, density, constant_value(density), theta_order=40,
+                             ellipse=8.0)
     assert abs(finer.H - cells.H) < 1e-13
     np.testing.assert_allclose(finer.mass, cells.mass, rtol=0, atol=1e-14)
     np.testing.assert_allclose(finer.g, cells.g, rtol=0, atol=1e-13)
@@ -109,7 +124,7 @@ def test_holed_square_against_monte_carlo():
     dist = np.stack([f.distances(p, q)[0] for p in HOLED_AGENTS])
     lab = np.argmin(dist, axis=0)
     N = len(q)
-    cells = G.geodesic_cells(f, HOLED_AGENTS, density)
+    cells = G.geodesic_cells(f, HOLED_AGENTS, density, constant_value(density))
     frac = np.bincount(lab, minlength=5) / N
     sigma = np.sqrt(frac * (1 - frac) / N)
     assert np.all(np.abs(cells.mass - frac) < 5 * sigma)
@@ -137,7 +152,7 @@ def test_presets_the_grid_converges_to_the_exact_cells(preset):
     density = Uniform().normalised(region)
     P = np.random.default_rng(1).uniform(0, 10, (40, 2))
     P = P[region.contains(P)][:15]
-    cells = G.geodesic_cells(field_for(region, 0.1), P, density)
+    cells = G.geodesic_cells(field_for(region, 0.1), P, density, constant_value(density))
     st = outer_step(P, region, density)
     assert not star_shaped_edges(P, st.cells, region.polygon).all()
     errs = []
@@ -176,8 +191,8 @@ def test_the_c_pass_and_numpy_agree(preset):
     for _ in range(5):
         P = rng.uniform(0, 10, (40, 2))
         P = P[region.contains(P)][:15]
-        a = G.geodesic_cells(f, P, density, use_c=True)
-        b = G.geodesic_cells(f, P, density, use_c=False)
+        a = G.geodesic_cells(f, P, density, constant_value(density), use_c=True)
+        b = G.geodesic_cells(f, P, density, constant_value(density), use_c=False)
         np.testing.assert_allclose(a.mass, b.mass, rtol=0, atol=1e-14)
         assert a.H == pytest.approx(b.H, abs=1e-13)
         np.testing.assert_allclose(a.g, b.g, rtol=0, atol=1e-12)
@@ -203,8 +218,32 @@ def test_random_teams_keep_the_mass_of_the_region():
                 P = P[region.contains(P)]
             if not len(P):
                 continue
-            cells = G.geodesic_cells(f, P, Uniform())
+            cells = G.geodesic_cells(f, P, Uniform(), 1.0)
             assert cells.mass.sum() == pytest.approx(region.area, rel=1e-11), (trial, P)
             if G.kernel() is not None:
-                ref = G.geodesic_cells(f, P, Uniform(), use_c=False)
+                ref = G.geodesic_cells(f, P, Uniform(), 1.0, use_c=False)
                 np.testing.assert_allclose(cells.mass, ref.mass, rtol=0, atol=1e-12)
+
+
+def test_the_controller_uses_the_exact_cells_and_the_grid_on_request():
+    from hetcov.control.geodesic import GeodesicController
+    from hetcov.scenario.schema import Nonconvex
+    assert Nonconvex.parse({"partition": "geodesic"}).cells == "exact"
+    with pytest.raises(ValueError, match="cells"):
+        Nonconvex.parse({"cells": "bogus"})
+    region = Region.from_preset("notch")
+    density = Uniform().normalised(region)
+    P = np.zeros((15, 3))
+    P[:, :2] = START + 0.05
+    st = outer_step(P[:, :2], region, density)
+    assert not star_shaped_edges(P[:, :2], st.cells, region.polygon).all()
+    exact = GeodesicController(region, density).step(0.0, P, None)
+    cells = G.geodesic_cells(field_for(region, 0.1), P[:, :2], density, constant_value(density))
+    np.testing.assert_array_equal(exact.masses, cells.mass)
+    assert exact.extras["cost_geodesic"] == cells.H and exact.extras["geodesic_exact"] == 1.0
+    grid = GeodesicController(region, density, cells="grid").step(0.0, P, None)
+    f = field_for(region, 0.1)
+    _, mass, H, _ = f.evaluate(P[:, :2], density(f.nodes), exact=st,
+                               star=star_shaped_edges(P[:, :2], st.cells, region.polygon))
+    np.testing.assert_array_equal(grid.masses, mass)
+    assert grid.extras["cost_geodesic"] == H and grid.extras["geodesic_exact"] == 0.0

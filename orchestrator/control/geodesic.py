@@ -36,6 +36,7 @@ import shapely
 
 from ..contracts import GAIN_DEFAULTS
 from ..contracts import KINDS as _KIND_NAMES
+from ..density import constant_value
 from ..geometry.geodesic import field_for, star_shaped_edges
 from ..geometry.geodesic_cells import geodesic_cells
 from .base import OuterDecision
@@ -391,6 +392,7 @@ class GeodesicController(MonitoredController):
         self.phi = None
         self.field = field_for(region, resolution)
         self.phi_nodes = np.asarray(density(self.field.nodes), float)
+        self.uniform = constant_value(density)
         self.max_step = max_step
         self.monitor = ExcursionMonitor(region)
         self.cost_geodesic_initial = None
@@ -414,7 +416,7 @@ class GeodesicController(MonitoredController):
             mass, H_geo = np.asarray(out.mass, float), float(out.H)
             g = np.where(mass[:, None] > 0, np.asarray(out.centroid, float) - pts[idx], np.nan)
         elif inside and self.cells == "exact":
-            cells = geodesic_cells(self.field, pts[idx], self.density)
+            cells = geodesic_cells(self.field, pts[idx], self.density, self.uniform)
             mass, H_geo, g = cells.mass, cells.H, cells.g
             exact = True
         else:

@@ -6,7 +6,7 @@ import numpy as np
 
 from ..geometry.arcs import cap_moments
 from ..geometry.moments import polygon_moments
-from .base import Density
+from .base import Density, Sum
 
 
 class Uniform(Density):
@@ -28,3 +28,18 @@ class Uniform(Density):
 
     def __repr__(self):
         return f"Uniform({self.value:g})"
+
+
+def constant_value(density):
+    """The value of a uniform density (a Uniform, or a Sum of them), else None."""
+    if isinstance(density, Uniform):
+        return density.value
+    if isinstance(density, Sum):
+        total = 0.0
+        for c, part in zip(density.coefs, density.parts):
+            v = constant_value(part)
+            if v is None:
+                return None
+            total += c * v
+        return total
+    return None

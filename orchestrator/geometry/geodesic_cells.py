@@ -42,7 +42,7 @@ import numpy as np
 from .. import native
 from ..errors import HetcovError
 
-__all__ = ["GeodesicCells", "geodesic_cells", "uniform_value"]
+__all__ = ["GeodesicCells", "geodesic_cells"]
 
 THETA_ORDER = 20
 RHO_ORDER = 24
@@ -67,22 +67,6 @@ class GeodesicCells:
     weights: np.ndarray
     owners: np.ndarray
     pieces: np.ndarray
-
-
-def uniform_value(density):
-    """The constant value of a uniform density (a Uniform or a Sum of them), else None."""
-    from ..density import Sum, Uniform     # density imports geometry: this import must stay inside
-    if isinstance(density, Uniform):
-        return density.value
-    if isinstance(density, Sum):
-        total = 0.0
-        for c, part in zip(density.coefs, density.parts):
-            v = uniform_value(part)
-            if v is None:
-                return None
-            total += c * v
-        return total
-    return None
 
 
 class _Frame:
@@ -601,9 +585,11 @@ def _quadrature_integrals(split, pos, density, c, theta_order, rho_order):
             np.stack([(wq * m1 * cs).sum(1), (wq * m1 * sn).sum(1)], 1), (wq * m2).sum(1))
 
 
-def geodesic_cells(field, points, density, theta_order=THETA_ORDER, rho_order=RHO_ORDER,
+def geodesic_cells(field, points, density, uniform=None, theta_order=THETA_ORDER, rho_order=RHO_ORDER,
                    ellipse=ELLIPSE, use_c=True):
-    """Exact geodesic cells of `points` (all inside Q) under `density`: GeodesicCells."""
+    """Exact geodesic cells of `points` (all inside Q) under `density` (a callable on (m, 2) points):
+    GeodesicCells. `uniform`: the density's constant value when it is one (closed forms in rho and
+    for the pieces bounded by lines)."""
     fr = _frame(field)
     P = np.asarray(points, float).reshape(-1, 2)
     n = len(P)
@@ -612,7 +598,7 @@ def geodesic_cells(field, points, density, theta_order=THETA_ORDER, rho_order=RH
     pieces = _c_pieces(f, fr, pos, w, arcs) if f is not None else None
     if pieces is None:
         pieces = _all_pieces(field, fr, pos, w, arcs)
-    c = uniform_value(density)
+    c = None if uniform is None else float(uniform)
     line = pieces[:, 4] == 0.0                     # edges and bisectors: closed forms (uniform phi)
     parts = []
     if c is not None and line.any():
