@@ -247,3 +247,16 @@ def test_the_controller_uses_the_exact_cells_and_the_grid_on_request():
                                star=star_shaped_edges(P[:, :2], st.cells, region.polygon))
     np.testing.assert_array_equal(grid.masses, mass)
     assert grid.extras["cost_geodesic"] == H and grid.extras["geodesic_exact"] == 0.0
+
+
+def test_agent_to_corner_sight_equals_segments_inside():
+    regions = [Region.from_preset("notch"), Region.from_preset("L-obstacle"), _holed()]
+    rng = np.random.default_rng(0)
+    for region in regions:
+        f = field_for(region, 0.5)
+        fr = G._frame(f)
+        P = np.vstack([rng.uniform(0, 10, (2000, 2)), f.reflex + 1e-9, START, [[10 / 3, 8.0], [5.0, 0.0]]])
+        P = P[region.contains(P)]
+        k = len(fr.reflex)
+        ref = f.segments_inside(np.repeat(P, k, axis=0), np.tile(fr.reflex, (len(P), 1))).reshape(len(P), k)
+        assert np.array_equal(G._see_reflex(f, fr, P), ref)

@@ -163,6 +163,40 @@ def _inward(fr, p, on):
     return (float(np.arctan2(d[e, 1], d[e, 0])), float(np.pi))
 
 
+def _see_reflex(field, fr, P):
+    """(n, k) bool: the segment from P[i] to reflex vertex j lies in Q (`segments_inside`, decided by
+    orientation tests where they are clear: the segment leaves j into Q, not into its exterior cone,
+    and crosses no other edge; shapely decides the rest)."""
+    R = fr.reflex
+    n, k = len(P), len(R)
+    d = P[:, None] - R[None]                                                # (n, k, 2)
+    rel = np.mod(np.arctan2(d[..., 1], d[..., 0]) - fr.ext_lo[None], TWO_PI)
+    margin = 1e-9
+    into = (rel > fr.ext_size[None] + margin) & (rel < TWO_PI - margin)
+    unsure = ~into & ~((rel < fr.ext_size[None] - margin) & (rel > margin))
+    a, b = fr.a, fr.b
+    incident = (np.all(a[None] == R[:, None], axis=2) | np.all(b[None] == R[:, None], axis=2))    # (k, E)
+    px, py = P[:, None, None, 0], P[:, None, None, 1]
+    qx, qy = R[None, :, None, 0], R[None, :, None, 1]
+    ax, ay, bx, by = a[:, 0], a[:, 1], b[:, 0], b[:, 1]
+    o1, o2 = _orient(px, py, qx, qy, ax, ay), _orient(px, py, qx, qy, bx, by)
+    o3, o4 = _orient(ax, ay, bx, by, px, py), _orient(ax, ay, bx, by, qx, qy)
+    extent = max(float(np.abs(a).max()), float(np.abs(P).max()), 1e-300)
+    tol = 1e-12 * (2.0 * extent) ** 2
+    other = ~incident[None]
+    near = ((np.abs(o1) <= tol) | (np.abs(o2) <= tol) | (np.abs(o3) <= tol) | (np.abs(o4) <= tol)) & other
+    cross = ((o1 * o2 < 0) & (o3 * o4 < 0) & ~near & other).any(axis=2)
+    out = into & ~cross
+    ask = np.nonzero((unsure | (near.any(axis=2) & ~cross)) & (into | unsure))
+    if len(ask[0]):
+        out[ask] = field.segments_inside(P[ask[0]], R[ask[1]])
+    return out
+
+
+def _orient(ax, ay, bx, by, cx, cy):
+    return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+
+
 def _sources(field, fr, P):
     """Agents and reachable reflex vertices: positions, weights, owners, first-leg unit vectors
     (zero for agents), angular ranges (lo, size) and the agent-reflex visibility."""
@@ -179,7 +213,7 @@ def _sources(field, fr, P):
         arcs.append(None if dup[i] else _inward(fr, P[i], on[i]) if edge[i] else (-np.pi, TWO_PI))
     vis = np.zeros((n, k), bool)
     if k:
-        vis = field.segments_inside(np.repeat(P, k, axis=0), np.tile(R, (n, 1))).reshape(n, k)
+        vis = _see_reflex(field, fr, P)
         d0 = np.where(vis, np.linalg.norm(P[:, None] - R[None], axis=2), np.inf)   # (n, l)
         via = d0[:, :, None] + field.reflex_dist[None]                              # (n, l, r)
         first = np.argmin(via, axis=1)
