@@ -260,3 +260,24 @@ def test_agent_to_corner_sight_equals_segments_inside():
         k = len(fr.reflex)
         ref = f.segments_inside(np.repeat(P, k, axis=0), np.tile(fr.reflex, (len(P), 1))).reshape(len(P), k)
         assert np.array_equal(G._see_reflex(f, fr, P), ref)
+
+
+@pytest.mark.parametrize("nearest", [1, 24])
+def test_large_teams_tie_the_nearest_first_and_certify_by_the_mass(monkeypatch, nearest):
+    """80 agents: ties with the nearest sources only, certified by the total mass, give the figures of
+    all ties; with one neighbour the subcells overlap, the total shows it and all ties are used."""
+    region = Region.from_preset("L-obstacle")
+    P = np.random.default_rng(12).uniform(0, 10, (200, 2))
+    P = P[region.contains(P)][:80]
+    f = field_for(region, 0.5)
+    monkeypatch.setattr(G, "NEAREST", 10_000)
+    full = G.geodesic_cells(f, P, Uniform(), 1.0)
+    monkeypatch.setattr(G, "NEAREST", nearest)
+    calls = []
+    real = G._integrate
+    monkeypatch.setattr(G, "_integrate", lambda *a: calls.append(a[-1].all()) or real(*a))
+    fast = G.geodesic_cells(f, P, Uniform(), 1.0)
+    assert calls == ([False, True] if nearest == 1 else [False])
+    np.testing.assert_allclose(fast.mass, full.mass, rtol=0, atol=1e-12)
+    assert fast.H == pytest.approx(full.H, rel=1e-12)
+    np.testing.assert_allclose(fast.g, full.g, rtol=0, atol=1e-11)

@@ -416,7 +416,8 @@ class GeodesicController(MonitoredController):
             mass, H_geo = np.asarray(out.mass, float), float(out.H)
             g = np.where(mass[:, None] > 0, np.asarray(out.centroid, float) - pts[idx], np.nan)
         elif inside and self.cells == "exact":
-            cells = geodesic_cells(self.field, pts[idx], self.density, self.uniform)
+            cells = geodesic_cells(self.field, pts[idx], self.density, self.uniform,
+                                   region_total=float(np.sum(out.mass)))
             mass, H_geo, g = cells.mass, cells.H, cells.g
             exact = True
         else:

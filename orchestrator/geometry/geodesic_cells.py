@@ -50,6 +50,9 @@ ELLIPSE = 4.0
 MERGE = 1e-8                # agents closer than this (relative to the region's diameter) count as one
 EDGE_EPS = 1e-14            # a source this close to an edge's line (relative) is on it
 TIE_EPS = 1e-12             # |w_s - w_t| within this of |s - t| (relative): t reaches s as cheaply
+NUMPY_GROUP = 16            # sources per numpy pass (without the C pass)
+NEAREST = 24                # ties tried first per source (all of them for smaller teams)
+CERTIFY = 1e-11             # relative excess of the total mass that sends the step to all ties
 TWO_PI = 2.0 * np.pi
 
 
@@ -307,11 +310,11 @@ def _lowest(mid, L, A, B, C, valid):
     return j, np.take_along_axis(r, j[..., None], axis=2)[..., 0]
 
 
-def _all_pieces(field, fr, pos, w, arcs):
-    """The angular pieces of every source's subcell, all sources at once: rows
-    (source, theta0, theta1, L, A, B, C, kind: 0 edge, 1 tie)."""
+def _all_pieces(field, fr, pos, w, arcs, allowed, which=None):
+    """The angular pieces of the subcells of the sources `which` (default: all), all at once, with
+    the ties allowed[s, t]: rows (source, theta0, theta1, L, A, B, C, kind: 0 edge, 1 tie)."""
     act = np.array([a is not None for a in arcs])
-    S_idx = np.flatnonzero(act)
+    S_idx = np.flatnonzero(act) if which is None else np.asarray(which, int)
     if not len(S_idx):
         return np.zeros((0, 8))
     lo = np.array([arcs[s][0] for s in S_idx])
@@ -344,7 +347,7 @@ def _all_pieces(field, fr, pos, w, arcs):
     D = np.hypot(dv[..., 0], dv[..., 1])
     delta = w[S_idx][:, None] - w[None]
     tL, tA, tB, tC = 0.5 * (D - delta) * (D + delta), delta, dv[..., 0], dv[..., 1]
-    tkeep = (D - np.abs(delta) > eps) & act[None]
+    tkeep = (D - np.abs(delta) > eps) & act[None] & allowed[S_idx]
     Le = np.take_along_axis(eL, je, axis=1)[..., None]                          # (S, W, 1)
     Be = np.take_along_axis(eB, je, axis=1)[..., None]
     Ce = np.take_along_axis(eC, je, axis=1)[..., None]
@@ -505,7 +508,7 @@ def kernel():
                                          native.cache_root() / "native",
                                          what="compiling the geodesic cell kernel")
             f = ctypes.CDLL(str(path)).hc_geodesic_pieces
-            f.argtypes = [ctypes.c_long] + [ctypes.c_void_p] * 5 + [ctypes.c_long] + [ctypes.c_void_p] * 3 \
+            f.argtypes = [ctypes.c_long] + [ctypes.c_void_p] * 6 + [ctypes.c_long] + [ctypes.c_void_p] * 3 \
                 + [ctypes.c_double, ctypes.c_double, ctypes.c_void_p, ctypes.c_long]
             f.restype = ctypes.c_long
             _KERNEL["f"] = f
@@ -514,9 +517,10 @@ def kernel():
     return _KERNEL["f"]
 
 
-def _c_pieces(f, fr, pos, w, arcs):
+def _c_pieces(f, fr, pos, w, arcs, allowed):
     """`_all_pieces` by the C pass; None when its buffers do not suffice."""
     T = len(pos)
+    allowed = np.ascontiguousarray(allowed, dtype=np.uint8)
     act = np.array([a is not None for a in arcs], dtype=np.int_)
     lo = np.array([a[0] if a is not None else 0.0 for a in arcs])
     size = np.array([a[1] if a is not None else 0.0 for a in arcs])
@@ -524,12 +528,17 @@ def _c_pieces(f, fr, pos, w, arcs):
     w = np.ascontiguousarray(w, float)
     ea, eb, en = (np.ascontiguousarray(x, float) for x in (fr.a, fr.b, fr.normal))
     cap = 8 * T * (len(ea) + T) + 64
-    out = np.empty((cap, 8))
     scale = max(fr.diameter, 1.0)
-    n = f(T, pos.ctypes.data, w.ctypes.data, act.ctypes.data, lo.ctypes.data, size.ctypes.data, len(ea),
-          ea.ctypes.data, eb.ctypes.data, en.ctypes.data, EDGE_EPS * scale, TIE_EPS * scale,
-          out.ctypes.data, cap)
-    return None if n < 0 else out[:n]
+    for _ in range(3):                       # rows for every piece, or more room
+        out = np.empty((cap, 8))
+        n = f(T, pos.ctypes.data, w.ctypes.data, act.ctypes.data, allowed.ctypes.data, lo.ctypes.data,
+              size.ctypes.data,
+              len(ea), ea.ctypes.data, eb.ctypes.data, en.ctypes.data, EDGE_EPS * scale, TIE_EPS * scale,
+              out.ctypes.data, cap)
+        if n >= 0:
+            return out[:n]
+        cap *= 8
+    return None
 
 
 def _poles(A, B, C):
@@ -620,18 +629,52 @@ def _quadrature_integrals(split, pos, density, c, theta_order, rho_order):
 
 
 def geodesic_cells(field, points, density, uniform=None, theta_order=THETA_ORDER, rho_order=RHO_ORDER,
-                   ellipse=ELLIPSE, use_c=True):
+                   ellipse=ELLIPSE, use_c=True, region_total=None):
     """Exact geodesic cells of `points` (all inside Q) under `density` (a callable on (m, 2) points):
     GeodesicCells. `uniform`: the density's constant value when it is one (closed forms in rho and
-    for the pieces bounded by lines)."""
+    for the pieces bounded by lines). `region_total`: ∫_Q phi (known for a uniform density).
+
+    With more than NEAREST + 1 sources each source is first tied only with its NEAREST nearest ones
+    and every reflex vertex. A missing tie can only enlarge a subcell (R is the minimum over fewer
+    constraints, and no other tie's validity depends on it), so the subcells then overlap and their
+    masses add up to more than ∫_Q phi; when they add up to it (relative CERTIFY) none was missing,
+    otherwise every source is tied with every other."""
     fr = _frame(field)
     P = np.asarray(points, float).reshape(-1, 2)
     n = len(P)
     pos, w, owner, u, arcs, kinds, _ = _sources(field, fr, P)
     f = kernel() if use_c else None
-    pieces = _c_pieces(f, fr, pos, w, arcs) if f is not None else None
-    if pieces is None:
-        pieces = _all_pieces(field, fr, pos, w, arcs)
+    live = np.array([a is not None for a in arcs])
+    T = len(pos)
+    allowed = np.ones((T, T), bool)
+    if T > NEAREST + 1:                     # the nearest sources first; certified by the total mass
+        d = np.hypot(*(pos[:, None] - pos[None]).transpose(2, 0, 1))
+        d[:, ~live] = np.inf
+        near = np.argpartition(d, NEAREST, axis=1)[:, :NEAREST + 1]
+        allowed[:] = False
+        allowed[np.arange(T)[:, None], near] = True
+        allowed[:, kinds >= 0] = True                  # every reflex vertex
+        allowed |= allowed.T
+    result = _integrate(field, fr, pos, w, owner, u, arcs, kinds, n, density, uniform, theta_order,
+                        rho_order, ellipse, f, allowed)
+    if not allowed.all():
+        total = region_total if region_total is not None else \
+            (None if uniform is None else float(uniform) * field.region.area)
+        if total is None or not abs(result.mass.sum() - total) <= CERTIFY * abs(total):
+            result = _integrate(field, fr, pos, w, owner, u, arcs, kinds, n, density, uniform,
+                                theta_order, rho_order, ellipse, f, np.ones((T, T), bool))
+    return result
+
+
+def _integrate(field, fr, pos, w, owner, u, arcs, kinds, n, density, uniform, theta_order, rho_order,
+               ellipse, f, allowed):
+    """The pieces of every subcell with the ties `allowed`, and their integrals."""
+    pieces = _c_pieces(f, fr, pos, w, arcs, allowed) if f is not None else None
+    if pieces is None:                       # numpy: sources in groups (arrays ~ S m^3)
+        live = [s for s, a in enumerate(arcs) if a is not None]
+        parts = [_all_pieces(field, fr, pos, w, arcs, allowed, live[i:i + NUMPY_GROUP])
+                 for i in range(0, len(live), NUMPY_GROUP)]
+        pieces = np.concatenate(parts) if parts else np.zeros((0, 8))
     c = None if uniform is None else float(uniform)
     line = pieces[:, 4] == 0.0                     # edges and bisectors: closed forms (uniform phi)
     parts = []

@@ -4,7 +4,8 @@
  * Sources t = 0..T-1 at pos[t] with weight w[t]; active[t] says whether t has a subcell, whose
  * directions are the arc [lo[t], lo[t] + size[t]] (a full turn for an agent, a shadow wedge for a
  * reflex vertex). Edges a -> b with the interior on the left, unit normals n into Q.
- * Every constraint is rho = L / (A + B cos th + C sin th). Output rows (source, th0, th1, L, A, B, C,
+ * allowed[s * T + t]: t may tie s (the caller's candidate ties). Every constraint is
+ * rho = L / (A + B cos th + C sin th). Output rows (source, th0, th1, L, A, B, C,
  * kind: 0 edge, 1 tie); returns their number, or -1 when `cap` rows do not suffice. */
 #include <math.h>
 #include <stdlib.h>
@@ -12,7 +13,6 @@
 #define TWO_PI 6.283185307179586
 #define PI 3.141592653589793
 #define TANGENT 1e-8
-#define MAXC 4096
 
 static double wrap(double th, double lo)
 {
@@ -98,9 +98,9 @@ static int arrange(double *c, int n, double lo, double size)
 }
 
 long hc_geodesic_pieces(long T, const double *pos, const double *w, const long *active,
-                        const double *lo_, const double *size_, long nE, const double *ea,
-                        const double *eb, const double *en, double edge_eps, double eps, double *out,
-                        long cap)
+                        const unsigned char *allowed, const double *lo_, const double *size_, long nE,
+                        const double *ea, const double *eb, const double *en, double edge_eps,
+                        double eps, double *out, long cap)
 {
     double *eL = malloc(sizeof(double) * nE * 5), *eB = eL + nE, *eC = eB + nE, *elo = eC + nE,
            *esz = elo + nE;
@@ -108,12 +108,16 @@ long hc_geodesic_pieces(long T, const double *pos, const double *w, const long *
     int *reach = ekeep + nE;
     int *tid = reach + T;
     double *tL = malloc(sizeof(double) * T * 4), *tA = tL + T, *tB = tA + T, *tC = tB + T;
+    /* stage 1 has at most nE (nE - 1) + 2 nE breakpoints, so as many runs; stage 2 adds 2 per tie
+     * pair and 2 per (run, tie) */
+    const long NV = nE * (nE + 1) + 4, MAXC = NV + 2 * T * T + 2 * NV * T + 8;
     double *cuts = malloc(sizeof(double) * MAXC);
-    double *v0 = malloc(sizeof(double) * MAXC * 6), *v1 = v0 + MAXC, *vc0 = v1 + MAXC, *vs0 = vc0 + MAXC,
-           *vc1 = vs0 + MAXC, *vs1 = vc1 + MAXC;
-    int *vlab = malloc(sizeof(int) * MAXC);
+    double *v0 = malloc(sizeof(double) * NV * 6), *v1 = v0 + NV, *vc0 = v1 + NV, *vs0 = vc0 + NV,
+           *vc1 = vs0 + NV, *vs1 = vc1 + NV;
+    int *vlab = malloc(sizeof(int) * NV);
+    unsigned char *dead = malloc(T + 1);                /* ties found invalid at one midpoint */
     long count = 0;
-    if (!eL || !ekeep || !tL || !cuts || !v0 || !vlab) { count = -1; goto done; }
+    if (!eL || !ekeep || !tL || !cuts || !v0 || !vlab || !dead) { count = -1; goto done; }
     for (long s = 0; s < T; s++) {
         if (!active[s]) continue;
         const double sx = pos[2 * s], sy = pos[2 * s + 1], lo = lo_[s], size = size_[s];
@@ -157,7 +161,7 @@ long hc_geodesic_pieces(long T, const double *pos, const double *w, const long *
         /* 2. ties whose hyperbola enters the visibility polygon */
         int m = 0;
         for (long t = 0; t < T; t++) {
-            if (t == s || !active[t]) continue;
+            if (t == s || !active[t] || !allowed[s * T + t]) continue;
             double dx = pos[2 * t] - sx, dy = pos[2 * t + 1] - sy, D = sqrt(dx * dx + dy * dy), dl = w[s] - w[t];
             if (!(D - fabs(dl) > eps)) continue;
             double L = 0.5 * (D - dl) * (D + dl);
@@ -238,12 +242,12 @@ long hc_geodesic_pieces(long T, const double *pos, const double *w, const long *
             if (vlab[v] < 0) continue;
             int e = vlab[v], lab = -1 - e;
             double rv = eL[e] / (eB[e] * cs + eC[e] * sn), rho = rv;
-            unsigned long long dead = 0;              /* ties found invalid here (m <= 64) */
+            for (int k = 0; k < m; k++) dead[k] = 0;
             for (;;) {
                 double best = INFINITY;
                 int kb = -1;
                 for (int k = 0; k < m; k++) {
-                    if (k < 64 && (dead >> k) & 1) continue;
+                    if (dead[k]) continue;
                     double den = tA[k] + tB[k] * cs + tC[k] * sn;
                     if (den > 0 && tL[k] / den < best) { best = tL[k] / den; kb = k; }
                 }
@@ -255,8 +259,7 @@ long hc_geodesic_pieces(long T, const double *pos, const double *w, const long *
                     rho = best; lab = kb;
                     break;
                 }
-                if (kb >= 64) { count = -1; goto done; }
-                dead |= 1ULL << kb;
+                dead[kb] = 1;
             }
             (void)rho;
             if (count > first && (long)out[8 * (count - 1) + 7] == lab + 1000000 &&
@@ -275,6 +278,6 @@ long hc_geodesic_pieces(long T, const double *pos, const double *w, const long *
         for (long r = first; r < count; r++) out[8 * r + 7] = out[8 * r + 7] >= 1000000 ? 1.0 : 0.0;
     }
 done:
-    free(eL); free(ekeep); free(tL); free(cuts); free(v0); free(vlab);
+    free(eL); free(ekeep); free(tL); free(cuts); free(v0); free(vlab); free(dead);
     return count;
 }
