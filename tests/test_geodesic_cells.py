@@ -281,3 +281,23 @@ def test_large_teams_tie_the_nearest_first_and_certify_by_the_mass(monkeypatch, 
     np.testing.assert_allclose(fast.mass, full.mass, rtol=0, atol=1e-12)
     assert fast.H == pytest.approx(full.H, rel=1e-12)
     np.testing.assert_allclose(fast.g, full.g, rtol=0, atol=1e-11)
+
+
+def test_exact_outlines_lie_on_the_bisector_and_go_around_the_notch():
+    from hetcov.viz.outlines import exact_geodesic_outlines, outlines_for
+    square = Region.from_preset("square")
+    lines = exact_geodesic_outlines(square, 0.5)(np.array([[2.5, 5.0], [7.5, 4.0]]), np.ones(2, bool))
+    pts = np.concatenate(lines)
+    dist = np.abs(5 * (pts[:, 0] - 5) - (pts[:, 1] - 4.5)) / np.hypot(5, 1)
+    assert dist.max() < 1e-12                                   # exactly on the bisector
+    assert pts[:, 1].min() == pytest.approx(0, abs=1e-12) and pts[:, 1].max() == pytest.approx(10, abs=1e-12)
+    notch = Region.from_preset("notch")
+    P = np.array([[1.5, 8.0], [8.5, 8.0]])
+    lines = exact_geodesic_outlines(notch, 0.5)(P, np.ones(2, bool))
+    pts = np.concatenate(lines)
+    assert len(lines) >= 2 and pts[:, 1].max() <= 5.0 + 1e-9     # a hyperbola arc under the notch floor
+    f = field_for(notch, 0.5)
+    d0, d1 = f.distances(P[0], pts)[0], f.distances(P[1], pts)[0]
+    np.testing.assert_allclose(d0, d1, rtol=0, atol=1e-9)        # every point ties the two agents
+    assert outlines_for({"nonconvex": {"partition": "geodesic"}}, notch).__qualname__.startswith(
+        "exact_geodesic_outlines")

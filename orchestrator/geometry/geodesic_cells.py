@@ -59,9 +59,25 @@ TWO_PI = 2.0 * np.pi
 @dataclass(frozen=True)
 class GeodesicCells:
     """Integrals over the exact geodesic cells. mass (n,), H (the geodesic cost), g (n, 2) (NaN rows
-    for empty cells), first (n, 2) = M_i g_i; pieces: one row per integrated angular piece
-    (source index, owner agent, theta0, theta1, constraint kind 0 edge / 1 tie), sources (S, 2) with
-    their weights w (S,) and owners (S,)."""
+    for empty cells), first (n, 2) = M_i g_i; pieces: one row per angular piece of a subcell
+    (source, theta0, theta1, L, A, B, C, the other source of a tie or -1 for an edge: the piece is
+    rho < L / (A + B cos theta + C sin theta) about the source), sources (S, 2) with their weights
+    w (S,) and owners (S,)."""
+
+    def boundaries(self, spacing):
+        """The boundaries between different agents' cells as polylines ((P, 2) arrays), sampled at
+        about `spacing` along the curves (exact points on the hyperbola arcs and segments)."""
+        out = []
+        for s, t0, t1, L, A, B, C, t in self.pieces:
+            if t < 0 or not self.owners[int(s)] < self.owners[int(t)]:
+                continue
+            th = np.linspace(t0, t1, 2)
+            r = L / (A + B * np.cos(th) + C * np.sin(th))
+            k = 2 if A == 0 else max(2, int(np.ceil(float(r.max()) * (t1 - t0) / spacing)) + 1)
+            th = np.linspace(t0, t1, k)
+            r = L / (A + B * np.cos(th) + C * np.sin(th))
+            out.append(self.sources[int(s)] + r[:, None] * np.stack([np.cos(th), np.sin(th)], 1))
+        return out
     mass: np.ndarray
     H: float
     g: np.ndarray
@@ -312,7 +328,8 @@ def _lowest(mid, L, A, B, C, valid):
 
 def _all_pieces(field, fr, pos, w, arcs, allowed, which=None):
     """The angular pieces of the subcells of the sources `which` (default: all), all at once, with
-    the ties allowed[s, t]: rows (source, theta0, theta1, L, A, B, C, kind: 0 edge, 1 tie)."""
+    the ties allowed[s, t]: rows (source, theta0, theta1, L, A, B, C, the other source of a tie or -1
+    for an edge)."""
     act = np.array([a is not None for a in arcs])
     S_idx = np.flatnonzero(act) if which is None else np.asarray(which, int)
     if not len(S_idx):
@@ -437,7 +454,8 @@ def _all_pieces(field, fr, pos, w, arcs, allowed, which=None):
         tie_c = [np.zeros(len(ss))] * 4
     edge_c = [eL[ss, ee], np.zeros(len(ss)), eB[ss, ee], eC[ss, ee]]
     cols = [np.where(is_tie, t, e) for t, e in zip(tie_c, edge_c)]
-    return np.column_stack([S_idx[ss], a0, a1, *cols, is_tie.astype(float)])
+    other = np.where(is_tie, order[ss, jj], -1) if m else np.full(len(ss), -1)
+    return np.column_stack([S_idx[ss], a0, a1, *cols, other.astype(float)])
 
 
 def _runs(th0, th1, lab, real):

@@ -5,8 +5,8 @@
  * directions are the arc [lo[t], lo[t] + size[t]] (a full turn for an agent, a shadow wedge for a
  * reflex vertex). Edges a -> b with the interior on the left, unit normals n into Q.
  * allowed[s * T + t]: t may tie s (the caller's candidate ties). Every constraint is
- * rho = L / (A + B cos th + C sin th). Output rows (source, th0, th1, L, A, B, C,
- * kind: 0 edge, 1 tie); returns their number, or -1 when `cap` rows do not suffice. */
+ * rho = L / (A + B cos th + C sin th). Output rows (source, th0, th1, L, A, B, C, the other source
+ * of a tie or -1 for an edge); returns their number, or -1 when `cap` rows do not suffice. */
 #include <math.h>
 #include <stdlib.h>
 
@@ -275,7 +275,10 @@ long hc_geodesic_pieces(long T, const double *pos, const double *w, const long *
             row[7] = (double)(lab + 1000000);
             count++;
         }
-        for (long r = first; r < count; r++) out[8 * r + 7] = out[8 * r + 7] >= 1000000 ? 1.0 : 0.0;
+        for (long r = first; r < count; r++) {
+            long lab = (long)out[8 * r + 7];
+            out[8 * r + 7] = lab >= 1000000 ? (double)tid[lab - 1000000] : -1.0;
+        }
     }
 done:
     free(eL); free(ekeep); free(tL); free(cuts); free(v0); free(vlab); free(dead);

@@ -11,6 +11,7 @@ import numpy as np
 
 from hetcov.geometry.cells import voronoi_cells
 from hetcov.geometry.geodesic import field_for
+from hetcov.geometry.geodesic_cells import geodesic_cells
 from .fields import raster
 
 
@@ -80,9 +81,30 @@ def geodesic_outlines(region, resolution):
     return outlines
 
 
+def exact_geodesic_outlines(region, resolution, spacing=0.05):
+    """The exact boundaries of the geodesic Voronoi cells (segments and hyperbola arcs, sampled at
+    about `spacing`); the raster of `geodesic_outlines` while a live agent is outside the region."""
+    field = field_for(region, resolution)
+    fallback = geodesic_outlines(region, resolution)
+
+    def outlines(points, alive):
+        pts = np.asarray(points, float)[np.asarray(alive, bool)]
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        if len(pts) < 2:
+            return []
+        if not region.contains(pts).all():
+            return fallback(points, alive)
+        return geodesic_cells(field, pts, None, 1.0).boundaries(spacing)
+
+    return outlines
+
+
 def outlines_for(resolved, region):
     """The outline function of a run's partition (its resolved scenario as a dict)."""
     nonconvex = resolved.get("nonconvex") or {}
     if nonconvex.get("partition") == "geodesic":
-        return geodesic_outlines(region, float(nonconvex.get("resolution") or 0.1))
+        resolution = float(nonconvex.get("resolution") or 0.1)
+        if nonconvex.get("cells", "exact") == "exact":
+            return exact_geodesic_outlines(region, resolution)
+        return geodesic_outlines(region, resolution)
     return euclidean_outlines(region)
