@@ -53,8 +53,14 @@ def test_geodesic_cost_resolution_convergence_holed():
     region = Region.from_vertices(SQUARE, holes=[HOLE])
     density = _uniform(region)
     pts = np.array([[1.0, 1.0], [8.0, 2.0], [2.0, 8.5], [9.0, 9.0], [5.0, 1.5]])
-    costs = [geodesic_cost(pts, region, density, r) for r in (0.2, 0.1, 0.05)]
+    st = outer_step(pts, region, density)
+    costs = []
+    for r in (0.2, 0.1, 0.05):                                  # the grid, corrected by the exact figures
+        f = GeodesicField(region, r)
+        costs.append(f.evaluate(pts, density(f.nodes), exact=st)[2])
     assert abs(costs[1] - costs[2]) < 0.5 * abs(costs[0] - costs[1]) + 1e-7
     assert abs(costs[1] - costs[2]) < 1e-3 * costs[2]
+    exact = geodesic_cost(pts, region, density, 0.05)           # the exact geodesic cells
+    assert abs(costs[2] - exact) < abs(costs[1] - exact) and abs(costs[2] - exact) < 1e-5
     # the geodesic cost is never below the Euclidean one
-    assert costs[2] >= outer_step(pts, region, density).H - 1e-9
+    assert exact >= st.H - 1e-9

@@ -5,7 +5,8 @@ M_i = ∫_{V_i} phi, centroids C_i, and two costs: H = 1/2 sum_i ∫_{V_i} |q - 
 the agents' positions) and H_centroid, the same with p_i replaced by C_i (the partition's energy).
 
 `geodesic_cost`: H_geo = 1/2 sum_i ∫_{G_i} d_geo(q, p_i)^2 phi over the geodesic Voronoi cells G_i
-(geometry.geodesic), comparable between methods in non-convex regions.
+(exact: geometry.geodesic_cells; the grid of geometry.geodesic for agents outside Q), comparable
+between methods in non-convex regions.
 """
 
 from __future__ import annotations
@@ -14,8 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..density import constant_value
 from ..geometry.cells import Cells, voronoi_cells
 from ..geometry.geodesic import field_for, star_shaped_cells
+from ..geometry.geodesic_cells import geodesic_cells
 
 
 @dataclass
@@ -52,12 +55,17 @@ def outer_step(points, region, density) -> OuterStep:
 
 def geodesic_cost(points, region, density, resolution=0.05):
     """1/2 sum_i ∫_{G_i} d_geo(q, p_i)^2 phi over the geodesic cells of `points` (any method's): the
-    exact Euclidean H when every clipped cell is star-shaped from its agent, else the Euclidean figures
-    corrected on the geodesic grid of side `resolution`."""
+    exact Euclidean H when every clipped cell is star-shaped from its agent, else that of the exact
+    geodesic cells; with an agent outside Q the Euclidean figures corrected on the geodesic grid of
+    side `resolution`."""
     pts = np.asarray(points, float)[:, :2]
     st = outer_step(pts, region, density)
-    if region.contains(pts).all() and star_shaped_cells(pts, st.cells.geometries(), region.polygon):
+    inside = bool(region.contains(pts).all())
+    if inside and star_shaped_cells(pts, st.cells.geometries(), region.polygon):
         return float(st.H)
     f = field_for(region, resolution)
+    if inside:
+        return geodesic_cells(f, pts, density, constant_value(density),
+                              region_total=float(np.sum(st.mass))).H
     _, _, H, _ = f.evaluate(pts, np.asarray(density(f.nodes), float), exact=st)
     return H
