@@ -9,7 +9,8 @@ Distances, cells and their integrals are geometry.geodesic's; this module turns 
   the stationary points of H_geo (centroidal geodesic Voronoi configurations). One distance evaluation
   per agent per outer step, instead of one per candidate point for an argmin of ∫ d_geo(q, x)^2 phi.
   While every clipped Euclidean cell is star-shaped from its agent the exact Euclidean figures are used
-  (the geodesic cells are then the Euclidean ones).
+  (the geodesic cells are then the Euclidean ones); otherwise the exact geodesic cells
+  (geometry.geodesic_cells), or with `cells="grid"` the grid of geometry.geodesic.
 - Steering. The setpoint is the candidate nearest to T_i whose predicted path stays inside Q.
   Candidates: T_i, its projection onto Q, p_i + a R(b) g_i for a in {1, 1/2, 1/4, 1/10} and rotations b
   up to +-120 deg, the previous setpoint and the agent's own position. For single integrators the path
@@ -22,7 +23,8 @@ Distances, cells and their integrals are geometry.geodesic's; this module turns 
   descent direction for H_geo. A user's own FMU is predicted by the laws of its kind.
 - An agent outside Q (possible only with another controller) gets its nearest point in Q as setpoint.
 
-Grid resolution: controller default 0.1 (the per-step figures), 0.05 for the final cost (summary).
+Grid resolution (cells="grid", and agents outside Q): controller default 0.1, 0.05 for the final
+cost (summary).
 """
 
 from __future__ import annotations
@@ -34,7 +36,9 @@ import shapely
 
 from ..contracts import GAIN_DEFAULTS
 from ..contracts import KINDS as _KIND_NAMES
+from ..density import constant_value
 from ..geometry.geodesic import field_for, star_shaped_edges
+from ..geometry.geodesic_cells import geodesic_cells
 from .base import OuterDecision
 from .excursions import ExcursionMonitor, MonitoredController
 
@@ -281,18 +285,18 @@ def _candidates(p, g, L, projected, prev):
     cands = []
     if np.isfinite(L):
         target = p + g
-        cands.append(target)
-        cands.append(projected)
+        cands.append(target[None])
+        cands.append(np.asarray(projected, float)[None])
         if L > 1e-12:
             turn = np.arctan2(g[1], g[0]) + _TURNS
             u = np.stack([np.cos(turn), np.sin(turn)], axis=1)                 # (11, 2)
-            cands.extend((p + (_STEPS * L)[None, :, None] * u[:, None, :]).reshape(-1, 2))
+            cands.append((p + (_STEPS * L)[None, :, None] * u[:, None, :]).reshape(-1, 2))
     else:
         target = p.copy()
     if prev is not None and np.all(np.isfinite(prev)):
-        cands.append(np.asarray(prev, float))
-    cands.append(p.copy())
-    return target, np.array(cands)
+        cands.append(np.asarray(prev, float)[None])
+    cands.append(p[None])
+    return target, np.concatenate(cands)
 
 
 DISC_MARGIN = 1.05
@@ -378,13 +382,17 @@ class GeodesicController(MonitoredController):
     every other method); extras['cost_geodesic'] is H_geo at the agents' positions."""
 
     def __init__(self, region, density, resolution=0.1, max_step=None, cost_resolution=0.05,
-                 model=None):
+                 model=None, cells="exact"):
+        if cells not in ("exact", "grid"):
+            raise ValueError(f"cells must be 'exact' or 'grid', got {cells!r}")
         self.region, self.density = region, density
+        self.cells = cells
         self.model = model
         self.previous = None
         self.phi = None
         self.field = field_for(region, resolution)
         self.phi_nodes = np.asarray(density(self.field.nodes), float)
+        self.uniform = constant_value(density)
         self.max_step = max_step
         self.monitor = ExcursionMonitor(region)
         self.cost_geodesic_initial = None
@@ -395,7 +403,8 @@ class GeodesicController(MonitoredController):
         kinds = [KINDS.get(a.kind, 0) for a in scenario.agents]
         model = InnerModel(kinds, [dict(a.parameters or {}) for a in scenario.agents],
                            mass_one=scenario.control.mass_input == "one")
-        return cls(scenario.region, scenario.density, resolution=scenario.nonconvex.resolution, model=model)
+        return cls(scenario.region, scenario.density, resolution=scenario.nonconvex.resolution, model=model,
+                   cells=scenario.nonconvex.cells)
 
     def step(self, t, poses, alive):
         poses, alive, idx, out = self._begin(t, poses, alive)
@@ -406,6 +415,11 @@ class GeodesicController(MonitoredController):
         if exact:                       # geodesic cells = Euclidean cells: exact figures
             mass, H_geo = np.asarray(out.mass, float), float(out.H)
             g = np.where(mass[:, None] > 0, np.asarray(out.centroid, float) - pts[idx], np.nan)
+        elif inside and self.cells == "exact":
+            cells = geodesic_cells(self.field, pts[idx], self.density, self.uniform,
+                                   region_total=float(np.sum(out.mass)))
+            mass, H_geo, g = cells.mass, cells.H, cells.g
+            exact = True
         else:
             _, mass, H_geo, g = self.field.evaluate(pts[idx], self.phi_nodes, exact=out, star=star)
         setpoints, masses, centroids = pts.copy(), np.zeros(n), pts.copy()
