@@ -12,11 +12,13 @@ from .base import Density
 def gaussian_pdf(q, means, covs):
     """(k, K) values of every component's pdf at the points q (k, 2)."""
     q = np.asarray(q, dtype=float).reshape(-1, 2)
-    L = np.linalg.cholesky(covs)
-    Linv = np.linalg.inv(L)
-    z = np.einsum("kij,qkj->qki", Linv, q[:, None, :] - means[None])
-    det = L[:, 0, 0] * L[:, 1, 1]
-    return np.exp(-0.5 * np.einsum("qki,qki->qk", z, z)) / (2.0 * np.pi * det)[None]
+    means, covs = np.asarray(means, dtype=float), np.asarray(covs, dtype=float)
+    l00 = np.sqrt(covs[:, 0, 0])                       # the Cholesky factor [[l00, 0], [l10, l11]]
+    l10 = covs[:, 1, 0] / l00
+    l11 = np.sqrt(covs[:, 1, 1] - l10 * l10)
+    z0 = (q[:, 0, None] - means[None, :, 0]) / l00
+    z1 = (q[:, 1, None] - means[None, :, 1] - l10 * z0) / l11
+    return np.exp(-0.5 * (z0 * z0 + z1 * z1)) / (2.0 * np.pi * l00 * l11)[None]
 
 
 CAP_PANEL = 2.0         # cap panels of this many smallest standard deviations ...
