@@ -6,10 +6,15 @@ the system temp folder. pytest's own tmp_path folders go to its `basetemp` subfo
 --basetemp is given). When the session ends, anything else left in that folder is a leak: the names
 are printed and the session fails. A clean, passing session removes the folder; otherwise it is kept
 for inspection and its path printed.
+
+A session started in the background by a shell (`make test &`) inherits SIGINT ignored, and so would
+every process it starts: the Ctrl-C tests' runs would never see their SIGINT. The session therefore
+gives SIGINT its default handler back first (exec resets a handler, not an ignore, for children).
 """
 
 import os
 import shutil
+import signal
 import tempfile
 from pathlib import Path
 
@@ -18,6 +23,9 @@ import pytest
 
 matplotlib.use("Agg")
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 SESSION_TMP = Path(tempfile.mkdtemp(prefix="hetcov-tests-"))
 BASETEMP = "basetemp"

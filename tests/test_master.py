@@ -121,7 +121,12 @@ def test_ctrl_c_leaves_a_complete_run_directory(tmp_path):
         time.sleep(0.1)
     time.sleep(1.5)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    try:
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:         # it did not stop: never leave a run of 100000 s behind
+            proc.kill()
+            proc.communicate()
     assert proc.returncode == 130, err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted" and "Ctrl-C" in summary["reason"]
