@@ -34,7 +34,7 @@ def every_row(rows):
         err = "" if r.get("error") is None else f"{r['error']:.1e}"
         detail = ", ".join(f"{k} {_num(r[k]) if isinstance(r[k], float) else r[k]}"
                            for k in ("p99_ms", "agents_lost", "dropped_messages", "resent", "step_bytes",
-                                     "pose_bytes", "state_bytes", "state_delivered_bytes") if k in r)
+                                     "pose_bytes", "state_bytes", "state_delivered_bytes", "reference_error") if k in r)
         lines.append(f"| {r['benchmark']} | {r['n']} | {r['method']} | {_num(r['median_ms'])} | {err} | {detail} |")
     return "\n".join(lines)
 
