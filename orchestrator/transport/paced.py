@@ -21,7 +21,7 @@ from hetcov.contracts import BUS_FILE, KEY_FILE
 from hetcov.control.reported import Report
 from hetcov.errors import HetcovError, RunFault
 
-from .zenoh import ZenohTransport, _Agent
+from .zenoh import ZenohTransport, _Agent, write_bus_file
 
 _START_MARGIN = 0.3         # seconds between START and t0: every agent hears it before its first state
 _RECENT = 8                 # states kept per agent, for the master's sample of its own state
@@ -134,7 +134,7 @@ class PacedTransport(ZenohTransport):
         if self.bus_file is not None:
             info = json.loads(self.bus_file.read_text())
             info.update(t0=self.t0, pace=self.plan.pace, paced=True)
-            self.bus_file.write_text(json.dumps(info, indent=2) + "\n")
+            write_bus_file(self.bus_file, info)
 
     # ---- callbacks (zenoh threads) -----------------------------------------------------------
     def _on_timed(self, sample):

@@ -115,6 +115,14 @@ class _Agent:
         return self.spec.id
 
 
+def write_bus_file(path, info):
+    """Write bus.json whole or not at all: agents started by hand and `hetcov attach` may read it at any
+    moment, also while the master rewrites it."""
+    partial = path.with_name(path.name + ".partial")
+    partial.write_text(json.dumps(info, indent=2) + "\n")
+    os.replace(partial, path)
+
+
 class ZenohTransport(Transport):
     def __init__(self, config, run_dir=None, plan=None):
         """`config`: the scenario's checked `transport` section (hetcov.scenario.schema.Transport);
@@ -237,12 +245,12 @@ class ZenohTransport(Transport):
             self.run_dir.mkdir(parents=True, exist_ok=True)
             self.bus_file = self.run_dir / BUS_FILE
             record(self.run_dir, self.bus_file)
-            self.bus_file.write_text(json.dumps({
+            write_bus_file(self.bus_file, {
                 "endpoint": self.endpoint, "endpoints": self.endpoints, "key_prefix": self.prefix,
                 "run_id": f"{self.run_id:016x}", "protocol": P.PROTOCOL_VERSION, "keys": self.keys,
                 "auth": self.codec.signed,
                 "key_file": None if self.key_path is None else str(self.key_path.resolve()),
-                "agents": len(self.specs), "master_pid": os.getpid()}, indent=2) + "\n")
+                "agents": len(self.specs), "master_pid": os.getpid()})
 
     def _spawn_agents(self, key):
         log_dir = None
