@@ -1,9 +1,10 @@
-"""Our small C libraries (the FMUs' batch stepper, the Gaussian segment kernel): compiled with the
+"""Our small C libraries (the FMUs' batch stepper, the geometry kernels): compiled with the
 system C compiler on first use and cached under a name that hashes everything that goes into them, so
 a changed source or flag is compiled afresh and a cached library is never stale."""
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import os
 import shlex
@@ -88,3 +89,16 @@ def shared_library(stem, source, inputs, directory, includes=(), flags=(), what=
         Path(partial).unlink(missing_ok=True)
         raise
     return path
+
+
+def kernel_function(stem, source, symbol, argtypes, restype, what):
+    """(the C function `symbol` of the one-file library `source`, compiled into hetcov's cache on first
+    use, "") or (None, why) when it cannot be built or loaded: the geometry kernels, which numpy
+    replaces where there is no C compiler."""
+    try:
+        path = shared_library(stem, source, [(Path(source).name, source)], cache_root() / "native", what=what)
+        f = getattr(ctypes.CDLL(str(path)), symbol)
+    except (HetcovError, OSError) as exc:
+        return None, str(exc)
+    f.argtypes, f.restype = argtypes, restype
+    return f, ""

@@ -40,7 +40,6 @@ from pathlib import Path
 import numpy as np
 
 from .. import native
-from ..errors import HetcovError
 
 __all__ = ["GeodesicCells", "geodesic_cells"]
 
@@ -187,7 +186,6 @@ def _see_reflex(field, fr, P):
     orientation tests where they are clear: the segment leaves j into Q, not into its exterior cone,
     and crosses no other edge; shapely decides the rest)."""
     R = fr.reflex
-    n, k = len(P), len(R)
     d = P[:, None] - R[None]                                                # (n, k, 2)
     rel = np.mod(np.arctan2(d[..., 1], d[..., 0]) - fr.ext_lo[None], TWO_PI)
     margin = 1e-9
@@ -359,7 +357,6 @@ def _all_pieces(field, fr, pos, w, arcs, allowed, which=None):
     th0, th1, je, has = _runs(th0, th1, np.where(has, je, -1), real)
     # 2. ties whose hyperbola enters the visibility polygon: on some of its pieces (edge e),
     # rho_t < rho_e, i.e. L_e A_t + (L_e (B_t, C_t) - L_t (B_e, C_e)) . u > 0
-    T = len(pos)
     dv = pos[None] - s[:, None]                                                  # (S, T, 2)
     D = np.hypot(dv[..., 0], dv[..., 1])
     delta = w[S_idx][:, None] - w[None]
@@ -521,17 +518,11 @@ def kernel():
     """The C pass of `_all_pieces` (geodesic_pieces.c), compiled on first use; None without a C
     compiler (then numpy computes the same pieces)."""
     if "f" not in _KERNEL:
-        try:
-            path = native.shared_library("geodesic-pieces", SOURCE, [("geodesic_pieces.c", SOURCE)],
-                                         native.cache_root() / "native",
-                                         what="compiling the geodesic cell kernel")
-            f = ctypes.CDLL(str(path)).hc_geodesic_pieces
-            f.argtypes = [ctypes.c_long] + [ctypes.c_void_p] * 6 + [ctypes.c_long] + [ctypes.c_void_p] * 3 \
-                + [ctypes.c_double, ctypes.c_double, ctypes.c_void_p, ctypes.c_long]
-            f.restype = ctypes.c_long
-            _KERNEL["f"] = f
-        except (HetcovError, OSError):
-            _KERNEL["f"] = None
+        _KERNEL["f"] = native.kernel_function(
+            "geodesic-pieces", SOURCE, "hc_geodesic_pieces",
+            [ctypes.c_long] + [ctypes.c_void_p] * 6 + [ctypes.c_long] + [ctypes.c_void_p] * 3
+            + [ctypes.c_double, ctypes.c_double, ctypes.c_void_p, ctypes.c_long], ctypes.c_long,
+            "compiling the geodesic cell kernel")[0]
     return _KERNEL["f"]
 
 

@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 
 from .. import native
-from ..errors import HetcovError
 
 SOURCE = Path(__file__).resolve().parent / "segment_basis.c"
 _state = {}
@@ -17,17 +16,10 @@ _state = {}
 def kernel():
     """The C function, or None (no compiler; the reason is in `unavailable()`)."""
     if "function" not in _state:
-        try:
-            path = native.shared_library("segment-basis", SOURCE, [("segment_basis.c", SOURCE)],
-                                         native.cache_root() / "native",
-                                         what="compiling the Gaussian segment kernel")
-            f = ctypes.CDLL(str(path)).hc_segment_basis
-            f.argtypes = [ctypes.c_size_t] * 2 + [ctypes.c_void_p] * 3 + [ctypes.c_double, ctypes.c_size_t] \
-                + [ctypes.c_void_p] * 8
-            f.restype = ctypes.c_size_t
-            _state["function"], _state["why"] = f, ""
-        except (HetcovError, OSError) as exc:
-            _state["function"], _state["why"] = None, str(exc)
+        _state["function"], _state["why"] = native.kernel_function(
+            "segment-basis", SOURCE, "hc_segment_basis",
+            [ctypes.c_size_t] * 2 + [ctypes.c_void_p] * 3 + [ctypes.c_double, ctypes.c_size_t]
+            + [ctypes.c_void_p] * 8, ctypes.c_size_t, "compiling the Gaussian segment kernel")
     return _state["function"]
 
 
