@@ -81,7 +81,13 @@ Quality of service, one row per message type (QOS; applied by agents/bus.py):
                                                               forwarding for everyone, up to 5 s); the
                                                               master repeats STEP to an agent that
                                                               has not answered after timeout / 4
-    INIT    reliable     drop        interactive_high  yes    to one agent; repeated until answered
+    INIT    reliable     drop        interactive_high  no     on an agent's own key, as are the STEPs
+                                                              repeated to it: the repeats of one step
+                                                              to many agents go out together, and
+                                                              batched they share a zenoh batch (one
+                                                              express batch each overflowed the queue
+                                                              under load, and the repeats were lost);
+                                                              repeated until answered
     POSE    reliable     drop        interactive_high  no     N agents answer at once and a router
     READY                                                     queues them toward the master: batched,
     HELLO
@@ -139,7 +145,7 @@ AGENT_DROP_TYPES = ("STEP", "INIT", "BYE", "other")
 
 QOS = {
     STEP: ("reliable", "drop", "interactive_high", True),
-    INIT: ("reliable", "drop", "interactive_high", True),
+    INIT: ("reliable", "drop", "interactive_high", False),
     POSE: ("reliable", "drop", "interactive_high", False),
     READY: ("reliable", "drop", "interactive_high", False),
     HELLO: ("reliable", "drop", "interactive_high", False),

@@ -286,3 +286,46 @@ def test_a_slow_answer_is_asked_again_and_nobody_is_lost(make_specs, tmp_path):
         tr.close()
     assert np.array(poses).tobytes() == ref.tobytes()
     assert tr.stats["resent"] >= 3 and tr.stats["agents_lost"] == []
+
+
+class _LosingPublisher:
+    """One of the master's publishers whose puts in a time window are lost, as a zenoh queue that
+    overflows under load drops them: the master cannot tell."""
+
+    def __init__(self, publisher, window):
+        self._publisher, self._window, self.lost = publisher, window, 0
+
+    def put(self, payload):
+        start, end = self._window
+        if start[0] is not None and start[0] + end[0] <= time.monotonic() < start[0] + end[1]:
+            self.lost += 1
+            return
+        self._publisher.put(payload)
+
+
+def test_a_lost_repeat_to_an_agent_that_had_answered_is_repeated_again(make_specs, tmp_path):
+    """One agent stops answering, so timeout / 4 later the master asks it and the others again (the
+    probe), and the probe of agent 1 is lost on the way out: agent 1 is asked again until it is
+    heard, and only the silent agent is lost."""
+    specs = make_specs(3)
+    timeout = 0.8
+    tr = ZenohTransport(Transport.parse({"timeout": timeout, "on_agent_loss": "continue"}), run_dir=tmp_path)
+    armed = [None]
+    window = (armed, (0.5 * timeout / 4, 1.5 * timeout / 4))      # around the first repeat only
+    try:
+        tr.start(specs, 0.0)
+        tr._to[1] = _LosingPublisher(tr._to[1], window)
+        for k in range(4):
+            sp, m = setpoints_for(k, 3)
+            if k == 2:
+                stop(tr._procs[2].pid)
+                armed[0] = time.monotonic()
+            result = tr.step(k, k * H, H, sp, m)
+            if k == 2:
+                armed[0] = None
+                assert result.lost == [2], tr.stats["agents_lost"]
+        lost_repeats = tr._to[1].lost
+        assert result.alive.tolist() == [True, True, False]
+    finally:
+        tr.close()                                               # (the lost agent 2 was killed)
+    assert lost_repeats == 1

@@ -440,7 +440,8 @@ class ZenohTransport(Transport):
         silent ones again every `retry` seconds; returns those that answered and a time `probed`.
 
         With `probe` (the step's live agents): at the first repeat the agents of `probe` that had
-        answered are asked again too (is a link down behind them as well?). If the step then fails
+        answered are asked again too (is a link down behind them as well?), and at every repeat after
+        it until they are heard again. If the step then fails
         (someone stays silent), the wait lasts until every probed agent had `timeout` seconds to
         answer again, and `probed` is the time of the probe: a probed agent not heard since is silent
         too. If nobody at all is heard after the probe, the bus is stalled, not the agents, and the
@@ -449,7 +450,7 @@ class ZenohTransport(Transport):
         awaiting a POSE is that one STEP instead of one STEP each on their own keys (a host of many
         agents answers it with one POSES)."""
         retry = retry or self.timeout / _RESENDS_PER_TIMEOUT
-        answered, probed_at, failed, limit = [], None, False, time.monotonic() + _STALL_LIMIT
+        answered, probed, probed_at, failed, limit = [], [], None, False, time.monotonic() + _STALL_LIMIT
         while True:
             answered += self._collect(min(deadline, time.monotonic() + retry))
             if self._faults:
@@ -473,7 +474,9 @@ class ZenohTransport(Transport):
             if probe is not None and probed_at is None:
                 probed_at = now
                 done = set(answered)
-                targets += [a for a in probe if a in done]
+                probed = [a for a in probe if a in done]
+            if probed_at is not None:                  # asked again until heard: a repeat can be lost too
+                targets += [a for a in probed if a.heard < probed_at]
             if broadcast is not None and sum(a.expect == P.POSE for a in targets) > _DIRECT_REPEATS:
                 broadcast()                        # one STEP for all instead of one per agent
                 self.stats["resent"] += 1
