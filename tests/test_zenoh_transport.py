@@ -329,3 +329,35 @@ def test_a_lost_repeat_to_an_agent_that_had_answered_is_repeated_again(make_spec
     finally:
         tr.close()                                               # (the lost agent 2 was killed)
     assert lost_repeats == 1
+
+
+def test_a_drained_subscriber_hands_on_every_sample_in_order_and_ends_with_it(capfd):
+    """The master's answers come through a channel drained by one thread: in order, past a handler
+    that raised on one sample, and the thread ends when the subscriber is undeclared."""
+    import threading
+    session = bus.open_session(bus.make_config("peer", listen=[bus.free_endpoint()]))
+    seen, names = [], []
+
+    def handle(sample):
+        seen.append(sample.payload.to_bytes())
+        names.append(threading.current_thread().name)
+        if seen[-1] == b"3":
+            raise RuntimeError("a handler's bug")
+
+    try:
+        sub = bus.drained_subscriber(session, "drain/test/*", handle, "drain test")
+        pub = session.declare_publisher("drain/test/a")
+        for i in range(200):
+            pub.put(b"%d" % i)
+        deadline = time.monotonic() + 5
+        while len(seen) < 200 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert seen == [b"%d" % i for i in range(200)] and set(names) == {"drain test"}
+        sub.undeclare()
+        deadline = time.monotonic() + 5
+        while any(t.name == "drain test" for t in threading.enumerate()) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert not any(t.name == "drain test" for t in threading.enumerate())
+    finally:
+        session.close()
+    assert "a handler's bug" in capfd.readouterr().err

@@ -234,8 +234,8 @@ class ZenohTransport(Transport):
         self._entities += [
             lv.declare_subscriber(self.keys["agent"].format(id="*"), bus.callback(self._on_agent_token),
                                   history=True),
-            s.declare_subscriber(self.keys["pose"].format(id="*"), bus.callback(self._on_answer)),
-            s.declare_subscriber(self.keys["poses"].format(sender="*"), bus.callback(self._on_poses)),
+            bus.drained_subscriber(s, self.keys["pose"].format(id="*"), self._on_answer, "answers"),
+            bus.drained_subscriber(s, self.keys["poses"].format(sender="*"), self._on_poses, "host answers"),
         ]
         self._step_pub = bus.publisher(s, self.keys["step"], P.STEP)
         self._bye_pub = bus.publisher(s, self.keys["step"], P.BYE)
@@ -690,7 +690,7 @@ class ZenohTransport(Transport):
             for (name, reason), count in self._drops.items():
                 by_type[name] = by_type.get(name, 0) + count
                 by_reason[reason] = by_reason.get(reason, 0) + count
-            reported = np.sum([a.dropped for a in self._agents], axis=0) if self._agents else ()
+            reported = [sum(column) for column in zip(*[a.dropped for a in self._agents])]
             for name, count in zip(P.AGENT_DROP_TYPES, reported):
                 if count:
                     by_type[name] = by_type.get(name, 0) + int(count)
