@@ -67,7 +67,37 @@ def callback(function):
     `drop` (the put returns at once, at worst after 1 ms on a full queue); one that publishes
     with `block` waits for its queue and so holds up everything behind it on that link: only the
     one-off messages sent just before a process ends (FAULT, REFUSE) do that."""
-    return zenoh.handlers.Callback(function, indirect=False)
+    def run(sample):
+        if threading.get_ident() not in _KEPT:
+            _keep_thread_state()
+        function(sample)
+
+    return zenoh.handlers.Callback(run, indirect=False)
+
+
+_KEPT = set()
+
+
+def _keep_thread_state():
+    """Keep the Python thread state of the zenoh thread this runs on. zenoh's threads are not
+    Python's: each callback takes the interpreter with PyGILState_Ensure and gives it back with
+    PyGILState_Release, which creates a thread state for the call and destroys it after (about 12 us
+    of a 60 us echo answer). One Ensure never released keeps the state for the thread's life, and
+    every later Release only lets the interpreter go."""
+    _KEPT.add(threading.get_ident())
+    if _PYTHONAPI is not None:
+        _PYTHONAPI.PyGILState_Ensure()
+
+
+def _python_api():
+    try:
+        import ctypes                                # CPython's own C API; absent elsewhere
+        return ctypes.pythonapi
+    except (ImportError, AttributeError):
+        return None
+
+
+_PYTHONAPI = _python_api()
 
 
 def drained_subscriber(session, key, function, name, capacity=4096):
