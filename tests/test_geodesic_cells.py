@@ -6,6 +6,7 @@ import pytest
 
 from hetcov.control.outer import outer_step
 from hetcov.density import GaussianMixture, Uniform, constant_value
+from hetcov.density.base import region_cells
 from hetcov.geometry import geodesic_cells as G
 from hetcov.geometry.geodesic import GeodesicField, field_for, star_shaped_edges
 from hetcov.geometry.region import Region
@@ -88,6 +89,43 @@ def test_convex_region_under_a_gaussian_mixture():
     np.testing.assert_allclose(cells.mass, st.mass, rtol=1e-11, atol=0)
     assert cells.H == pytest.approx(st.H, rel=1e-11)
     np.testing.assert_allclose(cells.g, st.centroid - P, rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("sigma", [1.0, 0.25, 0.05])
+def test_convex_region_under_narrow_gaussians(sigma):
+    """Gaussians narrow against the cells: the radial integrals in closed form and the pieces split to
+    the density's length scale keep the exact Euclidean figures (Owen's T) where a fixed rule in theta
+    and rho was off by 3e-4 (sigma 0.15) to 1e-1 (sigma 0.05)."""
+    region = Region.from_vertices(SQUARE)
+    rng = np.random.default_rng(11)
+    density = GaussianMixture([1.0, 0.5], rng.uniform(1, 9, (2, 2)), sigma=sigma)
+    P = rng.uniform(0.5, 9.5, (10, 2))
+    cells = G.geodesic_cells(field_for(region, 0.5), P, density)
+    st = outer_step(P, region, density)
+    total = st.mass.sum()
+    np.testing.assert_allclose(cells.mass, st.mass, rtol=0, atol=1e-11 * total)
+    assert cells.H == pytest.approx(st.H, rel=1e-11)
+    heavy = st.mass > 1e-6 * total
+    np.testing.assert_allclose(cells.g[heavy], (st.centroid - P)[heavy], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("preset", ["notch", "L-obstacle"])
+def test_the_radial_closed_forms_equal_fine_quadrature_in_rho(preset):
+    """The geodesic cells under an anisotropic mixture with the radial integrals in closed form
+    (ray_moments) against Gauss-Legendre in rho at 200 nodes and 40 in theta."""
+    region = Region.from_preset(preset)
+    density = GaussianMixture([0.6, 0.4, 0.3], [[2.5, 2.5], [7.5, 7.0], [5.0, 1.0]],
+                              [np.eye(2) * 2.5, [[1.4, 0.5], [0.5, 0.6]], np.eye(2) * 0.3])
+    P = np.random.default_rng(4).uniform(0, 10, (60, 2))
+    P = P[region.contains(P)][:9]
+    f = field_for(region, 0.5)
+    closed = G.geodesic_cells(f, P, density)
+    fine = G.geodesic_cells(f, P, density, rho_order=200, theta_order=40)
+    total = fine.mass.sum()
+    np.testing.assert_allclose(closed.mass, fine.mass, rtol=0, atol=1e-12 * total)
+    assert closed.H == pytest.approx(fine.H, rel=1e-12)
+    np.testing.assert_allclose(closed.g, fine.g, rtol=0, atol=1e-10)
+    assert total == pytest.approx(density.moments(region_cells(region)).mass[0], rel=1e-12)
 
 
 def test_holed_square_against_the_grid_and_its_own_higher_orders():

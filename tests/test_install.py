@@ -40,7 +40,7 @@ def test_the_wheel_adds_exactly_one_import_name(wheel):
                    "hetcov/view/static/index.html", "hetcov/view/static/viewer.js",
                    "hetcov/view/static/viewer.css",
                    "hetcov/configs/studies/polar_vs_projection.yaml", "hetcov/study/worker.py",
-                   "hetcov/geometry/segment_basis.c"):
+                   "hetcov/geometry/segment_basis.c", "hetcov/geometry/gaussian_rays.c"):
         assert source in names, source
 
 

@@ -47,6 +47,18 @@ class Density:
         CAP_ORDER x CAP_ORDER Gauss-Legendre nodes per cap, for smooth densities."""
         return quadrature_cap_moments(arcs, self, np.inf, CAP_ORDER)
 
+    def ray_moments(self, origins, cos, sin, lengths):
+        """(m, 3): integral from 0 to R of rho^j phi(o + rho u) d rho (j = 1, 2, 3) along rays from the
+        origins (m, 2) in the directions (cos, sin) of lengths R, in closed form; None where this
+        density has none (the caller integrates numerically)."""
+        return None
+
+    def length_scale(self):
+        """The shortest distance over which this density changes by a good part of itself (a
+        Gaussian's smallest standard deviation), for quadrature rules to resolve; inf for a constant,
+        None where unknown."""
+        return None
+
     def total(self, region) -> float:
         return float(self.moments(region_cells(region)).mass[0])
 
@@ -97,6 +109,20 @@ class Sum(Density):
             if c:
                 out = out + p.cap_moments(arcs).scaled(c)
         return out
+
+    def ray_moments(self, origins, cos, sin, lengths):
+        out = None
+        for c, p in zip(self.coefs, self.parts):
+            if c:
+                m = p.ray_moments(origins, cos, sin, lengths)
+                if m is None:
+                    return None
+                out = c * m if out is None else out + c * m
+        return out if out is not None else np.zeros((len(np.reshape(lengths, -1)), 3))
+
+    def length_scale(self):
+        scales = [p.length_scale() for c, p in zip(self.coefs, self.parts) if c]
+        return None if any(v is None for v in scales) else min(scales, default=np.inf)
 
     def scaled(self, c):
         return Sum(self.parts, [c * k for k in self.coefs])

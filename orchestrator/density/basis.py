@@ -12,7 +12,7 @@ import numpy as np
 from ..geometry.arcs import cap_moments
 from ..geometry.moments import gaussian_component_moments, gaussian_mixture_moments, polygon_moments
 from .base import Density
-from .gaussian import gaussian_cap_moments, gaussian_component_cap_moments
+from .gaussian import gaussian_cap_moments, gaussian_component_cap_moments, gaussian_ray_moments
 
 
 class Basis(Density):
@@ -63,6 +63,17 @@ class Basis(Density):
         if self.constant:
             out = out + cap_moments(arcs).scaled(self.constant)
         return out
+
+    def ray_moments(self, origins, cos, sin, lengths):
+        """The Gaussians as GaussianMixture's (gaussian_ray_moments), the constant in closed form."""
+        out = gaussian_ray_moments(origins, cos, sin, lengths, self.a, self.centers, self._covs)
+        if self.constant:
+            R = np.asarray(lengths, dtype=float).reshape(-1, 1)
+            out = out + self.constant * R ** np.arange(2, 5) / np.arange(2, 5)
+        return out
+
+    def length_scale(self):
+        return self.sigma
 
     def scaled(self, c):
         return Basis(self.centers, self.sigma, self.a * c, self.constant * c)

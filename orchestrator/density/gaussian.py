@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.special import erfc
 
+from ..geometry import ray_kernel
 from ..geometry.arcs import cap_quadrature, quadrature_cap_moments
 from ..geometry.moments import Moments, gaussian_component_moments, gaussian_mixture_moments
 from .base import Density
@@ -19,6 +21,68 @@ def gaussian_pdf(q, means, covs):
     z0 = (q[:, 0, None] - means[None, :, 0]) / l00
     z1 = (q[:, 1, None] - means[None, :, 1] - l10 * z0) / l11
     return np.exp(-0.5 * (z0 * z0 + z1 * z1)) / (2.0 * np.pi * l00 * l11)[None]
+
+
+RAY_SHORT = 0.5         # rays shorter than this many standard deviations along them: Gauss-Legendre
+RAY_ORDER = 16          # nodes of that rule
+
+
+def gaussian_ray_moments(origins, cos, sin, lengths, weights, means, covs, use_c=True):
+    """(m, 3): integral from 0 to R of rho^j phi(o + rho u) d rho, j = 1, 2, 3, for rays from the
+    origins o (m, 2) along u = (cos, sin) (m,) of lengths R (m,), phi = sum_k w_k N(mu_k, Sigma_k):
+    the radial integrals of polar coordinates about o (rho d rho times 1, rho, rho^2).
+
+    Along a ray the exponent is quadratic in rho. With x = rho - rho0 (rho0 the ray's point nearest
+    the mean in the whitened metric, a = |L^-1 u|^2) each G_j = integral of x^j exp(-a x^2 / 2) is an
+    erf (erfc on either tail, without cancellation) for j = 0 and exponentials plus lower G for j > 0,
+    and the moments are binomial sums of them: to about 1e-15 of peak R^(j+1) where R sqrt(a) is at
+    least RAY_SHORT. Shorter rays lose digits that way (the G differ little at the two ends), and
+    there the integrand varies little: RAY_ORDER-point Gauss-Legendre (a few exponentials across the
+    ray at most, from the tail of the Gaussian; the rule's error is then below 1e-20). The C pass
+    (geometry/gaussian_rays.c) computes the same terms."""
+    o = np.asarray(origins, dtype=float).reshape(-1, 2)
+    cos, sin, R = (np.asarray(v, dtype=float).reshape(-1) for v in (cos, sin, lengths))
+    means, covs = np.asarray(means, dtype=float), np.asarray(covs, dtype=float)
+    l00 = np.sqrt(covs[:, 0, 0])
+    l10 = covs[:, 1, 0] / l00
+    l11 = np.sqrt(covs[:, 1, 1] - l10 * l10)
+    f = ray_kernel.kernel() if use_c else None
+    if f is not None:
+        x, wt = np.polynomial.legendre.leggauss(RAY_ORDER)
+        return ray_kernel.ray_moments(f, o, cos, sin, R, np.asarray(weights, dtype=float), means,
+                                      np.stack([l00, l10, l11], 1), RAY_SHORT, x, wt)
+    z0 = (o[:, 0, None] - means[None, :, 0]) / l00                      # (m, K) whitened origin
+    z1 = (o[:, 1, None] - means[None, :, 1] - l10 * z0) / l11
+    v0 = np.broadcast_to(cos[:, None] / l00, z0.shape)                  # whitened direction
+    v1 = (sin[:, None] - l10 * v0) / l11
+    a = v0 * v0 + v1 * v1
+    b = z0 * v0 + z1 * v1
+    rho0 = -b / a
+    cross = z0 * v1 - z1 * v0
+    e = cross * cross / a                                               # whitened distance^2 of the line
+    k = np.sqrt(0.5 * a)
+    RR = np.broadcast_to(R[:, None], a.shape)
+    x0, x1 = -rho0, RR - rho0
+    y0, y1 = k * x0, k * x1
+    E0, E1 = erfc(np.abs(y0)), erfc(np.abs(y1))          # erf(y1) - erf(y0) from the tails' erfc
+    g0 = np.where(y0 >= 0, E0 - E1, np.where(y1 <= 0, E1 - E0, 2.0 - E0 - E1)) * (np.sqrt(np.pi) / 2 / k)
+    e0, e1 = np.exp(-y0 * y0), np.exp(-y1 * y1)
+    g1 = (e0 - e1) / a
+    g2 = (x0 * e0 - x1 * e1 + g0) / a
+    g3 = (x0 * x0 * e0 - x1 * x1 * e1 + 2.0 * g1) / a
+    r = rho0
+    J = np.stack([g1 + r * g0, g2 + 2 * r * g1 + r * r * g0,
+                  g3 + 3 * r * g2 + 3 * r * r * g1 + r ** 3 * g0]) * np.exp(-0.5 * e)    # (3, m, K)
+    short = RR * np.sqrt(a) < RAY_SHORT
+    if short.any():
+        i, c = np.nonzero(short)
+        x, wt = np.polynomial.legendre.leggauss(RAY_ORDER)
+        rho = 0.5 * R[i, None] * (1 + x)                                 # (s, n)
+        q0, q1 = z0[i, c, None] + rho * v0[i, c, None], z1[i, c, None] + rho * v1[i, c, None]
+        f = np.exp(-0.5 * (q0 * q0 + q1 * q1)) * (0.5 * R[i, None] * wt)
+        J[:, i, c] = np.stack([(f * rho).sum(1), (f * rho * rho).sum(1), (f * rho ** 3).sum(1)])
+    scale = weights / (2.0 * np.pi * l00 * l11)
+    return (J * scale).sum(2).T
 
 
 CAP_PANEL = 2.0         # cap panels of this many smallest standard deviations ...
@@ -112,6 +176,13 @@ class GaussianMixture(Density):
 
     def moments(self, cells):
         return gaussian_mixture_moments(cells, self.weights, self.means, self.covs)
+
+    def ray_moments(self, origins, cos, sin, lengths):
+        """(m, 3) radial integrals along rays (gaussian_ray_moments)."""
+        return gaussian_ray_moments(origins, cos, sin, lengths, self.weights, self.means, self.covs)
+
+    def length_scale(self):
+        return float(np.sqrt(np.linalg.eigvalsh(self.covs).min())) if len(self.covs) else np.inf
 
     def cap_moments(self, arcs):
         """Every component by Gauss-Legendre on the caps (gaussian_cap_moments)."""

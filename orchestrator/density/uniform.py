@@ -23,6 +23,13 @@ class Uniform(Density):
         """Closed forms (geometry.arcs.cap_moments)."""
         return cap_moments(arcs).scaled(self.value)
 
+    def ray_moments(self, origins, cos, sin, lengths):
+        R = np.asarray(lengths, dtype=float).reshape(-1, 1)
+        return self.value * R ** np.arange(2, 5) / np.arange(2, 5)
+
+    def length_scale(self):
+        return np.inf
+
     def scaled(self, c):
         return Uniform(self.value * c)
 

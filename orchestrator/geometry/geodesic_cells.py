@@ -23,9 +23,11 @@ constraint is the lowest, found at the midpoint.
   sight or wedge along the hyperbola does so where another source ties t, a breakpoint already.
 - Integration: Gauss-Legendre in theta on every piece, the piece split until the Bernstein ellipse
   of its nearest pole (a zero of A + B cos + C sin, known in closed form) has parameter at least
-  ELLIPSE; in rho the closed forms for a uniform density, else Gauss-Legendre in rho (RHO_ORDER nodes).
+  ELLIPSE; in rho the closed forms for a uniform density or a density's own (`ray_moments`: a
+  Gaussian mixture's erf forms), else Gauss-Legendre in rho (RHO_ORDER nodes).
   With THETA_ORDER nodes and ELLIPSE 4 the theta rule's error is of the order of 4^-40 of the
-  integrand's size on the ellipse: at the rounding level.
+  integrand's size on the ellipse: at the rounding level. A density with a length scale (a Gaussian's
+  standard deviation) also splits every piece to at most ARC of it along its farthest arc.
 Outputs are those of `GeodesicField.evaluate`: mass M_i, H_geo = 1/2 sum ∫_{G_i} d_geo^2 phi and
 g_i = (1/M_i) ∫_{G_i} d_geo u_i phi. Agents must lie inside Q (the caller falls back to the grid).
 """
@@ -46,6 +48,7 @@ __all__ = ["GeodesicCells", "geodesic_cells"]
 THETA_ORDER = 20
 RHO_ORDER = 24
 ELLIPSE = 4.0
+ARC = 2.0                   # a piece spans at most this many of the density's length scales, farthest out
 MERGE = 1e-8                # agents closer than this (relative to the region's diameter) count as one
 EDGE_EPS = 1e-14            # a source this close to an edge's line (relative) is on it
 TIE_EPS = 1e-12             # |w_s - w_t| within this of |s - t| (relative): t reaches s as cheaply
@@ -584,6 +587,29 @@ def _split(pieces, ellipse):
     return np.concatenate(out) if out else pieces[:0]
 
 
+def _split_arcs(pieces, scale):
+    """Split pieces (rows th0, th1, L, A, B, C, ...) so that none spans more than ARC times the
+    density's length scale along its farthest arc: the density seen from the source then varies
+    over a few of the theta rule's intervals at most (a Gaussian of standard deviation sigma at
+    distance d has an angular width of sigma / d, and d is at most the piece's largest R)."""
+    if scale is None or not np.isfinite(scale) or not len(pieces):
+        return pieces
+    th0, th1 = pieces[:, 0], pieces[:, 1]
+    t = th0[:, None] + (th1 - th0)[:, None] * np.linspace(0.0, 1.0, 9)
+    L, A, B, C = (pieces[:, k, None] for k in (2, 3, 4, 5))
+    reach = np.abs(L / (A + B * np.cos(t) + C * np.sin(t))).max(axis=1)
+    parts = np.maximum(1, np.ceil((th1 - th0) * reach / (ARC * scale))).astype(int)
+    if (parts == 1).all():
+        return pieces
+    rows = np.repeat(np.arange(len(pieces)), parts)
+    j = np.arange(rows.size) - np.repeat(np.cumsum(parts) - parts, parts)
+    width = (th1 - th0)[rows] / parts[rows]
+    out = pieces[rows].copy()
+    out[:, 0] = th0[rows] + j * width
+    out[:, 1] = np.where(j == parts[rows] - 1, th1[rows], out[:, 0] + width)
+    return out
+
+
 _GL = {}
 _STATS = []
 
@@ -613,7 +639,9 @@ def _line_integrals(pc, c):
 
 def _quadrature_integrals(split, pos, density, c, theta_order, rho_order):
     """`_line_integrals` of any pieces (rows th0, th1, L, A, B, C, kind, source) by Gauss-Legendre in
-    theta (and in rho unless the density is the uniform c)."""
+    theta; in rho the closed forms of the uniform density c or of a density's `ray_moments` (a
+    Gaussian mixture's) unless `rho_order` is given, else Gauss-Legendre in rho (rho_order nodes,
+    RHO_ORDER for densities without ray_moments)."""
     s_of = split[:, 7].astype(int)
     x, wt = _gl(theta_order)
     th0, th1 = split[:, 0], split[:, 1]
@@ -623,10 +651,16 @@ def _quadrature_integrals(split, pos, density, c, theta_order, rho_order):
     L, A, B, C = (split[:, k, None] for k in (2, 3, 4, 5))
     cs, sn = np.cos(th), np.sin(th)
     R = L / (A + B * cs + C * sn)
+    rays = getattr(density, "ray_moments", None) if c is None and rho_order is None else None
+    m = None if rays is None else rays(np.broadcast_to(pos[s_of][:, None], R.shape + (2,)).reshape(-1, 2),
+                                       cs.ravel(), sn.ravel(), R.ravel())
     if c is not None:
         m0, m1, m2 = c * R ** 2 / 2, c * R ** 3 / 3, c * R ** 4 / 4       # ∫ phi rho^k rho drho
+    elif m is not None:                                                   # in closed form along rays
+        m = np.asarray(m, float).reshape(R.shape + (3,))
+        m0, m1, m2 = m[..., 0], m[..., 1], m[..., 2]
     else:
-        xr, wr = _gl(rho_order)
+        xr, wr = _gl(rho_order or RHO_ORDER)
         rr = 0.5 * R[..., None] * (1 + xr)                                  # (p, q, r)
         px = pos[s_of][:, None, None, 0] + rr * cs[..., None]
         py = pos[s_of][:, None, None, 1] + rr * sn[..., None]
@@ -637,7 +671,7 @@ def _quadrature_integrals(split, pos, density, c, theta_order, rho_order):
             np.stack([(wq * m1 * cs).sum(1), (wq * m1 * sn).sum(1)], 1), (wq * m2).sum(1))
 
 
-def geodesic_cells(field, points, density, uniform=None, theta_order=THETA_ORDER, rho_order=RHO_ORDER,
+def geodesic_cells(field, points, density, uniform=None, theta_order=THETA_ORDER, rho_order=None,
                    ellipse=ELLIPSE, use_c=True, region_total=None):
     """Exact geodesic cells of `points` (all inside Q) under `density` (a callable on (m, 2) points):
     GeodesicCells. `uniform`: the density's constant value when it is one (closed forms in rho and
@@ -692,6 +726,9 @@ def _integrate(field, fr, pos, w, owner, u, arcs, kinds, n, density, uniform, th
     curved = pieces if c is None else pieces[~line]
     if len(curved):
         split = _split(np.column_stack([curved[:, 1:], curved[:, 0]]), ellipse)
+        if c is None:
+            scale = getattr(density, "length_scale", lambda: None)()
+            split = _split_arcs(split, scale)
         parts.append((split[:, 7].astype(int),
                       *_quadrature_integrals(split, pos, density, c, theta_order, rho_order)))
     s_of = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0, int)
