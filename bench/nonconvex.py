@@ -14,6 +14,10 @@ Errors, against independent references:
   squares clipped to Q); `reference_error` is that grid's own difference to resolution 0.05, the
   scale of the reference's error (O(h^2): the 0.025 grid is about a third of it off). The difference
   is the reference's error, not the exact cells': their total mass equals |Q| phi to 1e-15.
+- geodesic under a 16-Gaussian mixture (`L-obstacle`, MIXTURE_STEPS steps, no floor), exact cells
+  (radial integrals in closed form) and the grid (`nonconvex.cells: grid`, resolution 0.1): max over
+  agents and steps of |M_i - M_i,ref| / ∫_Q phi, M_ref the exact cells integrated by Gauss-Legendre
+  in rho (200 nodes) and theta (40 nodes) instead.
 """
 
 import numpy as np
@@ -24,7 +28,8 @@ from hetcov.bench.runner import table
 from hetcov.control.geodesic import GeodesicController
 from hetcov.control.heuristic import HeuristicController, thesis_code_strength
 from hetcov.control.outer import outer_step
-from hetcov.density import Uniform
+from hetcov.density import GaussianMixture, Uniform
+from hetcov.geometry.geodesic_cells import geodesic_cells
 from hetcov.geometry.distance import boundary_distance_moments, direct_distance_moments
 from hetcov.geometry.geodesic import field_for
 from hetcov.geometry.region import Region
@@ -36,15 +41,26 @@ START = np.array([[0.1, 0], [0.2, 0], [0.3, 0], [0, 0.1], [0.1, 0.1], [0.2, 0.1]
                   [0.1, 0.2], [0.2, 0.2], [0.3, 0.2], [0, 0.3], [0.1, 0.3], [0.2, 0.3], [0.3, 0.3]])
 
 
-def _controller(method, region, density):
+MIXTURE_STEPS = 20
+
+
+def mixture16(region):
+    """16 Gaussians (standard deviations 0.4 to 1.5) spread over the region's box, normalised."""
+    rng = np.random.default_rng(16)
+    x0, y0, x1, y1 = region.polygon.bounds
+    means = np.column_stack([rng.uniform(x0, x1, 16), rng.uniform(y0, y1, 16)])
+    return GaussianMixture(rng.uniform(0.3, 1.0, 16), means, sigma=rng.uniform(0.4, 1.5, 16)).normalised(region)
+
+
+def _controller(method, region, density, cells="exact"):
     if method == "heuristic":
         return HeuristicController(region, density, d=thesis_code_strength(2.0, region, density))
-    return GeodesicController(region, density)
+    return GeodesicController(region, density, cells=cells)
 
 
-def trajectory(method, region, density, steps=STEPS):
+def trajectory(method, region, density, steps=STEPS, cells="exact"):
     """Poses (steps, 15, 3) along the method's own setpoints, and the decisions."""
-    ctrl = _controller(method, region, density)
+    ctrl = _controller(method, region, density, cells)
     p = np.zeros((len(START), 3))
     p[:, :2] = START
     poses, decisions = [], []
@@ -58,9 +74,9 @@ def trajectory(method, region, density, steps=STEPS):
     return poses, decisions
 
 
-def _replay(method, region, density, poses):
+def _replay(method, region, density, poses, cells="exact"):
     def go():
-        ctrl = _controller(method, region, density)
+        ctrl = _controller(method, region, density, cells)
         for k, p in enumerate(poses):
             ctrl.step(0.05 * k, p, None)
     return go
@@ -125,9 +141,37 @@ def run(quick=False):
             floor = FLOORS_MS[method]
             rows.append(row("nonconvex_step", len(START), f"{method} {preset}", t, err,
                             floor_ms=floor, within_floor=bool(t <= floor), **extra))
+    rows += mixture_rows(quick)
     notch = Region.from_preset("notch")
     rows.append(row("nonconvex_step", 1, "D moments thin strip (closed form)",
                     median_ms(lambda: strip_error(notch), repeat=3), strip_error(notch)))
+    return rows
+
+
+def mixture_rows(quick=False):
+    """The geodesic step under a 16-Gaussian mixture on `L-obstacle`: exact cells and the grid."""
+    region = Region.from_preset("L-obstacle")
+    density = mixture16(region)
+    steps = 8 if quick else MIXTURE_STEPS
+    poses, _ = trajectory("geodesic", region, density, steps)
+    field = field_for(region, 0.1)
+    refs = []
+    for p in poses:
+        inside = region.contains(p[:, :2])
+        refs.append(geodesic_cells(field, p[:, :2], density, rho_order=200, theta_order=40).mass
+                    if inside.all() else None)
+    total = float(density.total(region))
+    rows = []
+    for cells in ("exact", "grid"):
+        ctrl = _controller("geodesic", region, density, cells)
+        worst = 0.0
+        for k, (p, ref) in enumerate(zip(poses, refs)):
+            dec = ctrl.step(0.05 * k, p, None)
+            if ref is not None:
+                worst = max(worst, float(np.max(np.abs(np.asarray(dec.masses) - ref))) / total)
+        t = median_ms(_replay("geodesic", region, density, poses, cells), repeat=3, min_time=0.0) / len(poses)
+        rows.append(row("nonconvex_step", len(START), f"geodesic L-obstacle, 16 Gaussians, cells {cells}",
+                        t, worst, steps=len(poses)))
     return rows
 
 

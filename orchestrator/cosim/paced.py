@@ -99,8 +99,8 @@ def run_paced(scenario, out_dir=None, on_step=None, master_loss=None, attach=Non
                 decision = controller.step(t, poses, alive)
                 first = first or decision
                 recorder.outer_sample(t, decision)
-            recorder.agents_sample(t, poses, decision.setpoints, decision.masses, alive)
             recorder.stamps_sample(t, stamps, t0)
+            recorder.agents_sample(t, poses, decision.setpoints, decision.masses, alive)
             done, last_wall = k, time.time()
             if bar is not None:
                 bar.n = k

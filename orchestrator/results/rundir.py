@@ -163,7 +163,9 @@ class RunRecorder:
 
     def stamps_sample(self, t, stamps, t0):
         """Paced teams: the pose of each agent recorded at t, `stamps` (n, 4) of its state index, own
-        time, wall-clock send and receive time (NaN: none heard); t0 the team's wall-clock start."""
+        time, wall-clock send and receive time (NaN: none heard); t0 the team's wall-clock start.
+        Called before `agents_sample` of the same t, which writes both, the stamps first: every t in
+        agents.csv has its stamps, also in a run killed at any moment."""
         stamps = np.asarray(stamps, float)
         row = np.column_stack([stamps[:, 0], stamps[:, 2] - t0, stamps[:, 3] - t0, t - stamps[:, 1]])
         if self.stamps is None:
@@ -178,8 +180,7 @@ class RunRecorder:
                 self._stamps_csv = open(path, "w" if fresh else "a")
                 if fresh:
                     self._stamps_csv.write(",".join(C.STAMP_COLUMNS) + "\n")
-            self._stamp_buffer.append((t, row))
-            self._maybe_flush()
+            self._stamp_buffer.append((t, row))          # written with the agents' row of t
 
     def flush(self):
         """Write what is buffered to the CSV files now."""
@@ -191,11 +192,7 @@ class RunRecorder:
         if not force and now - self._last_flush < FLUSH_SECONDS:
             return
         self._last_flush = now
-        if self._agent_buffer:
-            self._agents_csv.write(_csv_rows(self._agent_buffer, self.ids.tolist(), self.kinds.tolist()))
-            self._agents_csv.flush()
-            self._agent_buffer.clear()
-        if self._stamp_buffer and self._stamps_csv is not None:
+        if self._stamp_buffer and self._stamps_csv is not None:     # first: every t in agents.csv has them
             lines = []
             for t, row in self._stamp_buffer:
                 lines += [",".join([repr(float(t)), str(int(i))] + [repr(float(v)) for v in r])
@@ -203,6 +200,10 @@ class RunRecorder:
             self._stamps_csv.write("\n".join(lines) + "\n")
             self._stamps_csv.flush()
             self._stamp_buffer.clear()
+        if self._agent_buffer:
+            self._agents_csv.write(_csv_rows(self._agent_buffer, self.ids.tolist(), self.kinds.tolist()))
+            self._agents_csv.flush()
+            self._agent_buffer.clear()
         if self._outer_buffer and self._outer_csv is not None:
             self._outer_csv.write("\n".join(self._outer_buffer) + "\n")
             self._outer_csv.flush()
