@@ -75,7 +75,7 @@ def test_every_density_with_a_closed_form_along_rays_and_the_others_none():
     assert Sum([mixture, other]).ray_moments(o, np.cos(th), np.sin(th), R) is None
 
 
-def test_length_scales():
+def test_length_scales_overall_and_near_places():
     covs = [np.eye(2) * 4.0, [[1.0, 0.3], [0.3, 0.25]]]
     mixture = GaussianMixture([1.0, 1.0], [[0, 0], [1, 1]], covs)
     assert mixture.length_scale() == pytest.approx(np.sqrt(np.linalg.eigvalsh(covs[1]).min()), rel=1e-15)
@@ -84,3 +84,9 @@ def test_length_scales():
     assert Sum([mixture, Uniform()]).length_scale() == mixture.length_scale()
     assert QuadratureDensity(lambda q: q[:, 0]).length_scale() is None
     assert Sum([mixture, QuadratureDensity(lambda q: q[:, 0])]).length_scale() is None
+    # near places: only components within the reach plus 8 of their largest standard deviations
+    sigma_small = np.sqrt(np.linalg.eigvalsh(covs[1]).min())
+    far = 1 + 8 * np.sqrt(np.linalg.eigvalsh(covs[1]).max()) + 0.5         # from the second mean
+    local = mixture.length_scale(np.array([[1.0, 1.0], [1.0 + far, 1.0], [100.0, 100.0]]), [0.1, 0.4, 1.0])
+    np.testing.assert_allclose(local, [sigma_small, 2.0, np.inf])
+    assert (Sum([mixture, Uniform()]).length_scale(np.zeros((2, 2)), [1.0, 1.0]) == sigma_small).all()

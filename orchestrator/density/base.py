@@ -53,10 +53,11 @@ class Density:
         density has none (the caller integrates numerically)."""
         return None
 
-    def length_scale(self):
+    def length_scale(self, centers=None, reaches=None):
         """The shortest distance over which this density changes by a good part of itself (a
         Gaussian's smallest standard deviation), for quadrature rules to resolve; inf for a constant,
-        None where unknown."""
+        None where unknown. With `centers` (p, 2) and `reaches` (p,): (p,) such scales within each
+        disc (where a part too far away to matter may be left out)."""
         return None
 
     def total(self, region) -> float:
@@ -120,9 +121,13 @@ class Sum(Density):
                 out = c * m if out is None else out + c * m
         return out if out is not None else np.zeros((len(np.reshape(lengths, -1)), 3))
 
-    def length_scale(self):
-        scales = [p.length_scale() for c, p in zip(self.coefs, self.parts) if c]
-        return None if any(v is None for v in scales) else min(scales, default=np.inf)
+    def length_scale(self, centers=None, reaches=None):
+        scales = [p.length_scale(centers, reaches) for c, p in zip(self.coefs, self.parts) if c]
+        if any(v is None for v in scales):
+            return None
+        if centers is None:
+            return min(scales, default=np.inf)
+        return np.min(np.broadcast_arrays(np.inf, *scales), axis=0) * np.ones(len(centers))
 
     def scaled(self, c):
         return Sum(self.parts, [c * k for k in self.coefs])

@@ -72,8 +72,8 @@ class Basis(Density):
             out = out + self.constant * R ** np.arange(2, 5) / np.arange(2, 5)
         return out
 
-    def length_scale(self):
-        return self.sigma
+    def length_scale(self, centers=None, reaches=None):
+        return self.sigma if centers is None else np.full(len(centers), self.sigma)
 
     def scaled(self, c):
         return Basis(self.centers, self.sigma, self.a * c, self.constant * c)

@@ -23,6 +23,7 @@ def gaussian_pdf(q, means, covs):
     return np.exp(-0.5 * (z0 * z0 + z1 * z1)) / (2.0 * np.pi * l00 * l11)[None]
 
 
+REACH_SIGMAS = 8.0      # a component this many standard deviations away sets no length scale
 RAY_SHORT = 0.5         # rays shorter than this many standard deviations along them: Gauss-Legendre
 RAY_ORDER = 16          # nodes of that rule
 
@@ -181,8 +182,16 @@ class GaussianMixture(Density):
         """(m, 3) radial integrals along rays (gaussian_ray_moments)."""
         return gaussian_ray_moments(origins, cos, sin, lengths, self.weights, self.means, self.covs)
 
-    def length_scale(self):
-        return float(np.sqrt(np.linalg.eigvalsh(self.covs).min())) if len(self.covs) else np.inf
+    def length_scale(self, centers=None, reaches=None):
+        """The smallest standard deviation; within discs, of the components whose mean is within
+        the disc's reach plus REACH_SIGMAS of their largest standard deviation (the others add below
+        exp(-REACH_SIGMAS^2 / 2) of their peak there)."""
+        ev = np.sqrt(np.linalg.eigvalsh(self.covs)) if len(self.covs) else np.ones((0, 2))
+        if centers is None:
+            return float(ev[:, 0].min()) if len(ev) else np.inf
+        d = np.hypot(*(np.asarray(centers, float)[:, None] - self.means[None]).transpose(2, 0, 1))
+        near = d <= np.asarray(reaches, float)[:, None] + REACH_SIGMAS * ev[None, :, 1]
+        return np.where(near, ev[None, :, 0], np.inf).min(axis=1, initial=np.inf)
 
     def cap_moments(self, arcs):
         """Every component by Gauss-Legendre on the caps (gaussian_cap_moments)."""

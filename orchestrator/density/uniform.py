@@ -27,8 +27,8 @@ class Uniform(Density):
         R = np.asarray(lengths, dtype=float).reshape(-1, 1)
         return self.value * R ** np.arange(2, 5) / np.arange(2, 5)
 
-    def length_scale(self):
-        return np.inf
+    def length_scale(self, centers=None, reaches=None):
+        return np.inf if centers is None else np.full(len(centers), np.inf)
 
     def scaled(self, c):
         return Uniform(self.value * c)

@@ -587,18 +587,25 @@ def _split(pieces, ellipse):
     return np.concatenate(out) if out else pieces[:0]
 
 
-def _split_arcs(pieces, scale):
-    """Split pieces (rows th0, th1, L, A, B, C, ...) so that none spans more than ARC times the
-    density's length scale along its farthest arc: the density seen from the source then varies
-    over a few of the theta rule's intervals at most (a Gaussian of standard deviation sigma at
-    distance d has an angular width of sigma / d, and d is at most the piece's largest R)."""
-    if scale is None or not np.isfinite(scale) or not len(pieces):
+def _split_arcs(pieces, pos, density):
+    """Split pieces (rows th0, th1, L, A, B, C, kind, source) so that none spans more than ARC times
+    the density's length scale (within the piece's reach of its source) along its farthest arc: the
+    density seen from the source then varies over a few of the theta rule's intervals at most (a
+    Gaussian of standard deviation sigma at distance d has an angular width of sigma / d, and d is
+    at most the piece's largest R)."""
+    if not len(pieces) or getattr(density, "length_scale", None) is None:
         return pieces
     th0, th1 = pieces[:, 0], pieces[:, 1]
     t = th0[:, None] + (th1 - th0)[:, None] * np.linspace(0.0, 1.0, 9)
     L, A, B, C = (pieces[:, k, None] for k in (2, 3, 4, 5))
     reach = np.abs(L / (A + B * np.cos(t) + C * np.sin(t))).max(axis=1)
-    parts = np.maximum(1, np.ceil((th1 - th0) * reach / (ARC * scale))).astype(int)
+    scale = density.length_scale(pos[pieces[:, 7].astype(int)], reach)
+    if scale is None:
+        return pieces
+    with np.errstate(divide="ignore", invalid="ignore"):
+        parts = np.nan_to_num(np.ceil((th1 - th0) * reach / (ARC * np.asarray(scale, float))), nan=1.0,
+                              posinf=1.0)
+    parts = np.maximum(1, parts).astype(int)
     if (parts == 1).all():
         return pieces
     rows = np.repeat(np.arange(len(pieces)), parts)
@@ -727,8 +734,7 @@ def _integrate(field, fr, pos, w, owner, u, arcs, kinds, n, density, uniform, th
     if len(curved):
         split = _split(np.column_stack([curved[:, 1:], curved[:, 0]]), ellipse)
         if c is None:
-            scale = getattr(density, "length_scale", lambda: None)()
-            split = _split_arcs(split, scale)
+            split = _split_arcs(split, pos, density)
         parts.append((split[:, 7].astype(int),
                       *_quadrature_integrals(split, pos, density, c, theta_order, rho_order)))
     s_of = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0, int)
