@@ -22,7 +22,8 @@ Scenario `transport` keys (all optional; hetcov.scenario.schema.Transport):
 Lock-step: step k publishes one STEP with every live agent's inputs, then waits for each live agent's
 POSE of state k + 1; an agent that has not answered after timeout / 4 gets the STEP again on its
 own key (a zenoh queue may drop a message under load; the agent answers a repeat with the same
-pose), and so do the agents that had answered (is a link down behind them too?), until heard. An agent whose
+pose), and so do the agents that had answered (is a link down behind them too?), until heard. The
+answers come through a channel drained by one thread (agents.bus.drained_subscriber). An agent whose
 liveliness token disappears (process died, link closed) is lost at once; one that stays silent for
 `timeout` seconds while asked is lost then (its process, if ours, is killed) - unless no agent at all
 is heard: then the bus is stalled, not the agents, and the master waits on for up to 10 s. A lost
