@@ -127,7 +127,7 @@ class Sum(Density):
             return None
         if centers is None:
             return min(scales, default=np.inf)
-        return np.min(np.broadcast_arrays(np.inf, *scales), axis=0) * np.ones(len(centers))
+        return np.min([np.full(len(centers), np.inf), *scales], axis=0)
 
     def scaled(self, c):
         return Sum(self.parts, [c * k for k in self.coefs])

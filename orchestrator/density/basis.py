@@ -13,6 +13,7 @@ from ..geometry.arcs import cap_moments
 from ..geometry.moments import gaussian_component_moments, gaussian_mixture_moments, polygon_moments
 from .base import Density
 from .gaussian import gaussian_cap_moments, gaussian_component_cap_moments, gaussian_ray_moments
+from .uniform import uniform_ray_moments
 
 
 class Basis(Density):
@@ -68,8 +69,7 @@ class Basis(Density):
         """The Gaussians as GaussianMixture's (gaussian_ray_moments), the constant in closed form."""
         out = gaussian_ray_moments(origins, cos, sin, lengths, self.a, self.centers, self._covs)
         if self.constant:
-            R = np.asarray(lengths, dtype=float).reshape(-1, 1)
-            out = out + self.constant * R ** np.arange(2, 5) / np.arange(2, 5)
+            out = out + uniform_ray_moments(lengths, self.constant)
         return out
 
     def length_scale(self, centers=None, reaches=None):

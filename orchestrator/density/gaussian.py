@@ -7,17 +7,15 @@ from scipy.special import erfc
 
 from ..geometry import ray_kernel
 from ..geometry.arcs import cap_quadrature, quadrature_cap_moments
-from ..geometry.moments import Moments, gaussian_component_moments, gaussian_mixture_moments
+from ..geometry.moments import Moments, cholesky_factors, gaussian_component_moments, gaussian_mixture_moments
 from .base import Density
 
 
 def gaussian_pdf(q, means, covs):
     """(k, K) values of every component's pdf at the points q (k, 2)."""
     q = np.asarray(q, dtype=float).reshape(-1, 2)
-    means, covs = np.asarray(means, dtype=float), np.asarray(covs, dtype=float)
-    l00 = np.sqrt(covs[:, 0, 0])                       # the Cholesky factor [[l00, 0], [l10, l11]]
-    l10 = covs[:, 1, 0] / l00
-    l11 = np.sqrt(covs[:, 1, 1] - l10 * l10)
+    means = np.asarray(means, dtype=float)
+    l00, l10, l11 = cholesky_factors(covs)
     z0 = (q[:, 0, None] - means[None, :, 0]) / l00
     z1 = (q[:, 1, None] - means[None, :, 1] - l10 * z0) / l11
     return np.exp(-0.5 * (z0 * z0 + z1 * z1)) / (2.0 * np.pi * l00 * l11)[None]
@@ -26,6 +24,7 @@ def gaussian_pdf(q, means, covs):
 REACH_SIGMAS = 8.0      # a component this many standard deviations away sets no length scale
 RAY_SHORT = 0.5         # rays shorter than this many standard deviations along them: Gauss-Legendre
 RAY_ORDER = 16          # nodes of that rule
+_RAY_RULE = np.polynomial.legendre.leggauss(RAY_ORDER)
 
 
 def gaussian_ray_moments(origins, cos, sin, lengths, weights, means, covs, use_c=True):
@@ -43,13 +42,11 @@ def gaussian_ray_moments(origins, cos, sin, lengths, weights, means, covs, use_c
     (geometry/gaussian_rays.c) computes the same terms."""
     o = np.asarray(origins, dtype=float).reshape(-1, 2)
     cos, sin, R = (np.asarray(v, dtype=float).reshape(-1) for v in (cos, sin, lengths))
-    means, covs = np.asarray(means, dtype=float), np.asarray(covs, dtype=float)
-    l00 = np.sqrt(covs[:, 0, 0])
-    l10 = covs[:, 1, 0] / l00
-    l11 = np.sqrt(covs[:, 1, 1] - l10 * l10)
+    means = np.asarray(means, dtype=float)
+    l00, l10, l11 = cholesky_factors(covs)
+    x, wt = _RAY_RULE
     f = ray_kernel.kernel() if use_c else None
     if f is not None:
-        x, wt = np.polynomial.legendre.leggauss(RAY_ORDER)
         return ray_kernel.ray_moments(f, o, cos, sin, R, np.asarray(weights, dtype=float), means,
                                       np.stack([l00, l10, l11], 1), RAY_SHORT, x, wt)
     z0 = (o[:, 0, None] - means[None, :, 0]) / l00                      # (m, K) whitened origin
@@ -77,7 +74,6 @@ def gaussian_ray_moments(origins, cos, sin, lengths, weights, means, covs, use_c
     short = RR * np.sqrt(a) < RAY_SHORT
     if short.any():
         i, c = np.nonzero(short)
-        x, wt = np.polynomial.legendre.leggauss(RAY_ORDER)
         rho = 0.5 * R[i, None] * (1 + x)                                 # (s, n)
         q0, q1 = z0[i, c, None] + rho * v0[i, c, None], z1[i, c, None] + rho * v1[i, c, None]
         f = np.exp(-0.5 * (q0 * q0 + q1 * q1)) * (0.5 * R[i, None] * wt)
@@ -96,10 +92,7 @@ def _cap_rule(means, covs):
     ev = np.linalg.eigvalsh(covs)
     h = CAP_PANEL * float(np.sqrt(ev.min()))
     reach = CAP_REACH * np.sqrt(ev.max(axis=1))
-    l00 = np.sqrt(covs[:, 0, 0])
-    l10 = covs[:, 1, 0] / l00
-    l11 = np.sqrt(covs[:, 1, 1] - l10 * l10)
-    return h, reach, (l00, l10, l11)
+    return h, reach, cholesky_factors(covs)
 
 
 def _kernels(q, means, chol):

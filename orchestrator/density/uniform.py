@@ -24,8 +24,7 @@ class Uniform(Density):
         return cap_moments(arcs).scaled(self.value)
 
     def ray_moments(self, origins, cos, sin, lengths):
-        R = np.asarray(lengths, dtype=float).reshape(-1, 1)
-        return self.value * R ** np.arange(2, 5) / np.arange(2, 5)
+        return uniform_ray_moments(lengths, self.value)
 
     def length_scale(self, centers=None, reaches=None):
         return np.inf if centers is None else np.full(len(centers), np.inf)
@@ -35,6 +34,12 @@ class Uniform(Density):
 
     def __repr__(self):
         return f"Uniform({self.value:g})"
+
+
+def uniform_ray_moments(lengths, value):
+    """(m, 3): value R^(j+1) / (j+1), the radial integrals of a constant along rays of lengths R."""
+    R = np.asarray(lengths, dtype=float).reshape(-1, 1)
+    return value * R ** np.arange(2, 5) / np.arange(2, 5)
 
 
 def constant_value(density):

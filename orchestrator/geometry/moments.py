@@ -234,7 +234,8 @@ def _line_integrals(h, sa, sb):
     return tdiff, i0
 
 
-def _chol(covs):
+def cholesky_factors(covs):
+    """(l00, l10, l11) of every 2 x 2 covariance: its Cholesky factor [[l00, 0], [l10, l11]]."""
     covs = np.asarray(covs, dtype=float).reshape(-1, 2, 2)
     l00 = np.sqrt(covs[:, 0, 0])
     l10 = covs[:, 1, 0] / l00
@@ -244,7 +245,7 @@ def _chol(covs):
 
 def _whitened(segments, means, covs):
     """Segment ends A, B of every (segment, component) pair in that component's whitened frame."""
-    l00, l10, l11 = _chol(covs)
+    l00, l10, l11 = cholesky_factors(covs)
     mx, my = means[:, 0], means[:, 1]
     i00, i11 = 1.0 / l00, 1.0 / l11
     ax = (segments[:, None, 0] - mx) * i00
@@ -321,7 +322,7 @@ def _segment_rows(segments, means, covs):
     S, K = len(segments), len(means)
     f = segment_kernel.kernel() if NATIVE else None
     if f is not None:
-        l00, l10, l11 = _chol(covs)
+        l00, l10, l11 = cholesky_factors(covs)
         rows, todo = segment_kernel.segment_rows(f, segments, means, np.stack([l00, l10, l11], 1), CUTOFF,
                                                  _RULES)
         if len(todo):
@@ -353,7 +354,7 @@ def _segment_moments(segments, means, covs, coefficients):
 def _to_moments(means, covs):
     """(K, 6, 6): row b of component k maps basis term b to the moments (m, fx, fy, sxx, sxy, syy)
     of N(mu_k, Sigma_k) in original coordinates (z = L^-1 (x - mu), Sigma = L L^T)."""
-    l00, l10, l11 = _chol(covs)
+    l00, l10, l11 = cholesky_factors(covs)
     mx, my = means[:, 0], means[:, 1]
     K = len(means)
     f = np.zeros((K, 6, 6))
